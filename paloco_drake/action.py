@@ -1,0 +1,42 @@
+"""The action mapping: policy actions to PD joint targets, defined once for MuJoCo and Drake.
+
+q* = q_default + ACTION_SCALE * s * a, where s is HIP_ACTION_FACTOR on the hip abduction
+joints and 1 elsewhere (the authors' code); with the residual policy,
+q* = q_default + s * (ACTION_SCALE * a_student + RESIDUAL_ACTION_SCALE * a_residual).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from paloco_drake.models.go1 import constants
+
+ACTION_SCALE = 0.25
+RESIDUAL_ACTION_SCALE = 0.1
+HIP_ACTION_FACTOR = 0.5
+
+JOINT_ACTION_FACTORS = np.array(
+    [HIP_ACTION_FACTOR if kind == "hip" else 1.0 for _ in constants.LEG_NAMES for kind in constants.JOINT_KINDS]
+)
+"""Per-joint factor s on top of the action scales, joint order."""
+
+
+def joint_targets_from_action(action: np.ndarray, residual_action: np.ndarray | None = None) -> np.ndarray:
+    """PD targets q* (rad, joint order) from a policy action (and an optional residual action), batched."""
+    offset = ACTION_SCALE * np.asarray(action, dtype=float)
+    if residual_action is not None:
+        offset = offset + RESIDUAL_ACTION_SCALE * np.asarray(residual_action, dtype=float)
+    return constants.DEFAULT_JOINT_ANGLES + JOINT_ACTION_FACTORS * offset
+
+
+def pd_torque(
+    q_desired: np.ndarray,
+    joint_positions: np.ndarray,
+    joint_velocities: np.ndarray,
+    kp: float = constants.KP,
+    kd: float = constants.KD,
+    torque_limits: np.ndarray = constants.TORQUE_LIMITS,
+) -> np.ndarray:
+    """tau = clip(Kp (q* - q) - Kd v, -tau_max, tau_max) in N m, batched; the PD of both simulators."""
+    torque = kp * (np.asarray(q_desired) - np.asarray(joint_positions)) - kd * np.asarray(joint_velocities)
+    return np.clip(torque, -torque_limits, torque_limits)

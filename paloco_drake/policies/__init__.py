@@ -1,0 +1,100 @@
+"""Shipped policies and the policy file format.
+
+A policy file is a ``torch.save`` of a plain dict, loaded with ``weights_only=True`` so
+that a downloaded file can never run code:
+
+    {"format": "paloco_drake.policy", "version": 1, "architecture": NAME,
+     "kwargs": {...plain values...}, "state_dict": {...tensors...}}
+
+NAME is a key of ``ARCHITECTURES``. Names in ``SHIPPED_POLICIES`` resolve to a file in
+this folder, or to a module built in code (``default_pose``).
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from paloco_drake.policy import DefaultPosePolicy, HistoryMlpPolicy
+
+POLICY_FILE_FORMAT = "paloco_drake.policy"
+POLICY_FILE_VERSION = 1
+
+ARCHITECTURES: dict[str, type[torch.nn.Module]] = {
+    "default_pose": DefaultPosePolicy,
+    "history_mlp": HistoryMlpPolicy,
+}
+
+SHIPPED_POLICIES: dict[str, str | None] = {
+    # name: file in this package, or None for a policy built in code.
+    "default_pose": None,
+}
+DEFAULT_POLICY = "default_pose"
+
+
+class PolicyLoadError(ValueError):
+    """A policy name or file that cannot be loaded; the message says why and what to do."""
+
+
+def save_policy(module: torch.nn.Module, architecture: str, kwargs: dict[str, Any], path: str | Path) -> None:
+    """Writes `module` as a policy file (atomically: a partial file never replaces a good one)."""
+    if architecture not in ARCHITECTURES:
+        raise PolicyLoadError(f"unknown architecture {architecture!r}; known: {sorted(ARCHITECTURES)}")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    payload = {
+        "format": POLICY_FILE_FORMAT,
+        "version": POLICY_FILE_VERSION,
+        "architecture": architecture,
+        "kwargs": dict(kwargs),
+        "state_dict": {name: tensor.detach().to(torch.float32).cpu() for name, tensor in module.state_dict().items()},
+    }
+    temporary = path.with_name(path.name + ".tmp")
+    torch.save(payload, temporary)
+    temporary.replace(path)
+
+
+def load_policy_file(path: str | Path) -> torch.nn.Module:
+    """Builds the module stored in a policy file."""
+    path = Path(path)
+    if not path.is_file():
+        raise PolicyLoadError(
+            f"policy file {str(path)!r} not found; give a shipped policy name ({', '.join(SHIPPED_POLICIES)}) "
+            "or the path of a policy .pt file"
+        )
+    try:
+        payload = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as error:  # noqa: BLE001 - any unpickling failure means "not a policy file"
+        raise PolicyLoadError(
+            f"{str(path)!r} is not a loadable policy file ({type(error).__name__}: {error})"
+        ) from None
+    if not isinstance(payload, dict) or payload.get("format") != POLICY_FILE_FORMAT:
+        raise PolicyLoadError(f"{str(path)!r} is not a paloco_drake policy file (no format {POLICY_FILE_FORMAT!r})")
+    if payload.get("version") != POLICY_FILE_VERSION:
+        raise PolicyLoadError(
+            f"{str(path)!r} has policy file version {payload.get('version')}, expected {POLICY_FILE_VERSION}"
+        )
+    architecture = payload.get("architecture")
+    if architecture not in ARCHITECTURES:
+        raise PolicyLoadError(f"{str(path)!r} names architecture {architecture!r}; known: {sorted(ARCHITECTURES)}")
+    module = ARCHITECTURES[architecture](**payload.get("kwargs", {}))
+    try:
+        module.load_state_dict(payload["state_dict"])
+    except (KeyError, RuntimeError) as error:
+        raise PolicyLoadError(
+            f"{str(path)!r}: its weights do not fit architecture {architecture!r} ({error})"
+        ) from None
+    return module.eval()
+
+
+def load_policy(name_or_path: str) -> torch.nn.Module:
+    """A shipped policy by name, or a policy file by path."""
+    if name_or_path in SHIPPED_POLICIES:
+        file_name = SHIPPED_POLICIES[name_or_path]
+        if file_name is None:
+            return ARCHITECTURES[name_or_path]().eval()
+        return load_policy_file(Path(str(resources.files(__name__).joinpath(file_name))))
+    return load_policy_file(name_or_path)

@@ -1,0 +1,114 @@
+"""Closed-loop Go1 scenarios in Drake: ``python -m paloco_drake.simulate``.
+
+Writes to --out: ``log.csv`` (time, trunk pose and velocity, joint positions, velocities,
+torques and targets, applied force, command, foot contacts), ``summary.png`` (trunk
+velocity against the command, trunk height, applied force, foot contact pattern) and,
+with --html, ``replay.html`` (a Meshcat replay that opens in a browser).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import sys
+from pathlib import Path
+
+import numpy as np
+
+
+def _parse_arguments(argv: list[str] | None) -> argparse.Namespace:
+    from paloco_drake.policies import DEFAULT_POLICY, SHIPPED_POLICIES
+    from paloco_drake.scenarios import DEFAULT_SCENARIO, SCENARIOS
+
+    parser = argparse.ArgumentParser(
+        prog="python -m paloco_drake.simulate", description="Run a closed-loop Go1 scenario in Drake."
+    )
+    parser.add_argument("--scenario", default=DEFAULT_SCENARIO, help=f"one of {', '.join(SCENARIOS)}")
+    parser.add_argument("--duration", type=float, default=None, help="simulated seconds (scenario default if omitted)")
+    parser.add_argument(
+        "--command",
+        type=float,
+        nargs=3,
+        metavar=("VX", "VY", "WZ"),
+        default=None,
+        help="velocity command in m/s, m/s, rad/s (walk and kick)",
+    )
+    parser.add_argument(
+        "--policy",
+        default=DEFAULT_POLICY,
+        help=f"a shipped policy ({', '.join(SHIPPED_POLICIES)}) or the path of a policy .pt file",
+    )
+    parser.add_argument("--out", type=Path, default=None, help="output folder (default: runs/simulate/SCENARIO)")
+    parser.add_argument("--meshcat", action="store_true", help="show the run live in Meshcat, at real time")
+    parser.add_argument("--html", action="store_true", help="save a Meshcat replay as replay.html in --out")
+    return parser.parse_args(argv)
+
+
+def write_log_csv(log, path: Path) -> None:
+    columns = log.columns()
+    names = list(columns)
+    table = np.column_stack([columns[name] for name in names])
+    with path.open("w", newline="") as file:
+        writer = csv.writer(file)
+        writer.writerow(names)
+        writer.writerows(np.round(table, 7).tolist())
+
+
+def main(argv: list[str] | None = None) -> int:
+    arguments = _parse_arguments(argv)
+
+    def fail(message: str) -> int:
+        print(f"error: {message}", file=sys.stderr)
+        return 2
+
+    from paloco_drake.policies import PolicyLoadError, load_policy
+    from paloco_drake.scenarios import make_scenario
+
+    if arguments.duration is not None and not arguments.duration > 0.0:
+        return fail(f"--duration must be positive, got {arguments.duration}")
+    try:
+        scenario = make_scenario(arguments.scenario, arguments.duration, arguments.command)
+    except KeyError as error:
+        return fail(error.args[0])
+    try:
+        policy = load_policy(arguments.policy)
+    except PolicyLoadError as error:
+        return fail(str(error))
+    out = arguments.out if arguments.out is not None else Path("runs") / "simulate" / scenario.name
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        return fail(f"cannot create the output folder {str(out)!r}: {error.strerror}")
+
+    from paloco_drake.evaluation import build_evaluation_diagram, run_scenario
+    from paloco_drake.plotting import plot_simulation_log
+
+    meshcat = None
+    if arguments.meshcat or arguments.html:
+        from pydrake.geometry import StartMeshcat
+
+        meshcat = StartMeshcat()
+    print(f"scenario {scenario.name}: {scenario.description}; {scenario.duration:g} s; policy {arguments.policy}")
+    evaluation = build_evaluation_diagram(scenario, policy, meshcat=meshcat)
+    log = run_scenario(evaluation, scenario, realtime_rate=1.0 if arguments.meshcat else 0.0, meshcat=meshcat)
+
+    write_log_csv(log, out / "log.csv")
+    plot_simulation_log(log, out / "summary.png", title=f"{scenario.name} ({arguments.policy})")
+    if arguments.html:
+        (out / "replay.html").write_text(meshcat.StaticHtml())
+    print(
+        f"simulated {log.time[-1]:.2f} s in {log.wall_time:.2f} s of wall clock: "
+        f"real-time factor {log.real_time_factor:.1f}"
+    )
+    print(
+        f"trunk height {log.trunk_height.min():.3f}..{log.trunk_height.max():.3f} m, final position "
+        f"({log.p_WB[-1, 0]:+.3f}, {log.p_WB[-1, 1]:+.3f}) m, {'FELL' if log.fell else 'stayed up'}"
+    )
+    print(
+        f"wrote {out / 'log.csv'} and {out / 'summary.png'}" + (f" and {out / 'replay.html'}" if arguments.html else "")
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

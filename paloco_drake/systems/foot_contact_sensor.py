@@ -1,0 +1,60 @@
+"""Foot contact forces and flags from the plant's contact results."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.geometry import GeometryId
+from pydrake.multibody.plant import ContactResults
+from pydrake.systems.framework import BasicVector, Context, InputPort, LeafSystem, OutputPort
+
+from paloco_drake.models.go1 import constants
+
+
+class FootContactSensor(LeafSystem):
+    """Per foot, the magnitude of the contact force on the foot sphere and a contact flag.
+
+    .. pydrake_system::
+        name: FootContactSensor
+        input_ports:
+        - contact_results     # the plant's ContactResults
+        output_ports:
+        - foot_force          # N, |F| on each foot, leg order
+        - foot_contact        # 1.0 where |F| > threshold, leg order
+    """
+
+    def __init__(self, foot_geometry_ids: tuple[GeometryId, ...], threshold: float = 1.0):
+        super().__init__()
+        self.set_name("foot_contact_sensor")
+        self._foot_index = {geometry_id: k for k, geometry_id in enumerate(foot_geometry_ids)}
+        self._threshold = float(threshold)
+        self._contact_results = self.DeclareAbstractInputPort("contact_results", AbstractValue.Make(ContactResults()))
+        self._foot_force = self.DeclareVectorOutputPort("foot_force", constants.NUM_LEGS, self._calc_force)
+        self._foot_contact = self.DeclareVectorOutputPort("foot_contact", constants.NUM_LEGS, self._calc_contact)
+
+    def get_contact_results_input_port(self) -> InputPort:
+        return self._contact_results
+
+    def get_foot_force_output_port(self) -> OutputPort:
+        return self._foot_force
+
+    def get_foot_contact_output_port(self) -> OutputPort:
+        return self._foot_contact
+
+    def foot_forces(self, context: Context) -> np.ndarray:
+        results: ContactResults = self._contact_results.Eval(context)
+        forces = np.zeros((constants.NUM_LEGS, 3))
+        for i in range(results.num_point_pair_contacts()):
+            info = results.point_pair_contact_info(i)
+            pair = info.point_pair()
+            # contact_force() is the force on body B, so a foot that is geometry A feels its negative.
+            for geometry_id, sign in ((pair.id_A, -1.0), (pair.id_B, 1.0)):
+                if geometry_id in self._foot_index:
+                    forces[self._foot_index[geometry_id]] += sign * info.contact_force()
+        return np.linalg.norm(forces, axis=1)
+
+    def _calc_force(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector(self.foot_forces(context))
+
+    def _calc_contact(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector((self.foot_forces(context) > self._threshold).astype(float))
