@@ -69,13 +69,18 @@ def build_evaluation_diagram(
     plant_config: PlantConfig | None = None,
     meshcat: Meshcat | None = None,
     log_period: float | None = None,
+    policy_offset: float | None = None,
 ) -> EvaluationDiagram:
-    """Wires the Go1 scene and the evaluation systems for `scenario`, with loggers on the signals of interest."""
+    """Wires the Go1 scene and the evaluation systems for `scenario`, with loggers on the signals of interest.
+
+    `policy_offset` (s) overrides the offset of the 50 Hz events (default: policy_event_offset),
+    e.g. 0.0 to study the one-plant-step latency that training does not have.
+    """
     plant_config = plant_config if plant_config is not None else PlantConfig()
     builder = DiagramBuilder()
     scene = add_go1_scene(builder, plant_config, scenario.terrain)
     plant = scene.plant
-    offset = policy_event_offset(plant_config.time_step)
+    offset = policy_offset if policy_offset is not None else policy_event_offset(plant_config.time_step)
 
     pd = builder.AddSystem(PdController(scene.indexing))
     command = builder.AddSystem(VelocityCommandSource(scenario.command_schedule))

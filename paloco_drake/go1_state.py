@@ -37,12 +37,12 @@ def go1_state_from_mujoco(
     qpos: np.ndarray, qvel: np.ndarray, joint_qpos_indices: np.ndarray, joint_dof_indices: np.ndarray
 ) -> Go1State:
     """A Go1State from MuJoCo's qpos and qvel (the free joint first)."""
-    quaternion = np.asarray(qpos[3:7], dtype=float)
+    quaternion = np.array(qpos[3:7], dtype=float)
     return Go1State(
         quaternion_WB=quaternion,
-        p_WB=np.asarray(qpos[0:3], dtype=float),
+        p_WB=np.array(qpos[0:3], dtype=float),
         w_WB_W=express_in_world(quaternion, qvel[3:6]),
-        v_WB_W=np.asarray(qvel[0:3], dtype=float),
+        v_WB_W=np.array(qvel[0:3], dtype=float),
         joint_positions=np.asarray(qpos[joint_qpos_indices], dtype=float),
         joint_velocities=np.asarray(qvel[joint_dof_indices], dtype=float),
     )

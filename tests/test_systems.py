@@ -1,0 +1,224 @@
+"""Each LeafSystem alone, through a context with fixed inputs."""
+
+import numpy as np
+import pytest
+import torch
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+
+from paloco_drake.go1_state import Go1State
+from paloco_drake.models.go1 import constants
+from paloco_drake.observation import HISTORY_LENGTH, OBSERVATION_SIZE
+from paloco_drake.rotations import express_in_world
+from paloco_drake.scene import add_go1_scene, encode_state
+from paloco_drake.systems import (
+    ForceDisturbance,
+    ForceWindow,
+    ObservationHistory,
+    PdController,
+    ProprioceptiveObservation,
+    RandomPushes,
+    TorchPolicy,
+    VelocityCommandSource,
+)
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return add_go1_scene(DiagramBuilder())
+
+
+def make_state(scene, quaternion=(1.0, 0.0, 0.0, 0.0), joint_positions=None, joint_velocities=None, w_WB_W=None):
+    state = Go1State(
+        quaternion_WB=np.asarray(quaternion, dtype=float),
+        p_WB=np.array([0.1, -0.2, 0.3]),
+        w_WB_W=np.zeros(3) if w_WB_W is None else np.asarray(w_WB_W, dtype=float),
+        v_WB_W=np.array([0.5, 0.0, 0.0]),
+        joint_positions=constants.DEFAULT_JOINT_ANGLES.copy() if joint_positions is None else joint_positions,
+        joint_velocities=np.zeros(12) if joint_velocities is None else joint_velocities,
+    )
+    return encode_state(state, scene.indexing)
+
+
+def test_pd_controller_torque_by_hand_and_clamping(scene):
+    pd = PdController(scene.indexing)
+    context = pd.CreateDefaultContext()
+    q = constants.DEFAULT_JOINT_ANGLES + 0.05
+    v = np.linspace(-2.0, 2.0, 12)
+    q_desired = constants.DEFAULT_JOINT_ANGLES.copy()
+    q_desired[0] += 5.0  # far enough to saturate the FR hip
+    q_desired[2] -= 5.0  # and the FR calf, the other way
+    pd.get_plant_state_input_port().FixValue(context, make_state(scene, joint_positions=q, joint_velocities=v))
+    pd.get_q_desired_input_port().FixValue(context, q_desired)
+    torque = pd.get_joint_torque_output_port().Eval(context)
+    expected = 20.0 * (q_desired - q) - 0.5 * v
+    np.testing.assert_allclose(torque[3:], expected[3:])
+    assert torque[0] == pytest.approx(23.7)
+    assert torque[2] == pytest.approx(-35.55)
+    assert torque[1] == pytest.approx(expected[1])
+
+
+def test_velocity_command_schedule():
+    source = VelocityCommandSource([(0.0, 0.0, 0.0, 0.0), (1.0, 1.0, 0.0, 0.5), (3.0, -0.5, 0.2, 0.0)])
+    context = source.CreateDefaultContext()
+    for time, expected in ((0.5, [0, 0, 0]), (1.0, [1.0, 0, 0.5]), (2.9, [1.0, 0, 0.5]), (10.0, [-0.5, 0.2, 0])):
+        context.SetTime(time)
+        np.testing.assert_allclose(source.get_command_output_port().Eval(context), expected)
+    with pytest.raises(ValueError, match="non-decreasing"):
+        VelocityCommandSource([(1.0, 0, 0, 0), (0.5, 0, 0, 0)])
+
+
+def test_force_disturbance_timing_and_frames(scene):
+    windows = (
+        ForceWindow.from_impulse(1.0, 0.1, (0.0, 10.0, 0.0), frame="body"),
+        ForceWindow(2.0, 1.0, (5.0, 0.0, -3.0), frame="world"),
+    )
+    disturbance = ForceDisturbance(scene.trunk.index(), scene.p_BoBcm_B, scene.indexing, windows=windows)
+    context = disturbance.CreateDefaultContext()
+    yaw = np.pi / 2  # the trunk faces world +y, so its +y (left) is world -x
+    quaternion = np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
+    disturbance.get_plant_state_input_port().FixValue(context, make_state(scene, quaternion=quaternion))
+
+    def forces_at(time):
+        context.SetTime(time)
+        return (
+            disturbance.get_force_W_output_port().Eval(context),
+            disturbance.get_force_B_output_port().Eval(context),
+        )
+
+    np.testing.assert_allclose(forces_at(0.99)[0], 0.0)
+    force_W, force_B = forces_at(1.05)
+    np.testing.assert_allclose(force_B, [0.0, 100.0, 0.0], atol=1e-9)  # 10 N s over 0.1 s
+    np.testing.assert_allclose(force_W, [-100.0, 0.0, 0.0], atol=1e-9)
+    np.testing.assert_allclose(forces_at(1.1)[0], 0.0, atol=1e-12)  # the window is half-open
+    force_W, force_B = forces_at(2.5)
+    np.testing.assert_allclose(force_W, [5.0, 0.0, -3.0], atol=1e-12)
+    np.testing.assert_allclose(force_B, [0.0, -5.0, -3.0], atol=1e-12)
+    np.testing.assert_allclose(forces_at(3.0)[0], 0.0)
+
+    context.SetTime(1.05)
+    (applied,) = disturbance.get_spatial_forces_output_port().Eval(context)
+    assert applied.body_index == scene.trunk.index()
+    np.testing.assert_allclose(applied.p_BoBq_B, scene.p_BoBcm_B)
+    np.testing.assert_allclose(applied.F_Bq_W.translational(), [-100.0, 0.0, 0.0], atol=1e-9)
+    np.testing.assert_allclose(applied.F_Bq_W.rotational(), 0.0)
+
+
+def test_random_pushes_are_seeded_and_within_ranges(scene):
+    def pushes(seed):
+        pushes = RandomPushes(seed=seed, interval=(1.0, 2.0), force=(20.0, 40.0), duration=0.2, start=0.5)
+        disturbance = ForceDisturbance(scene.trunk.index(), scene.p_BoBcm_B, scene.indexing, random_pushes=pushes)
+        return disturbance.random_windows_until(30.0)
+
+    first, again, other = pushes(3), pushes(3), pushes(4)
+    assert first == again
+    assert first != other
+    assert first[0].start == 0.5
+    gaps = np.diff([window.start for window in first]) - 0.2
+    assert np.all((gaps >= 1.0) & (gaps <= 2.0))
+    magnitudes = [np.linalg.norm(window.force) for window in first]
+    assert np.all((np.array(magnitudes) >= 20.0) & (np.array(magnitudes) <= 40.0))
+    assert all(window.force[2] == 0.0 for window in first)
+
+
+def test_proprioceptive_observation_system_layout(scene):
+    system = ProprioceptiveObservation(scene.indexing)
+    context = system.CreateDefaultContext()
+    angle = 0.3
+    quaternion = np.array([np.cos(angle / 2), np.sin(angle / 2), 0.0, 0.0])  # rolled about x
+    w_WB_B = np.array([0.4, -0.8, 1.2])
+    joint_positions = constants.DEFAULT_JOINT_ANGLES + np.linspace(-0.1, 0.1, 12)
+    joint_velocities = np.linspace(-3.0, 3.0, 12)
+    plant_state = make_state(
+        scene, quaternion, joint_positions, joint_velocities, w_WB_W=express_in_world(quaternion, w_WB_B)
+    )
+    system.get_plant_state_input_port().FixValue(context, plant_state)
+    system.get_command_input_port().FixValue(context, [0.5, -0.25, 1.0])
+    system.get_last_action_input_port().FixValue(context, np.arange(12.0))
+    o = system.get_observation_output_port().Eval(context)
+    np.testing.assert_allclose(o[0:3], 0.25 * w_WB_B, atol=1e-12)
+    np.testing.assert_allclose(o[3:6], [0.0, -np.sin(angle), -np.cos(angle)], atol=1e-12)
+    np.testing.assert_allclose(o[6:9], [1.0, -0.5, 0.25])
+    np.testing.assert_allclose(o[9:21], np.linspace(-0.1, 0.1, 12), atol=1e-12)
+    np.testing.assert_allclose(o[21:33], 0.05 * joint_velocities)
+    np.testing.assert_allclose(o[33:45], np.arange(12.0))
+
+
+def test_observation_history_shift_and_initial_fill():
+    history = ObservationHistory(period=0.02, offset=0.01)
+    simulator = Simulator(history)
+    context = simulator.get_mutable_context()
+    port = history.get_observation_input_port()
+    port.FixValue(context, np.full(OBSERVATION_SIZE, 7.0))
+    simulator.Initialize()  # the initialization event fills every slot with the first observation
+    stored = context.get_discrete_state(0).get_value().reshape(HISTORY_LENGTH, OBSERVATION_SIZE)
+    np.testing.assert_array_equal(stored, 7.0)
+    for k in range(1, 4):
+        port.FixValue(context, np.full(OBSERVATION_SIZE, float(k)))
+        simulator.AdvanceTo(0.02 * k)  # past the update at 0.02 k - 0.01
+        stored = context.get_discrete_state(0).get_value().reshape(HISTORY_LENGTH, OBSERVATION_SIZE)
+        np.testing.assert_array_equal(stored[-1], float(k))
+        np.testing.assert_array_equal(stored[-2], float(k - 1) if k > 1 else 7.0)
+        np.testing.assert_array_equal(stored[: HISTORY_LENGTH - k], 7.0)
+    # The output already ends with the current input, ready for a policy event at the same instant.
+    port.FixValue(context, np.full(OBSERVATION_SIZE, 9.0))
+    output = history.get_history_output_port().Eval(context).reshape(HISTORY_LENGTH, OBSERVATION_SIZE)
+    np.testing.assert_array_equal(output[-1], 9.0)
+    np.testing.assert_array_equal(output[:-1], stored[1:])
+
+
+class _CountingPolicy(torch.nn.Module):
+    def __init__(self):
+        super().__init__()
+        self.calls = 0
+
+    def forward(self, history):
+        self.calls += 1
+        assert history.shape == (1, HISTORY_LENGTH, OBSERVATION_SIZE)
+        return torch.full((1, 12), float(self.calls))
+
+
+def test_torch_policy_updates_at_50_hz_and_holds_its_output():
+    module = _CountingPolicy()
+    policy = TorchPolicy(module, period=0.02, offset=0.0175)
+    simulator = Simulator(policy)
+    context = simulator.get_mutable_context()
+    policy.get_observation_history_input_port().FixValue(context, np.zeros(HISTORY_LENGTH * OBSERVATION_SIZE))
+    assert not policy.HasDirectFeedthrough(0, 0)
+    np.testing.assert_allclose(policy.get_joint_target_output_port().Eval(context), constants.DEFAULT_JOINT_ANGLES)
+    simulator.Initialize()
+    assert module.calls == 1
+    simulator.AdvanceTo(1.0)
+    assert module.calls == 1 + 50  # events at 0.0175, 0.0375, ..., 0.9975
+    # Between events the outputs hold the last action and its joint targets.
+    action = policy.get_action_output_port().Eval(context)
+    np.testing.assert_array_equal(action, float(module.calls))
+    expected_targets = constants.DEFAULT_JOINT_ANGLES + np.tile([0.125, 0.25, 0.25], 4) * module.calls
+    np.testing.assert_allclose(policy.get_joint_target_output_port().Eval(context), expected_targets)
+    simulator.AdvanceTo(1.017)
+    assert module.calls == 51
+    simulator.AdvanceTo(1.0176)
+    assert module.calls == 52
+
+
+def test_torch_policy_rejects_a_bad_action():
+    class Broken(torch.nn.Module):
+        def forward(self, history):
+            return torch.full((1, 12), float("nan"))
+
+    policy = TorchPolicy(Broken())
+    simulator = Simulator(policy)
+    policy.get_observation_history_input_port().FixValue(
+        simulator.get_mutable_context(), np.zeros(HISTORY_LENGTH * OBSERVATION_SIZE)
+    )
+    with pytest.raises(RuntimeError, match="finite"):
+        simulator.Initialize()
+
+
+def test_scene_rejects_unknown_contact_approximation():
+    from paloco_drake.scene import PlantConfig
+
+    with pytest.raises(ValueError, match="discrete_contact_approximation"):
+        add_go1_scene(DiagramBuilder(), PlantConfig(discrete_contact_approximation="magic"))
+    assert isinstance(add_go1_scene(DiagramBuilder()).plant, MultibodyPlant)
