@@ -83,6 +83,16 @@ def test_bad_input_gets_a_one_line_error(arguments, message, tmp_path, capsys):
     assert len(error.splitlines()) == 1
 
 
+@pytest.mark.parametrize("arguments", [["--duration", "soon"], ["--command", "1", "0"], ["--frobnicate"]])
+def test_malformed_arguments_get_a_one_line_error(arguments, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(arguments)
+    assert exit_info.value.code == 2
+    error = capsys.readouterr().err.strip()
+    assert error.startswith("error: ")
+    assert len(error.splitlines()) == 1
+
+
 def test_a_file_that_is_not_a_policy_is_refused(tmp_path, capsys):
     bogus = tmp_path / "bogus.pt"
     torch.save({"hello": torch.zeros(2)}, bogus)
