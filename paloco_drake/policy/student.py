@@ -1,0 +1,70 @@
+"""The deployable PA-LOCO policies (torch only): observation history in, action out.
+
+``StudentPolicy``: l = E^H(H_t), a = pi^S(o_t, l), with o_t the newest row of H_t.
+``ResidualPolicy``: the frozen student plus the residual R(o_t, l); it returns the
+equivalent action a_s + (RESIDUAL_ACTION_SCALE / ACTION_SCALE) a_r, so that the
+library's ``joint_targets_from_action`` gives q* = q_default + s (0.25 a_s + 0.1 a_r)
+and the Drake ``TorchPolicy`` runs both kinds unchanged.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import torch
+
+from paloco_drake.action import ACTION_SCALE, RESIDUAL_ACTION_SCALE
+from paloco_drake.models.go1.constants import NUM_JOINTS
+from paloco_drake.observation import HISTORY_LENGTH, OBSERVATION_SIZE
+from paloco_drake.policy.networks import mlp
+
+
+class StudentPolicy(torch.nn.Module):
+    """E^H on the flattened history, then pi^S on (o_t, l)."""
+
+    def __init__(
+        self,
+        latent_dim: int = 22,
+        history_hidden: Sequence[int] = (1024, 512, 256),
+        actor_hidden: Sequence[int] = (512, 256, 128),
+        history_length: int = HISTORY_LENGTH,
+        activation: str = "elu",
+    ):
+        super().__init__()
+        self.history_length = int(history_length)
+        self.latent_dim = int(latent_dim)
+        self.history_encoder = mlp(self.history_length * OBSERVATION_SIZE, history_hidden, latent_dim, activation)
+        self.actor = mlp(OBSERVATION_SIZE + latent_dim, actor_hidden, NUM_JOINTS, activation)
+
+    def latent(self, observation_history: torch.Tensor) -> torch.Tensor:
+        """l_t (B, latent_dim) from H_t (B, history_length, 45)."""
+        return self.history_encoder(observation_history.reshape(observation_history.shape[0], -1))
+
+    def act(self, observation_history: torch.Tensor, latent: torch.Tensor) -> torch.Tensor:
+        return self.actor(torch.cat([observation_history[:, -1, :], latent], dim=-1))
+
+    def forward(self, observation_history: torch.Tensor) -> torch.Tensor:
+        return self.act(observation_history, self.latent(observation_history))
+
+
+class ResidualPolicy(torch.nn.Module):
+    """The student with the residual network R(o_t, l_t) on top."""
+
+    def __init__(
+        self,
+        student: StudentPolicy,
+        residual_hidden: Sequence[int] = (256, 128, 64),
+        activation: str = "elu",
+    ):
+        super().__init__()
+        self.student = student
+        self.residual = mlp(OBSERVATION_SIZE + student.latent_dim, residual_hidden, NUM_JOINTS, activation)
+        self.residual_weight = RESIDUAL_ACTION_SCALE / ACTION_SCALE
+
+    def residual_action(self, observation_history: torch.Tensor, latent: torch.Tensor) -> torch.Tensor:
+        return self.residual(torch.cat([observation_history[:, -1, :], latent], dim=-1))
+
+    def forward(self, observation_history: torch.Tensor) -> torch.Tensor:
+        latent = self.student.latent(observation_history)
+        student_action = self.student.act(observation_history, latent)
+        return student_action + self.residual_weight * self.residual_action(observation_history, latent)

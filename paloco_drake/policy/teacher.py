@@ -1,0 +1,133 @@
+"""Privileged encoders of the three teachers (torch only).
+
+Every encoder module maps the privileged groups (force F_t, terrain T_t, state S_t;
+sizes in ``paloco_drake.privileged`` / METHOD_FACTS) to the latent l that the teacher's
+base policy pi^T reads beside o_t, and that the student learns to predict:
+
+- ``MultiEncoder`` (PA-LOCO / MEFA): E^T(T_t) -> l^T (16), E^S(S_t) -> l^S (3),
+  E^F(F_t) -> l^F (3); each encoder sees only its own group. l = (l^T, l^S, l^F), 22.
+- ``SingleEncoder`` (SEFA): one MLP on (T_t, S_t, F_t) -> 22.
+- ``RobustEncoder`` (Robust): E^T and E^S only; F_t is never read. l = (l^T, l^S), 19.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import torch
+
+from paloco_drake.policy.networks import mlp
+
+FORCE_SIZE = 30
+"""F_t: the trunk force in the body frame over the last 10 policy steps."""
+TERRAIN_SIZE = 187
+"""T_t: 17 x 11 height samples around the trunk."""
+STATE_SIZE = 28
+"""S_t: privileged state."""
+
+
+@dataclass(frozen=True)
+class EncoderSizes:
+    """Hidden layers and latent sizes (the paper's network table by default)."""
+
+    terrain_hidden: tuple[int, ...] = (256, 128)
+    terrain_latent: int = 16
+    state_hidden: tuple[int, ...] = (64, 32)
+    state_latent: int = 3
+    force_hidden: tuple[int, ...] = (64, 32)
+    force_latent: int = 3
+    single_hidden: tuple[int, ...] = (256, 128)
+    """SEFA's one encoder."""
+
+
+class MultiEncoder(torch.nn.Module):
+    """PA-LOCO's three separate encoders."""
+
+    reads_force = True
+
+    def __init__(self, sizes: EncoderSizes = EncoderSizes(), activation: str = "elu"):
+        super().__init__()
+        self.terrain_encoder = mlp(TERRAIN_SIZE, sizes.terrain_hidden, sizes.terrain_latent, activation)
+        self.state_encoder = mlp(STATE_SIZE, sizes.state_hidden, sizes.state_latent, activation)
+        self.force_encoder = mlp(FORCE_SIZE, sizes.force_hidden, sizes.force_latent, activation)
+        self.latent_dim = sizes.terrain_latent + sizes.state_latent + sizes.force_latent
+        self.latent_slices = {
+            "terrain": slice(0, sizes.terrain_latent),
+            "state": slice(sizes.terrain_latent, sizes.terrain_latent + sizes.state_latent),
+            "force": slice(sizes.terrain_latent + sizes.state_latent, self.latent_dim),
+        }
+
+    def forward(self, force: torch.Tensor, terrain: torch.Tensor, state: torch.Tensor) -> torch.Tensor:
+        return torch.cat([self.terrain_encoder(terrain), self.state_encoder(state), self.force_encoder(force)], dim=-1)
+
+
+class SingleEncoder(torch.nn.Module):
+    """SEFA's single encoder on all privileged information."""
+
+    reads_force = True
+
+    def __init__(self, sizes: EncoderSizes = EncoderSizes(), activation: str = "elu"):
+        super().__init__()
+        self.latent_dim = sizes.terrain_latent + sizes.state_latent + sizes.force_latent
+        self.encoder = mlp(TERRAIN_SIZE + STATE_SIZE + FORCE_SIZE, sizes.single_hidden, self.latent_dim, activation)
+        self.latent_slices = {"all": slice(0, self.latent_dim)}
+
+    def forward(self, force: torch.Tensor, terrain: torch.Tensor, state: torch.Tensor) -> torch.Tensor:
+        return self.encoder(torch.cat([terrain, state, force], dim=-1))
+
+
+class RobustEncoder(torch.nn.Module):
+    """The Robust baseline: terrain and state encoders, no force information."""
+
+    reads_force = False
+
+    def __init__(self, sizes: EncoderSizes = EncoderSizes(), activation: str = "elu"):
+        super().__init__()
+        self.terrain_encoder = mlp(TERRAIN_SIZE, sizes.terrain_hidden, sizes.terrain_latent, activation)
+        self.state_encoder = mlp(STATE_SIZE, sizes.state_hidden, sizes.state_latent, activation)
+        self.latent_dim = sizes.terrain_latent + sizes.state_latent
+        self.latent_slices = {"terrain": slice(0, sizes.terrain_latent), "state": slice(sizes.terrain_latent, None)}
+
+    def forward(self, force: torch.Tensor | None, terrain: torch.Tensor, state: torch.Tensor) -> torch.Tensor:
+        return torch.cat([self.terrain_encoder(terrain), self.state_encoder(state)], dim=-1)
+
+
+ENCODERS: dict[str, type[torch.nn.Module]] = {
+    "paloco": MultiEncoder,
+    "sefa": SingleEncoder,
+    "robust": RobustEncoder,
+}
+"""Teacher variant -> its encoder module."""
+
+
+def make_encoder(variant: str, sizes: EncoderSizes = EncoderSizes(), activation: str = "elu") -> torch.nn.Module:
+    if variant not in ENCODERS:
+        raise ValueError(f"unknown teacher variant {variant!r}; choose one of {', '.join(ENCODERS)}")
+    return ENCODERS[variant](sizes, activation)
+
+
+class TeacherPolicy(torch.nn.Module):
+    """pi^T(o_t, l) with l = encoder(F_t, T_t, S_t): the deterministic teacher, for evaluation and export."""
+
+    def __init__(
+        self,
+        variant: str,
+        observation_size: int,
+        action_size: int,
+        actor_hidden: Sequence[int] = (512, 256, 128),
+        sizes: EncoderSizes = EncoderSizes(),
+        activation: str = "elu",
+    ):
+        super().__init__()
+        self.variant = variant
+        self.encoder = make_encoder(variant, sizes, activation)
+        self.actor = mlp(observation_size + self.encoder.latent_dim, actor_hidden, action_size, activation)
+
+    def latent(self, force: torch.Tensor, terrain: torch.Tensor, state: torch.Tensor) -> torch.Tensor:
+        return self.encoder(force, terrain, state)
+
+    def forward(
+        self, observation: torch.Tensor, force: torch.Tensor, terrain: torch.Tensor, state: torch.Tensor
+    ) -> torch.Tensor:
+        return self.actor(torch.cat([observation, self.encoder(force, terrain, state)], dim=-1))

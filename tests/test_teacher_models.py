@@ -1,0 +1,100 @@
+"""The teachers' networks: shapes, what each encoder reads, export, and conversion to the torch-only policy."""
+
+import pytest
+import torch
+from tensordict import TensorDict
+
+from paloco_drake.policy.teacher import FORCE_SIZE, STATE_SIZE, TERRAIN_SIZE, EncoderSizes, make_encoder
+from training.teacher_models import TeacherActorModel
+
+BATCH = 6
+OBS_GROUPS = {"actor": ["policy", "force", "terrain", "state"]}
+
+
+def observations(seed: int = 0) -> TensorDict:
+    generator = torch.Generator().manual_seed(seed)
+    sizes = {"policy": 45, "force": FORCE_SIZE, "terrain": TERRAIN_SIZE, "state": STATE_SIZE}
+    return TensorDict(
+        {name: torch.randn(BATCH, size, generator=generator) for name, size in sizes.items()}, batch_size=[BATCH]
+    )
+
+
+def actor(variant: str, **kwargs) -> TeacherActorModel:
+    torch.manual_seed(0)
+    return TeacherActorModel(
+        observations(),
+        OBS_GROUPS,
+        "actor",
+        12,
+        variant=variant,
+        distribution_cfg={"class_name": "GaussianDistribution", "init_std": 1.0},
+        **kwargs,
+    )
+
+
+@pytest.mark.parametrize("variant, latent_dim", [("paloco", 22), ("sefa", 22), ("robust", 19)])
+def test_shapes_follow_the_paper(variant, latent_dim):
+    model = actor(variant)
+    assert model.encoder.latent_dim == latent_dim
+    assert model.privileged_latent(observations()).shape == (BATCH, latent_dim)
+    assert model(observations()).shape == (BATCH, 12)
+    linear_widths = [layer.out_features for layer in model.mlp if isinstance(layer, torch.nn.Linear)]
+    assert linear_widths == [512, 256, 128, 12]
+    assert model.mlp[0].in_features == 45 + latent_dim
+
+
+def test_each_paloco_encoder_reads_only_its_own_group():
+    encoder = make_encoder("paloco")
+    force, terrain, state = torch.randn(4, FORCE_SIZE), torch.randn(4, TERRAIN_SIZE), torch.randn(4, STATE_SIZE)
+    base = encoder(force, terrain, state)
+    slices = encoder.latent_slices
+    for name, changed in (
+        ("force", (force + 1.0, terrain, state)),
+        ("terrain", (force, terrain + 1.0, state)),
+        ("state", (force, terrain, state + 1.0)),
+    ):
+        latent = encoder(*changed)
+        for other, part in slices.items():
+            moved = not torch.allclose(latent[:, part], base[:, part])
+            assert moved == (other == name), f"changing {name} moved l^{other}: {moved}"
+
+
+def test_the_robust_encoder_never_reads_force():
+    encoder = make_encoder("robust")
+    terrain, state = torch.randn(4, TERRAIN_SIZE), torch.randn(4, STATE_SIZE)
+    torch.testing.assert_close(
+        encoder(torch.randn(4, FORCE_SIZE), terrain, state), encoder(torch.randn(4, FORCE_SIZE), terrain, state)
+    )
+    assert not any(name.startswith("force") for name, _ in encoder.named_parameters())
+
+
+def test_the_sefa_encoder_mixes_all_groups():
+    encoder = make_encoder("sefa")
+    force, terrain, state = torch.randn(4, FORCE_SIZE), torch.randn(4, TERRAIN_SIZE), torch.randn(4, STATE_SIZE)
+    base = encoder(force, terrain, state)
+    for changed in ((force + 1, terrain, state), (force, terrain + 1, state), (force, terrain, state + 1)):
+        assert not torch.allclose(encoder(*changed), base)
+
+
+@pytest.mark.parametrize("variant", ["paloco", "sefa", "robust"])
+def test_teacher_policy_and_torchscript_export_give_the_same_actions(variant):
+    model = actor(variant)
+    obs = observations(1)
+    mean_action = model(obs)  # deterministic output: the Gaussian's mean
+    policy = model.to_teacher_policy()
+    arguments = (obs["policy"], obs["force"], obs["terrain"], obs["state"])
+    torch.testing.assert_close(policy(*arguments), mean_action, rtol=0, atol=1e-6)
+    scripted = torch.jit.script(model.as_jit())
+    torch.testing.assert_close(scripted(*arguments), mean_action, rtol=0, atol=1e-6)
+
+
+def test_lean_encoder_sizes_and_bad_keys():
+    model = actor("paloco", hidden_dims=(128, 64), encoder_sizes={"terrain_hidden": [64, 32]})
+    assert model.encoder.terrain_encoder[0].out_features == 64
+    assert model.encoder_sizes == EncoderSizes(terrain_hidden=(64, 32))
+    with pytest.raises(ValueError, match="unknown encoder size keys"):
+        actor("paloco", encoder_sizes={"terrain_layers": [64]})
+    with pytest.raises(ValueError, match="unknown teacher variant"):
+        actor("mefa")
+    with pytest.raises(ValueError, match="observation groups"):
+        TeacherActorModel(observations(), {"actor": ["policy"]}, "actor", 12)

@@ -1,0 +1,103 @@
+"""rsl_rl model classes for the three teachers: the library's encoders in front of rsl_rl's MLP actor.
+
+PPO, storage and the runner stay rsl_rl's; only the actor's latent differs from a plain
+MLPModel: latent = (o_t, encoder(F_t, T_t, S_t)). The encoders are the library's
+(``paloco_drake.policy.teacher``), so a trained teacher converts to a torch-only
+``TeacherPolicy`` that loads without rsl_rl.
+"""
+
+from __future__ import annotations
+
+import torch
+from rsl_rl.models import MLPModel
+from tensordict import TensorDict
+
+from paloco_drake.policy.teacher import EncoderSizes, TeacherPolicy, make_encoder
+
+OBSERVATION_GROUP = "policy"
+FORCE_GROUP = "force"
+TERRAIN_GROUP = "terrain"
+STATE_GROUP = "state"
+TEACHER_ACTOR_GROUPS = (OBSERVATION_GROUP, FORCE_GROUP, TERRAIN_GROUP, STATE_GROUP)
+
+
+def encoder_sizes_from_config(encoder_sizes: dict | None) -> EncoderSizes:
+    """EncoderSizes from a plain dict (lists become tuples); unknown keys are an error."""
+    values = dict(encoder_sizes or {})
+    known = set(EncoderSizes.__dataclass_fields__)
+    unknown = sorted(set(values) - known)
+    if unknown:
+        raise ValueError(f"unknown encoder size keys {unknown}; known: {sorted(known)}")
+    return EncoderSizes(**{key: tuple(value) if isinstance(value, list) else value for key, value in values.items()})
+
+
+class TeacherActorModel(MLPModel):
+    """Gaussian teacher actor pi^T(o_t, l), l = encoder(F_t, T_t, S_t), for rsl_rl's PPO.
+
+    The actor observation set must list the groups ``policy``, ``force``, ``terrain`` and
+    ``state`` (the Robust variant's encoder ignores ``force``).
+    """
+
+    def __init__(
+        self,
+        obs: TensorDict,
+        obs_groups: dict[str, list[str]],
+        obs_set: str,
+        output_dim: int,
+        variant: str = "paloco",
+        hidden_dims: tuple[int, ...] | list[int] = (512, 256, 128),
+        activation: str = "elu",
+        obs_normalization: bool = False,
+        distribution_cfg: dict | None = None,
+        encoder_sizes: dict | None = None,
+    ) -> None:
+        if obs_normalization:
+            raise ValueError("TeacherActorModel does not normalize observations (the env scales them)")
+        sizes = encoder_sizes_from_config(encoder_sizes)
+        encoder = make_encoder(variant, sizes, activation)
+        self._observation_dim = int(obs[OBSERVATION_GROUP].shape[-1])
+        self._encoder_latent_dim = int(encoder.latent_dim)
+        self._action_dim = int(output_dim)
+        super().__init__(obs, obs_groups, obs_set, output_dim, hidden_dims, activation, False, distribution_cfg)
+        self.variant = variant
+        self.encoder_sizes = sizes
+        self.hidden_dims = tuple(hidden_dims)
+        self.activation = activation
+        self.encoder = encoder
+
+    def _get_obs_dim(self, obs: TensorDict, obs_groups: dict[str, list[str]], obs_set: str) -> tuple[list[str], int]:
+        groups = list(obs_groups[obs_set])
+        missing = [group for group in TEACHER_ACTOR_GROUPS if group not in groups]
+        if missing:
+            raise ValueError(f"the teacher actor needs the observation groups {missing} in obs_groups[{obs_set!r}]")
+        return groups, sum(int(obs[group].shape[-1]) for group in groups)
+
+    def _get_latent_dim(self) -> int:
+        return self._observation_dim + self._encoder_latent_dim
+
+    def privileged_latent(self, obs: TensorDict) -> torch.Tensor:
+        """l = encoder(F_t, T_t, S_t), the latent the student imitates."""
+        return self.encoder(obs[FORCE_GROUP], obs[TERRAIN_GROUP], obs[STATE_GROUP])
+
+    def get_latent(self, obs: TensorDict, masks: torch.Tensor | None = None, hidden_state=None) -> torch.Tensor:
+        return torch.cat([obs[OBSERVATION_GROUP], self.privileged_latent(obs)], dim=-1)
+
+    def to_teacher_policy(self) -> TeacherPolicy:
+        """The deterministic teacher as a torch-only module (mean action)."""
+        policy = TeacherPolicy(
+            self.variant,
+            self._observation_dim,
+            self._action_dim,
+            self.hidden_dims,
+            self.encoder_sizes,
+            self.activation,
+        )
+        policy.encoder.load_state_dict(self.encoder.state_dict())
+        policy.actor.load_state_dict(self.mlp.state_dict())
+        return policy.eval()
+
+    def as_jit(self) -> torch.nn.Module:
+        return self.to_teacher_policy()
+
+    def as_onnx(self, verbose: bool) -> torch.nn.Module:
+        return self.to_teacher_policy()
