@@ -8,17 +8,22 @@ MLPModel: latent = (o_t, encoder(F_t, T_t, S_t)). The encoders are the library's
 
 from __future__ import annotations
 
+import dataclasses
+
 import torch
 from rsl_rl.models import MLPModel
 from tensordict import TensorDict
 
-from paloco_drake.policy.teacher import EncoderSizes, TeacherPolicy, make_encoder
+from paloco_drake.observation import OBSERVATION_SIZE
+from paloco_drake.policy.teacher import FORCE_SIZE, EncoderSizes, TeacherPolicy, make_encoder
 
 OBSERVATION_GROUP = "policy"
 FORCE_GROUP = "force"
 TERRAIN_GROUP = "terrain"
 STATE_GROUP = "state"
 TEACHER_ACTOR_GROUPS = (OBSERVATION_GROUP, FORCE_GROUP, TERRAIN_GROUP, STATE_GROUP)
+CRITIC_FORCE_COLUMNS = slice(OBSERVATION_SIZE, OBSERVATION_SIZE + FORCE_SIZE)
+"""F_t's columns in the env's critic group (o_t, F_t, S_t, T_t)."""
 
 
 def encoder_sizes_from_config(encoder_sizes: dict | None) -> EncoderSizes:
@@ -84,20 +89,63 @@ class TeacherActorModel(MLPModel):
 
     def to_teacher_policy(self) -> TeacherPolicy:
         """The deterministic teacher as a torch-only module (mean action)."""
-        policy = TeacherPolicy(
-            self.variant,
-            self._observation_dim,
-            self._action_dim,
-            self.hidden_dims,
-            self.encoder_sizes,
-            self.activation,
-        )
+        policy = TeacherPolicy(**self.teacher_policy_kwargs())
         policy.encoder.load_state_dict(self.encoder.state_dict())
         policy.actor.load_state_dict(self.mlp.state_dict())
         return policy.eval()
+
+    def teacher_policy_kwargs(self) -> dict:
+        """Plain keyword arguments of the equivalent TeacherPolicy (what a policy file stores)."""
+        return {
+            "variant": self.variant,
+            "observation_size": self._observation_dim,
+            "action_size": self._action_dim,
+            "actor_hidden": list(self.hidden_dims),
+            "encoder_sizes": {
+                key: list(value) if isinstance(value, tuple) else value
+                for key, value in dataclasses.asdict(self.encoder_sizes).items()
+            },
+            "activation": self.activation,
+        }
 
     def as_jit(self) -> torch.nn.Module:
         return self.to_teacher_policy()
 
     def as_onnx(self, verbose: bool) -> torch.nn.Module:
         return self.to_teacher_policy()
+
+
+class PrivilegedCriticModel(MLPModel):
+    """The asymmetric critic V(o_t, F_t, S_t, T_t) on the env's ``critic`` group.
+
+    With ``exclude_force`` (the Robust baseline, which sees no force information anywhere)
+    the F_t columns of the group are dropped.
+    """
+
+    def __init__(
+        self,
+        obs: TensorDict,
+        obs_groups: dict[str, list[str]],
+        obs_set: str,
+        output_dim: int,
+        hidden_dims: tuple[int, ...] | list[int] = (512, 256, 128),
+        activation: str = "elu",
+        obs_normalization: bool = False,
+        distribution_cfg: dict | None = None,
+        exclude_force: bool = False,
+    ) -> None:
+        if obs_normalization:
+            raise ValueError("PrivilegedCriticModel does not normalize observations (the env scales them)")
+        self.exclude_force = bool(exclude_force)
+        super().__init__(obs, obs_groups, obs_set, output_dim, hidden_dims, activation, False, distribution_cfg)
+        keep = torch.ones(self.obs_dim, dtype=torch.bool)
+        if self.exclude_force:
+            keep[CRITIC_FORCE_COLUMNS] = False
+        self.register_buffer("kept_columns", torch.nonzero(keep).flatten(), persistent=False)
+
+    def _get_latent_dim(self) -> int:
+        return self.obs_dim - (CRITIC_FORCE_COLUMNS.stop - CRITIC_FORCE_COLUMNS.start if self.exclude_force else 0)
+
+    def get_latent(self, obs: TensorDict, masks: torch.Tensor | None = None, hidden_state=None) -> torch.Tensor:
+        latent = super().get_latent(obs, masks, hidden_state)
+        return latent.index_select(-1, self.kept_columns) if self.exclude_force else latent

@@ -19,6 +19,7 @@ from typing import Any
 import torch
 
 from paloco_drake.policy import DefaultPosePolicy, HistoryMlpPolicy
+from paloco_drake.policy.teacher import TeacherPolicy
 
 POLICY_FILE_FORMAT = "paloco_drake.policy"
 POLICY_FILE_VERSION = 1
@@ -26,6 +27,7 @@ POLICY_FILE_VERSION = 1
 ARCHITECTURES: dict[str, type[torch.nn.Module]] = {
     "default_pose": DefaultPosePolicy,
     "history_mlp": HistoryMlpPolicy,
+    "teacher": TeacherPolicy,
 }
 
 SHIPPED_POLICIES: dict[str, str | None] = {

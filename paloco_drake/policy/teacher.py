@@ -1,7 +1,7 @@
 """Privileged encoders of the three teachers (torch only).
 
 Every encoder module maps the privileged groups (force F_t, terrain T_t, state S_t;
-sizes in ``paloco_drake.privileged`` / METHOD_FACTS) to the latent l that the teacher's
+sizes in ``paloco_drake.privileged``) to the latent l that the teacher's
 base policy pi^T reads beside o_t, and that the student learns to predict:
 
 - ``MultiEncoder`` (PA-LOCO / MEFA): E^T(T_t) -> l^T (16), E^S(S_t) -> l^S (3),
@@ -18,13 +18,9 @@ from dataclasses import dataclass
 import torch
 
 from paloco_drake.policy.networks import mlp
-
-FORCE_SIZE = 30
-"""F_t: the trunk force in the body frame over the last 10 policy steps."""
-TERRAIN_SIZE = 187
-"""T_t: 17 x 11 height samples around the trunk."""
-STATE_SIZE = 28
-"""S_t: privileged state."""
+from paloco_drake.privileged import FORCE_OBSERVATION_SIZE as FORCE_SIZE
+from paloco_drake.privileged import STATE_OBSERVATION_SIZE as STATE_SIZE
+from paloco_drake.privileged import TERRAIN_OBSERVATION_SIZE as TERRAIN_SIZE
 
 
 @dataclass(frozen=True)
@@ -116,11 +112,14 @@ class TeacherPolicy(torch.nn.Module):
         observation_size: int,
         action_size: int,
         actor_hidden: Sequence[int] = (512, 256, 128),
-        sizes: EncoderSizes = EncoderSizes(),
+        encoder_sizes: dict | None = None,
         activation: str = "elu",
     ):
         super().__init__()
         self.variant = variant
+        sizes = EncoderSizes(
+            **{key: tuple(v) if isinstance(v, list) else v for key, v in (encoder_sizes or {}).items()}
+        )
         self.encoder = make_encoder(variant, sizes, activation)
         self.actor = mlp(observation_size + self.encoder.latent_dim, actor_hidden, action_size, activation)
 

@@ -1,0 +1,136 @@
+"""Privileged observations of the teacher and critic: F_t (30), T_t (187) and S_t (28).
+
+Defined once, as data plus pure functions of arrays batched over leading axes, so that the
+MuJoCo training env and any Drake system compute the same numbers (numpy only, no simulator).
+
+========  ====  ============================================================================
+group     size  content
+========  ====  ============================================================================
+F_t       30    the external force on the trunk, trunk frame, over the last 10 policy steps
+                (oldest first), with uniform noise of +-2 N, scaled by FORCE_SCALE
+T_t       187   terrain heights on a 17 x 11 grid around the trunk (x in -0.8..0.8 m, y in
+                -0.5..0.5 m, 0.1 m apart, turned with the trunk's heading), x-major order,
+                as clip(z_trunk - NOMINAL_TRUNK_HEIGHT - h, -1, 1) * 5
+S_t       28    see STATE_TERMS
+========  ====  ============================================================================
+
+The scales of S_t and F_t are not in the paper or in its facts; they are this project's
+choice, picked so that typical values are of order one for the networks.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from paloco_drake.models.go1 import constants
+from paloco_drake.observation import ObservationTerm
+
+FORCE_HISTORY_LENGTH = 10
+"""Policy steps of external force in F_t."""
+FORCE_SCALE = 0.05
+"""1/N; F_t = scale * force (a 60 N push reads 3)."""
+FORCE_NOISE = 2.0
+"""N; half-width of the uniform noise on each component of F_t, before scaling."""
+FORCE_OBSERVATION_SIZE = FORCE_HISTORY_LENGTH * 3
+
+TERRAIN_GRID_X = np.round(np.linspace(-0.8, 0.8, 17), 10)
+"""m; sample x coordinates in the trunk's heading frame."""
+TERRAIN_GRID_Y = np.round(np.linspace(-0.5, 0.5, 11), 10)
+"""m; sample y coordinates in the trunk's heading frame."""
+TERRAIN_OBSERVATION_SIZE = TERRAIN_GRID_X.size * TERRAIN_GRID_Y.size
+TERRAIN_SCALE = 5.0
+TERRAIN_HEIGHT_OFFSET = constants.NOMINAL_TRUNK_HEIGHT
+"""m; subtracted so that a trunk at its nominal height over flat ground reads 0."""
+TERRAIN_CLIP = 1.0
+"""m; relative heights are clipped to +-this before scaling."""
+TERRAIN_NOISE = 0.1
+"""m; half-width of the uniform noise on each height, before scaling (noise level 1.0)."""
+
+STATE_TERMS: tuple[ObservationTerm, ...] = (
+    ObservationTerm("base_lin_vel", 3, (2.0,) * 3, noise=0.0),
+    ObservationTerm("added_mass", 1, (1.0,), noise=0.0),
+    ObservationTerm("friction", 1, (1.0,), noise=0.0),
+    ObservationTerm("com_displacement", 3, (10.0,) * 3, noise=0.0),
+    ObservationTerm("foot_contact_forces", 3 * constants.NUM_LEGS, (0.01,) * (3 * constants.NUM_LEGS), noise=0.0),
+    ObservationTerm("thigh_calf_contacts", 2 * constants.NUM_LEGS, (1.0,) * (2 * constants.NUM_LEGS), noise=0.0),
+)
+"""S_t, in order: v_WB_B (m/s), added trunk mass (kg), friction coefficient, trunk COM displacement
+(m, trunk frame), foot contact forces on each foot (N, trunk frame, leg order, x y z per foot) and
+contact flags per leg (thigh, calf), leg order."""
+
+STATE_SLICES: dict[str, slice] = {}
+_start = 0
+for _term in STATE_TERMS:
+    STATE_SLICES[_term.name] = slice(_start, _start + _term.size)
+    _start += _term.size
+STATE_OBSERVATION_SIZE = _start
+STATE_SCALES = np.concatenate([np.asarray(term.scale) for term in STATE_TERMS])
+
+assert FORCE_OBSERVATION_SIZE == 30
+assert TERRAIN_OBSERVATION_SIZE == 187
+assert STATE_OBSERVATION_SIZE == 28
+
+
+def terrain_sample_points_H() -> np.ndarray:
+    """(187, 2) sample points in the heading frame H (trunk origin, yaw only), x-major: index = ix * 11 + iy."""
+    grid_x, grid_y = np.meshgrid(TERRAIN_GRID_X, TERRAIN_GRID_Y, indexing="ij")
+    return np.stack([grid_x.ravel(), grid_y.ravel()], axis=-1)
+
+
+def terrain_sample_points_W(p_WB_xy: np.ndarray, yaw_WB: np.ndarray) -> np.ndarray:
+    """(..., 187, 2) world xy of the height samples of trunks at p_WB_xy (..., 2) with heading yaw_WB (...)."""
+    points_H = terrain_sample_points_H()
+    cos_yaw, sin_yaw = np.cos(yaw_WB)[..., None], np.sin(yaw_WB)[..., None]
+    x_W = cos_yaw * points_H[:, 0] - sin_yaw * points_H[:, 1]
+    y_W = sin_yaw * points_H[:, 0] + cos_yaw * points_H[:, 1]
+    return np.stack([x_W, y_W], axis=-1) + np.asarray(p_WB_xy)[..., None, :]
+
+
+def terrain_observation(trunk_height_W: np.ndarray, terrain_heights_W: np.ndarray) -> np.ndarray:
+    """T_t (..., 187) from the trunk's world height (...) and the terrain heights at the samples (..., 187)."""
+    relative = np.asarray(trunk_height_W)[..., None] - TERRAIN_HEIGHT_OFFSET - np.asarray(terrain_heights_W)
+    return np.clip(relative, -TERRAIN_CLIP, TERRAIN_CLIP) * TERRAIN_SCALE
+
+
+def force_observation(force_history_B: np.ndarray) -> np.ndarray:
+    """F_t (..., 30) from the trunk-frame forces of the last 10 policy steps (..., 10, 3), oldest first."""
+    force_history_B = np.asarray(force_history_B, dtype=float)
+    return force_history_B.reshape(force_history_B.shape[:-2] + (FORCE_OBSERVATION_SIZE,)) * FORCE_SCALE
+
+
+def state_observation(
+    v_WB_B: np.ndarray,
+    added_mass: np.ndarray,
+    friction: np.ndarray,
+    com_displacement_B: np.ndarray,
+    foot_forces_B: np.ndarray,
+    thigh_contact: np.ndarray,
+    calf_contact: np.ndarray,
+) -> np.ndarray:
+    """S_t (..., 28), scaled.
+
+    Args:
+        v_WB_B: trunk velocity in the world, trunk frame (..., 3), m/s.
+        added_mass: kg added to the nominal trunk mass (...).
+        friction: the ground's friction coefficient (...).
+        com_displacement_B: trunk COM offset from its nominal position, trunk frame (..., 3), m.
+        foot_forces_B: contact force on each foot, trunk frame (..., 4, 3), N, leg order.
+        thigh_contact: 1 where a thigh touches the terrain (..., 4), leg order.
+        calf_contact: 1 where a calf touches the terrain (..., 4), leg order.
+    """
+    foot_forces_B = np.asarray(foot_forces_B, dtype=float)
+    leading = foot_forces_B.shape[:-2]
+    raw = np.concatenate(
+        [
+            np.asarray(v_WB_B, dtype=float),
+            np.asarray(added_mass, dtype=float)[..., None],
+            np.asarray(friction, dtype=float)[..., None],
+            np.asarray(com_displacement_B, dtype=float),
+            foot_forces_B.reshape(leading + (3 * constants.NUM_LEGS,)),
+            np.stack([np.asarray(thigh_contact, dtype=float), np.asarray(calf_contact, dtype=float)], axis=-1).reshape(
+                leading + (2 * constants.NUM_LEGS,)
+            ),
+        ],
+        axis=-1,
+    )
+    return raw * STATE_SCALES

@@ -1,0 +1,304 @@
+"""The MuJoCo training env: determinism, randomization, perturbations, terrain, resets and contact realism."""
+
+import mujoco
+import numpy as np
+import pytest
+import torch
+
+from paloco_drake.models.go1 import constants
+from training import perturbation
+from training.config import PerturbationConfig, PhysicsConfig, TerrainConfig, load_env_config
+from training.env import Go1MujocoEnv
+from training.mujoco_model import build_training_model
+from training.terrain import TerrainMap, generate_terrain, sample_heights, update_terrain_levels
+
+
+def _smoke(**overrides) -> Go1MujocoEnv:
+    return Go1MujocoEnv(load_env_config("smoke", overrides))
+
+
+def _rollout(env: Go1MujocoEnv, num_steps: int, seed: int = 3) -> list[np.ndarray]:
+    rng = np.random.default_rng(seed)
+    records = []
+    for _ in range(num_steps):
+        actions = torch.from_numpy(rng.normal(0.0, 0.5, size=(env.num_envs, 12)).astype(np.float32))
+        observations, rewards, dones, _ = env.step(actions)
+        records.append(np.concatenate([observations["critic"].numpy().ravel(), rewards.numpy(), dones.numpy()]))
+    return records
+
+
+def test_same_seed_same_trajectories():
+    first = _rollout(_smoke(num_envs=6), 120)
+    second = _rollout(_smoke(num_envs=6), 120)
+    for a, b in zip(first, second):
+        np.testing.assert_array_equal(a, b)
+    other = _rollout(_smoke(num_envs=6, seed=1), 5)
+    assert not np.array_equal(other[-1], first[4])
+
+
+def test_randomization_within_ranges_and_in_the_model():
+    env = _smoke(num_envs=64)
+    config = env.cfg.domain_randomization
+    parameters = env.world_parameters
+    assert np.all((parameters.added_mass >= config.added_mass[0]) & (parameters.added_mass <= config.added_mass[1]))
+    assert np.all(np.abs(parameters.com_displacement_B) <= config.com_displacement[1])
+    assert np.all((parameters.friction >= config.friction[0]) & (parameters.friction <= config.friction[1]))
+    assert parameters.added_mass.std() > 0.3  # drawn, not constant
+    trunk, ground = env.training_model.trunk_body, env.training_model.ground_geom
+    np.testing.assert_allclose(env._body_mass[:, trunk], env.nominal.trunk_mass + parameters.added_mass)
+    np.testing.assert_allclose(env._body_ipos[:, trunk], env.nominal.trunk_com_B + parameters.com_displacement_B)
+    np.testing.assert_allclose(env._geom_friction[:, ground, 0], parameters.friction)
+    np.testing.assert_allclose(env.batch.get_model(5).body_mass[trunk], parameters.trunk_mass[5])
+
+
+def test_perturbation_window_and_force_in_body_frame():
+    env = _smoke(num_envs=4, spawn_random_yaw=True)
+    steps = env.max_episode_length  # 100 steps of 0.02 s
+    window = env.cfg.perturbation.window
+    active = perturbation.force_window_active(np.arange(steps), steps, window)
+    np.testing.assert_array_equal(np.flatnonzero(active), np.arange(60, 95))
+    env.episode_length_buf[:] = 59
+    env.episode_forces_W[:] = [[10.0, -5.0, 2.0]] * 4
+    env.step(torch.zeros(4, 12))
+    np.testing.assert_allclose(env.force_history_B[:, -1], 0.0)
+    env.step(torch.zeros(4, 12))  # the step that starts at episode step 60 has the force
+    trunk = env.training_model.trunk_body
+    np.testing.assert_allclose(env._xfrc_applied[:, trunk, :3], [[10.0, -5.0, 2.0]] * 4)
+    R_WB = env._read_quantities().R_WB
+    np.testing.assert_allclose(np.einsum("nij,nj->ni", R_WB, env.force_history_B[:, -1]), [[10.0, -5.0, 2.0]] * 4)
+
+
+def test_episode_forces_within_the_current_max():
+    rng = np.random.default_rng(0)
+    forces = perturbation.sample_episode_forces(rng, 2000, 17.0, 10.0)
+    assert np.all(np.abs(forces[:, :2]) <= 17.0) and np.abs(forces[:, :2]).max() > 16.0
+    assert np.all(np.abs(forces[:, 2]) <= 10.0)
+
+
+def test_force_curriculum_steps_and_caps():
+    config = PerturbationConfig()
+    assert perturbation.next_max_force(5.0, 0.90, config) == 8.0
+    assert perturbation.next_max_force(5.0, 0.80, config) == 5.0
+    assert perturbation.next_max_force(59.0, 0.99, config) == 60.0
+    force = config.max_force_xy_start
+    for _ in range(30):
+        force = perturbation.next_max_force(force, 0.9, config)
+    assert force == config.max_force_xy_limit
+
+
+def test_force_curriculum_in_the_env_after_good_tracking():
+    env = _smoke(num_envs=4)
+    env.episode_length_buf[:] = env.max_episode_length - 1
+    env.episode_tracking_sum[:] = 0.95 * env.max_episode_length  # as if tracked well all episode
+    env._steps_since_curriculum_check = env._curriculum_interval_steps
+    _, _, dones, extras = env.step(torch.zeros(4, 12))
+    assert dones.all() and extras["time_outs"].all()
+    assert env.max_force_xy == pytest.approx(5.0 + 3.0)
+    assert extras["log"]["curriculum/max_force_xy"] == pytest.approx(8.0)
+
+
+def test_kicks_every_interval():
+    due = perturbation.kick_due(np.arange(2000), 750)
+    np.testing.assert_array_equal(np.flatnonzero(due), [750, 1500])
+    kicks = perturbation.sample_kicks(np.random.default_rng(0), 1000, (2.5, 2.5, 2.5))
+    assert np.all(np.abs(kicks) <= 2.5) and np.abs(kicks).max() > 2.4
+
+
+def _known_terrain(kind: str) -> TerrainMap:
+    config = TerrainConfig(
+        num_levels=2,
+        num_columns=1,
+        tile_size=4.0,
+        border=1.0,
+        platform_size=1.0,
+        proportions={kind: 1.0},
+        slope=(0.2, 0.2),
+        step_height=(0.1, 0.1),
+        step_width=0.5,
+    )
+    return generate_terrain(config, np.random.default_rng(0))
+
+
+def test_terrain_heights_on_a_known_slope_and_stairs():
+    slope = _known_terrain("smooth_slope")
+    center = slope.tile_centers_W[0, 0]
+    sign = np.sign(sample_heights(slope, center))
+    # 1.25 m from the centre along x is 0.75 m in from the tile edge: 0.2 * 0.75 m.
+    np.testing.assert_allclose(sample_heights(slope, center + [1.25, 0.0]), sign * 0.15, atol=1e-9)
+    np.testing.assert_allclose(sample_heights(slope, center + [1.25, 0.3]), sign * 0.15, atol=1e-9)
+    np.testing.assert_allclose(sample_heights(slope, center + [0.0, 0.0]), sign * 0.2 * 1.5, atol=1e-9)
+
+    stairs = _known_terrain("stairs_down")
+    center = stairs.tile_centers_W[0, 0]
+    # Treads of 0.5 m from the edge (2 m out): 0..0.5 m in -> 0, 0.5..1 -> 0.1, 1..1.5 -> 0.2, then the platform.
+    for distance_in, height in ((0.25, 0.0), (0.75, 0.1), (1.2, 0.2), (1.9, 0.3)):
+        np.testing.assert_allclose(sample_heights(stairs, center + [2.0 - distance_in, 0.0]), height, atol=1e-9)
+    stairs_up = _known_terrain("stairs_up")
+    np.testing.assert_allclose(sample_heights(stairs_up, stairs_up.tile_centers_W[0, 0]), -0.3, atol=1e-9)
+
+
+@pytest.mark.parametrize("kind", ["smooth_slope", "stairs_down", "rough_slope"])
+def test_height_field_in_mujoco_matches_the_sampled_heights(kind):
+    terrain = _known_terrain(kind)
+    training_model = build_training_model(PhysicsConfig(), terrain)
+    model = training_model.model
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    rng = np.random.default_rng(1)
+    center = terrain.tile_centers_W[0, 0]
+    # Samples at grid nodes (where MuJoCo's triangles and the bilinear map agree exactly) and in between.
+    nodes = np.round((center + rng.uniform(-1.8, 1.8, size=(20, 2))) / terrain.resolution) * terrain.resolution
+    geom_id = np.zeros(1, dtype=np.int32)
+    for point, exact in [(p, True) for p in nodes] + [(p, False) for p in center + rng.uniform(-1.8, 1.8, (20, 2))]:
+        distance = mujoco.mj_ray(
+            model, data, np.array([point[0], point[1], 5.0]), np.array([0.0, 0.0, -1.0]), None, 1, -1, geom_id
+        )
+        assert geom_id[0] == training_model.ground_geom
+        if exact or kind == "smooth_slope":
+            np.testing.assert_allclose(5.0 - distance, sample_heights(terrain, point), atol=1e-5)
+
+
+def test_env_terrain_sampler_equals_the_reference_sampler():
+    env = _smoke(num_envs=8)
+    assert env.terrain_map is not None
+    from paloco_drake import privileged
+
+    quantities = env._read_quantities()
+    yaw = np.arctan2(quantities.R_WB[:, 1, 0], quantities.R_WB[:, 0, 0])
+    reference = sample_heights(env.terrain_map, privileged.terrain_sample_points_W(quantities.p_WB[:, :2], yaw))
+    np.testing.assert_allclose(env._terrain_heights(quantities.p_WB, quantities.R_WB), reference, atol=1e-5)
+
+
+def test_terrain_levels_promote_and_demote():
+    config = TerrainConfig(num_levels=5)
+    levels = np.array([0, 2, 2, 2, 4, 0])
+    timed_out = np.array([True, True, False, True, True, False])
+    terminated = ~timed_out
+    tracking = np.array([0.9, 0.9, 0.9, 0.6, 0.95, 0.1])
+    new = update_terrain_levels(levels, timed_out, terminated, tracking, config, np.random.default_rng(0))
+    np.testing.assert_array_equal(new[[0, 1, 2, 3, 5]], [1, 3, 1, 2, 0])
+    assert 0 <= new[4] < 5  # promoted past the hardest level: a random level
+
+
+def test_spawn_in_the_air_at_the_default_pose_on_its_tile():
+    env = _smoke(num_envs=6)
+    quantities = env._read_quantities()
+    np.testing.assert_allclose(quantities.joint_positions, np.tile(constants.DEFAULT_JOINT_ANGLES, (6, 1)))
+    ground = sample_heights(env.terrain_map, quantities.p_WB[:, :2])
+    np.testing.assert_allclose(quantities.p_WB[:, 2] - ground, constants.INITIAL_TRUNK_HEIGHT, atol=1e-9)
+    centers = env.terrain_map.tile_centers_W[env.terrain_levels, env.terrain_columns]
+    assert np.all(np.abs(quantities.p_WB[:, :2] - centers) <= env.cfg.terrain.spawn_jitter + 1e-9)
+
+
+def test_reset_when_the_trunk_touches_the_ground():
+    env = _smoke(num_envs=3, terrain={"mode": "flat"})
+    # Upside down on the ground: the trunk box touches it.
+    env._qpos[1, 2] = 0.05
+    env._qpos[1, 3:7] = [0.0, 1.0, 0.0, 0.0]
+    env.episode_length_buf[1] = 40
+    _, _, dones, extras = env.step(torch.zeros(3, 12))
+    np.testing.assert_array_equal(dones.numpy(), [False, True, False])
+    assert not extras["time_outs"][1]
+    assert env.episode_length_buf[1] == 0
+    np.testing.assert_allclose(env._qpos[1, 2], constants.INITIAL_TRUNK_HEIGHT)
+
+
+def test_time_out_is_flagged_for_bootstrapping():
+    env = _smoke(num_envs=2, terrain={"mode": "flat"})
+    env.episode_length_buf[0] = env.max_episode_length - 1
+    _, _, dones, extras = env.step(torch.zeros(2, 12))
+    np.testing.assert_array_equal(dones.numpy(), [True, False])
+    np.testing.assert_array_equal(extras["time_outs"].numpy(), [True, False])
+
+
+def test_non_finite_state_resets_the_world_and_never_crashes(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # MuJoCo logs its warning to MUJOCO_LOG.TXT in the working directory
+    env = _smoke(num_envs=4, terrain={"mode": "flat"})
+    for _ in range(3):
+        env.step(torch.zeros(4, 12))
+    others = np.array(env._qpos[[0, 1, 3]])
+    env._qvel[2, 8] = np.nan
+    observations, rewards, dones, extras = env.step(torch.zeros(4, 12))
+    np.testing.assert_array_equal(dones.numpy(), [False, False, True, False])
+    assert not extras["time_outs"][2]
+    for group in observations.keys():
+        assert torch.isfinite(observations[group]).all(), group
+    assert torch.isfinite(rewards).all()
+    assert env.episode_length_buf[2] == 0
+    assert np.all(np.isfinite(env.batch.state))
+    assert not np.allclose(env._qpos[[0, 1, 3]], others)  # the other worlds kept simulating
+    env.step(torch.full((4, 12), float("nan")).nan_to_num(1e3))  # absurd actions are clipped, not fatal
+
+
+def test_flat_then_curriculum_switches_to_the_tiles():
+    env = _smoke(num_envs=4, terrain={"mode": "flat_then_curriculum"})
+    assert not env.terrain_active and env.terrain_map is None
+    env.episode_length_buf[:] = env.max_episode_length - 1
+    env.episode_tracking_sum[:] = 0.9 * env.max_episode_length
+    env._steps_since_curriculum_check = env._curriculum_interval_steps
+    observations, _, dones, extras = env.step(torch.zeros(4, 12))
+    assert env.terrain_active and dones.all()
+    assert extras["log"]["curriculum/terrain_active"] == 1.0
+    assert env.training_model.terrain is not None
+    assert torch.isfinite(observations["terrain"]).all()
+
+
+def _standing_robot(impratio: float, settle_s: float = 1.0):
+    from paloco_drake.scene import standing_trunk_height
+
+    training_model = build_training_model(PhysicsConfig(impratio=impratio))
+    model, data = training_model.model, mujoco.MjData(training_model.model)
+    data.qpos[2] = standing_trunk_height()
+    data.qpos[training_model.joint_qpos] = constants.DEFAULT_JOINT_ANGLES
+    data.ctrl[training_model.actuators] = constants.DEFAULT_JOINT_ANGLES
+    for _ in range(int(round(settle_s / model.opt.timestep))):
+        mujoco.mj_step(model, data)
+    return training_model, data
+
+
+def _push_and_track_feet(training_model, data, force_W: np.ndarray, duration_s: float, after_s: float) -> np.ndarray:
+    model = training_model.model
+    columns = training_model.sensors.foot_position
+    start = data.sensordata[columns].copy()
+    data.xfrc_applied[training_model.trunk_body, :3] = force_W
+    worst = np.zeros(4)
+    for step in range(int(round((duration_s + after_s) / model.opt.timestep))):
+        if step == int(round(duration_s / model.opt.timestep)):
+            data.xfrc_applied[training_model.trunk_body] = 0.0
+        mujoco.mj_step(model, data)
+        worst = np.maximum(worst, np.linalg.norm((data.sensordata[columns] - start)[:, :2], axis=1))
+    return worst
+
+
+@pytest.mark.parametrize("direction", [1.0, -1.0])
+def test_feet_stay_put_under_a_sideways_push(direction):
+    """20 N sideways for 1 s on a standing Go1 (0.16 of its weight): every foot stays within 1 cm."""
+    training_model, data = _standing_robot(PhysicsConfig().impratio)
+    height_before = data.qpos[2]
+    worst = _push_and_track_feet(training_model, data, np.array([0.0, 20.0 * direction, 0.0]), 1.0, 0.5)
+    assert worst.max() < 0.01, worst
+    assert height_before > 0.26  # default foot solimp: no sagging stance
+
+
+def test_feet_creep_little_at_rest_and_less_than_with_mujocos_default_impratio():
+    """The contact choice: with impratio 1 a standing Go1's feet creep 13 mm in 1 s and 31 mm under the push."""
+    training_model, data = _standing_robot(PhysicsConfig().impratio)
+    creep = _push_and_track_feet(training_model, data, np.zeros(3), 1.0, 0.0).max()
+    training_model, data = _standing_robot(1.0)
+    creep_default_impratio = _push_and_track_feet(training_model, data, np.zeros(3), 1.0, 0.0).max()
+    assert creep < 0.005 and creep < 0.5 * creep_default_impratio, (creep, creep_default_impratio)
+
+
+def test_curriculum_state_round_trip():
+    env = _smoke(num_envs=4, terrain={"mode": "flat_then_curriculum"})
+    env.max_force_xy = 23.0
+    env.enable_terrain()
+    env.terrain_levels[:] = [0, 1, 1, 0]
+    state = env.curriculum_state()
+    restored = _smoke(num_envs=4, terrain={"mode": "flat_then_curriculum"})
+    restored.load_curriculum_state(state)
+    assert restored.max_force_xy == 23.0 and restored.terrain_active
+    np.testing.assert_array_equal(restored.terrain_levels, [0, 1, 1, 0])
+    # The restored worlds start on the tiles of their restored levels.
+    centers = restored.terrain_map.tile_centers_W[[0, 1, 1, 0], restored.terrain_columns]
+    assert np.all(np.abs(restored.origins_W[:, :2] - centers) <= restored.cfg.terrain.spawn_jitter + 1e-9)

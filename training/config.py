@@ -1,0 +1,370 @@
+"""Configuration of the batched MuJoCo training env: typed, frozen dataclasses loaded from YAML.
+
+Presets live in ``training/presets/<name>.yaml`` and only name what differs from the
+defaults below. The defaults are the paper's numbers (its tables are the specification;
+where its authors' code differs, the choice is stated in the field's docstring). Loading
+rejects an unknown key or a value of the wrong type with a message that names it.
+
+Only the env is configured here; the learning algorithm has its own config (kept apart, as
+rsl_rl keeps ``env.cfg`` apart from the runner's).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from paloco_drake import privileged
+from paloco_drake.models.go1 import constants
+
+PRESET_DIRECTORY = Path(__file__).resolve().parent / "presets"
+PRESET_SECTIONS = ("env", "teacher", "student", "residual")
+"""Top-level keys of a preset: the env config here, the stages' configs in training.stage_config."""
+
+PAPER_REWARD_WEIGHTS: dict[str, float] = {
+    "tracking_lin_vel": 1.0,
+    "tracking_ang_vel": 0.5,
+    "lin_vel_z": -2.0,
+    "ang_vel_xy": -0.05,
+    "orientation": -1.0,
+    "base_height": -5.0,
+    "dof_acc": -1.0e-7,
+    "torques": -2.0e-4,
+    "action_rate": -0.005,
+    "collision": -0.001,
+    "feet_air_time": 1.0,
+    "foot_end_position": 0.3,
+    "dof_pos_limits": -1.0,
+}
+"""The paper's reward table, plus joint position limits (-1, from its authors' code)."""
+
+
+@dataclass(frozen=True)
+class PhysicsConfig:
+    """MuJoCo model and solver options (the contact choice is explained in training/mujoco_model.py)."""
+
+    time_step: float = constants.SIMULATION_TIME_STEP
+    """s; physics and PD rate."""
+    decimation: int = constants.POLICY_DECIMATION
+    """Physics steps per policy step."""
+    cone: str = "pyramidal"
+    """Friction cone, 'pyramidal' or 'elliptic' (elliptic with impratio 100 costs about 2.3x speed here)."""
+    impratio: float = 10.0
+    """Frictional-to-normal constraint impedance ratio; 1 (MuJoCo's default) lets standing feet creep."""
+    solver_iterations: int = 20
+    """Newton iterations per step at most (it usually stops on the tolerance after 2 to 4)."""
+    solver_tolerance: float = 1.0e-8
+    """Newton solver tolerance."""
+    line_search_iterations: int = 20
+    """Line-search iterations per Newton iteration at most."""
+    num_threads: int = 2
+    """Threads of the batch's pool (the machine's cores)."""
+
+
+@dataclass(frozen=True)
+class CommandConfig:
+    lin_vel_x: tuple[float, float] = (-1.0, 1.0)
+    """m/s; range of the forward velocity command."""
+    lin_vel_y: tuple[float, float] = (-1.0, 1.0)
+    """m/s; range of the lateral velocity command."""
+    ang_vel_z: tuple[float, float] = (-1.0, 1.0)
+    """rad/s; range of the yaw rate command."""
+    resampling_time: float = 10.0
+    """s; a world draws a new command this often (and at each reset)."""
+
+
+@dataclass(frozen=True)
+class DomainRandomizationConfig:
+    added_mass: tuple[float, float] = (-1.0, 1.0)
+    """kg; added to the trunk's nominal mass."""
+    com_displacement: tuple[float, float] = (-0.03, 0.03)
+    """m; per axis, added to the trunk's nominal COM (trunk frame)."""
+    friction: tuple[float, float] = (0.25, 1.5)
+    """Ground friction coefficient (the ground's geom has priority, so it is the contact's)."""
+    resample_on_reset: bool = False
+    """False: each world keeps the parameters drawn at start-up (as the authors' code does); True: redraw
+    them at every reset of the world."""
+
+
+@dataclass(frozen=True)
+class NoiseConfig:
+    noise_level: float = 1.0
+    """Multiplies every noise amplitude; 0 turns observation noise off."""
+    height_noise: float = privileged.TERRAIN_NOISE
+    """m; half-width of the uniform noise on T_t's heights (before the x5 scale)."""
+    force_noise: float = privileged.FORCE_NOISE
+    """N; half-width of the uniform noise on F_t's components (before scaling)."""
+
+
+@dataclass(frozen=True)
+class PerturbationConfig:
+    window: tuple[float, float] = (0.60, 0.95)
+    """Fraction of each episode during which the constant force is applied."""
+    max_force_xy_start: float = 5.0
+    """N; the curriculum's starting Fmax (Fx, Fy uniform in +-Fmax)."""
+    max_force_xy_limit: float = 60.0
+    """N; the curriculum's cap on Fmax."""
+    max_force_xy_increment: float = 3.0
+    """N; Fmax grows by this when velocity tracking passes the threshold."""
+    force_z: float = 10.0
+    """N; Fz uniform in +-this."""
+    tracking_threshold: float = 0.85
+    """Mean episode linear-velocity tracking (exp term, 0..1) of the worlds that finished an episode above
+    which Fmax grows."""
+    curriculum_interval: float = 20.0
+    """s of simulated time between two checks of the force curriculum."""
+    kick_interval: float = 15.0
+    """s; each world's trunk gets an angular velocity kick this often within an episode (0: never)."""
+    kick_max_angular_velocity: tuple[float, float, float] = (2.5, 2.5, 2.5)
+    """rad/s; per trunk axis (x, y, z), the kick is uniform in +-this."""
+
+
+@dataclass(frozen=True)
+class TerrainConfig:
+    mode: str = "flat_then_curriculum"
+    """'flat' (a plane), 'curriculum' (height-field tiles from the start) or 'flat_then_curriculum' (flat
+    pre-training, then the tiles once tracking passes flat_tracking_threshold)."""
+    num_levels: int = 10
+    """Difficulty levels (rows of tiles along x)."""
+    num_columns: int = 20
+    """Tiles per level (along y); terrain types are assigned to columns by proportion."""
+    tile_size: float = 8.0
+    """m; side of a square tile."""
+    horizontal_resolution: float = 0.1
+    """m; height-field cell size."""
+    border: float = 8.0
+    """m; flat margin around the tiles."""
+    proportions: dict[str, float] = field(
+        default_factory=lambda: {
+            "rough_flat": 0.1,
+            "smooth_slope": 0.1,
+            "rough_slope": 0.25,
+            "stairs_up": 0.2,
+            "stairs_down": 0.2,
+            "discrete_obstacles": 0.15,
+        }
+    )
+    """Share of the columns per terrain type (normalized; unknown type names are an error)."""
+    max_initial_level: int = 2
+    """Worlds start on levels 0..this."""
+    roughness: tuple[float, float] = (0.01, 0.05)
+    """m; half-width of the uniform height noise of rough tiles at the easiest and hardest level."""
+    slope: tuple[float, float] = (0.0, 0.4)
+    """Rise over run of the slopes at the easiest and hardest level."""
+    step_height: tuple[float, float] = (0.03, 0.15)
+    """m; stair step height at the easiest and hardest level (the authors' 0.05..0.23 m is for a bigger
+    robot than the Go1's 0.3 m legs)."""
+    step_width: float = 0.31
+    """m; stair tread depth."""
+    obstacle_height: tuple[float, float] = (0.03, 0.15)
+    """m; discrete obstacle height at the easiest and hardest level."""
+    platform_size: float = 3.0
+    """m; flat square in the centre of each tile, where worlds spawn."""
+    spawn_jitter: float = 1.0
+    """m; spawn position uniform in +-this around the tile centre (x and y)."""
+    promote_tracking: float = 0.8
+    """A world that reaches the time limit with a mean episode tracking (0..1) above this moves up a level."""
+    demote_tracking: float = 0.5
+    """A world whose episode tracking is below this, or that fell, moves down a level."""
+    flat_tracking_threshold: float = 0.8
+    """In 'flat_then_curriculum', the mean tracking of finished episodes that ends flat pre-training."""
+
+
+@dataclass(frozen=True)
+class RewardConfig:
+    weights: dict[str, float] = field(default_factory=lambda: dict(PAPER_REWARD_WEIGHTS))
+    """Per term (names of training.rewards.REWARD_TERMS), multiplied by the policy time step. A term that is
+    not named has weight 0 and is not computed; a name that is not a term is an error. Departures from the
+    paper's table are in the presets."""
+    tracking_sigma: float = 0.25
+    """(m/s)^2 and (rad/s)^2; the tracking terms are exp(-err^2 / sigma)."""
+    base_height_target: float = 0.28
+    """m; trunk height above the terrain below it (the authors' code; the paper's plots show 0.29-0.30 m)."""
+    feet_air_time_target: float = 0.5
+    """s; the air-time term rewards (t_air - target) at touch-down."""
+    foot_end_sigma: float = 0.02
+    """m^2; the foot end position term is exp(-|p_foot_xy - p_hip_xy - offset|^2 / sigma) per foot."""
+    soft_dof_pos_limit: float = 0.95
+    """Fraction of each joint's range inside which dof_pos_limits is zero."""
+    contact_force_threshold: float = 1.0
+    """N; a foot is in contact when its normal contact force exceeds this."""
+    only_positive_total: bool = True
+    """Clip the summed reward of a step at zero from below (the authors' code)."""
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    num_envs: int = 4096
+    """Worlds stepped together."""
+    seed: int = 0
+    """Seeds every random draw of the env (numpy Generator)."""
+    episode_length: float = 20.0
+    """s; time limit of an episode."""
+    spawn_height: float = constants.INITIAL_TRUNK_HEIGHT
+    """m; trunk height above the terrain at spawn (in the air, at the default pose)."""
+    spawn_random_yaw: bool = True
+    """Spawn with a uniform random heading (else facing +x)."""
+    action_clip: float = 100.0
+    """Actions are clipped to +-this (the authors' code)."""
+    physics: PhysicsConfig = field(default_factory=PhysicsConfig)
+    commands: CommandConfig = field(default_factory=CommandConfig)
+    domain_randomization: DomainRandomizationConfig = field(default_factory=DomainRandomizationConfig)
+    noise: NoiseConfig = field(default_factory=NoiseConfig)
+    perturbation: PerturbationConfig = field(default_factory=PerturbationConfig)
+    terrain: TerrainConfig = field(default_factory=TerrainConfig)
+    rewards: RewardConfig = field(default_factory=RewardConfig)
+
+    @property
+    def policy_time_step(self) -> float:
+        """s; one env step."""
+        return self.physics.time_step * self.physics.decimation
+
+    @property
+    def max_episode_steps(self) -> int:
+        return int(round(self.episode_length / self.policy_time_step))
+
+
+class ConfigError(ValueError):
+    """A config file or dict that does not match the dataclasses: names the offending key."""
+
+
+def _check_value(value: Any, expected: Any, where: str) -> Any:
+    origin = typing.get_origin(expected)
+    if dataclasses.is_dataclass(expected):
+        if not isinstance(value, dict):
+            raise ConfigError(f"{where}: expected a mapping for {expected.__name__}, got {type(value).__name__}")
+        return config_from_dict(expected, value, where)
+    if origin in (typing.Union, types.UnionType):
+        errors = []
+        for option in typing.get_args(expected):
+            if option is type(None) and value is None:
+                return None
+            try:
+                return _check_value(value, option, where)
+            except ConfigError as error:
+                errors.append(str(error))
+        raise ConfigError(f"{where}: {value!r} matches none of {expected}")
+    if origin is tuple:
+        arguments = typing.get_args(expected)
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(f"{where}: expected a list, got {type(value).__name__} {value!r}")
+        if len(arguments) == 2 and arguments[1] is Ellipsis:
+            return tuple(_check_value(item, arguments[0], f"{where}[{k}]") for k, item in enumerate(value))
+        if len(value) != len(arguments):
+            raise ConfigError(f"{where}: expected {len(arguments)} values, got {len(value)}")
+        return tuple(_check_value(item, kind, f"{where}[{k}]") for k, (item, kind) in enumerate(zip(value, arguments)))
+    if origin is dict:
+        key_type, value_type = typing.get_args(expected)
+        if not isinstance(value, dict):
+            raise ConfigError(f"{where}: expected a mapping, got {type(value).__name__}")
+        return {
+            _check_value(key, key_type, f"{where} key"): _check_value(item, value_type, f"{where}.{key}")
+            for key, item in value.items()
+        }
+    # bool is an int in Python: never let true/false stand in for a number, nor a number for a flag.
+    if expected is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{where}: expected true or false, got {type(value).__name__} {value!r}")
+        return value
+    if expected is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{where}: expected a number, got {type(value).__name__} {value!r}")
+        return float(value)
+    if expected is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{where}: expected an integer, got {type(value).__name__} {value!r}")
+        return value
+    if expected is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{where}: expected a string, got {type(value).__name__} {value!r}")
+        return value
+    raise ConfigError(f"{where}: unsupported field type {expected}")
+
+
+def config_from_dict(cls: type, data: dict[str, Any], where: str = "") -> Any:
+    """An instance of the dataclass cls from a (nested) dict; unknown keys and wrong types raise ConfigError."""
+    hints = typing.get_type_hints(cls)
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - names)
+    if unknown:
+        prefix = f"{where}." if where else ""
+        raise ConfigError(f"unknown key {prefix}{unknown[0]} in {cls.__name__} (known: {', '.join(sorted(names))})")
+    values = {}
+    for name, value in data.items():
+        values[name] = _check_value(value, hints[name], f"{where}.{name}" if where else name)
+    instance = cls(**values)
+    return instance
+
+
+def config_to_dict(config: Any) -> dict[str, Any]:
+    """Plain nested dict of a config (tuples as lists), e.g. to log or to write back as YAML."""
+
+    def convert(value: Any) -> Any:
+        if dataclasses.is_dataclass(value):
+            return {f.name: convert(getattr(value, f.name)) for f in dataclasses.fields(value)}
+        if isinstance(value, tuple):
+            return [convert(item) for item in value]
+        if isinstance(value, dict):
+            return {key: convert(item) for key, item in value.items()}
+        return value
+
+    return convert(config)
+
+
+def _merge(base: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
+    merged = dict(base)
+    for key, value in overrides.items():
+        if isinstance(value, dict) and isinstance(merged.get(key), dict) and key != "weights":
+            merged[key] = _merge(merged[key], value)
+        else:
+            merged[key] = value
+    return merged
+
+
+def preset_path(name: str) -> Path:
+    path = PRESET_DIRECTORY / f"{name}.yaml"
+    if not path.is_file():
+        available = sorted(p.stem for p in PRESET_DIRECTORY.glob("*.yaml"))
+        raise ConfigError(f"no preset named {name!r}; available: {', '.join(available)}")
+    return path
+
+
+def read_preset(preset_or_path: str | Path) -> tuple[Path, dict[str, Any]]:
+    """(path, document) of a preset name or a YAML file; the document's top-level keys are checked."""
+    path = Path(preset_or_path)
+    if path.suffix not in (".yaml", ".yml"):
+        path = preset_path(str(preset_or_path))
+    if not path.is_file():
+        raise ConfigError(f"config file {str(path)!r} not found")
+    try:
+        document = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as error:
+        raise ConfigError(f"{path}: not valid YAML ({error})") from None
+    if not isinstance(document, dict):
+        raise ConfigError(f"{path}: expected a mapping at the top level")
+    unknown = sorted(set(document) - set(PRESET_SECTIONS))
+    if unknown:
+        raise ConfigError(f"{path}: unknown top-level key {unknown[0]} (expected one of {', '.join(PRESET_SECTIONS)})")
+    return path, document
+
+
+def load_env_config(preset_or_path: str | Path = "paper", overrides: dict[str, Any] | None = None) -> EnvConfig:
+    """The env config of a preset name ('paper', 'cpu', 'smoke') or a YAML file, with optional overrides.
+
+    The YAML holds an ``env:`` mapping. Reward weights are replaced as a whole (a preset lists every
+    term it uses), other mappings are merged key by key.
+    """
+    path, document = read_preset(preset_or_path)
+    data = document.get("env") or {}
+    if overrides:
+        data = _merge(data, overrides)
+    try:
+        return config_from_dict(EnvConfig, data)
+    except ConfigError as error:
+        raise ConfigError(f"{path}: {error}") from None

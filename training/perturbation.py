@@ -1,0 +1,43 @@
+"""External perturbations of training: the constant force window, its Fmax curriculum, and kicks."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from training.config import PerturbationConfig
+
+
+def sample_episode_forces(rng: np.random.Generator, num_worlds: int, max_force_xy: float, force_z: float) -> np.ndarray:
+    """N; (num_worlds, 3) world-frame forces, Fx and Fy uniform in +-max_force_xy, Fz uniform in +-force_z."""
+    forces = np.empty((num_worlds, 3))
+    forces[:, :2] = rng.uniform(-max_force_xy, max_force_xy, size=(num_worlds, 2))
+    forces[:, 2] = rng.uniform(-force_z, force_z, size=num_worlds)
+    return forces
+
+
+def force_window_active(episode_steps: np.ndarray, max_episode_steps: int, window: tuple[float, float]) -> np.ndarray:
+    """Whether the constant force acts during the policy step that starts at episode_steps (0-based)."""
+    start, end = window[0] * max_episode_steps, window[1] * max_episode_steps
+    return (episode_steps >= start) & (episode_steps < end)
+
+
+def next_max_force(max_force_xy: float, mean_tracking: float, config: PerturbationConfig) -> float:
+    """The force curriculum: +increment when mean tracking passes the threshold, capped at the limit."""
+    if mean_tracking > config.tracking_threshold:
+        return min(max_force_xy + config.max_force_xy_increment, config.max_force_xy_limit)
+    return max_force_xy
+
+
+def kick_due(episode_steps: np.ndarray, kick_interval_steps: int) -> np.ndarray:
+    """Whether a world is kicked before the policy step that starts at episode_steps (every interval, not at 0)."""
+    if kick_interval_steps <= 0:
+        return np.zeros(np.shape(episode_steps), dtype=bool)
+    return (episode_steps > 0) & (episode_steps % kick_interval_steps == 0)
+
+
+def sample_kicks(
+    rng: np.random.Generator, num_worlds: int, max_angular_velocity: tuple[float, float, float]
+) -> np.ndarray:
+    """rad/s; (num_worlds, 3) trunk-frame angular velocity changes, uniform in +-max per axis."""
+    limit = np.asarray(max_angular_velocity)
+    return rng.uniform(-1.0, 1.0, size=(num_worlds, 3)) * limit

@@ -1,0 +1,47 @@
+# Sized for 2 CPU cores: 1024 worlds, a smaller terrain map, and reward weights that earlier CPU training
+# runs on this machine found to help a Go1 learn a gait at this scale. Departures from the paper's table (training/config.py):
+# - base_height -30 with a 0.30 m target (paper -5, 0.28 m in its authors' code): the Kp 20 PD lets the
+#   trunk sink to ~0.27 m at rest, and a weak term lets policies crouch;
+# - feet_air_time target 0.25 s (paper 0.5 s): the Go1's natural trot at <= 1 m/s swings ~0.25 s;
+# - collision -1 on thigh and calf contacts (paper "self collision" -0.001; -1 in its authors' code);
+# - dof_acc -2.5e-7 and action_rate -0.01 (the authors' code; paper -1e-7 and -0.005);
+# - foot_slip -0.25 (not in the paper): penalizes feet that slide while loaded.
+env:
+  num_envs: 1024
+  terrain:
+    num_levels: 6
+    num_columns: 12
+  rewards:
+    base_height_target: 0.30
+    feet_air_time_target: 0.25
+    weights:
+      tracking_lin_vel: 1.0
+      tracking_ang_vel: 0.5
+      lin_vel_z: -2.0
+      ang_vel_xy: -0.05
+      orientation: -1.0
+      base_height: -30.0
+      dof_acc: -2.5e-7
+      torques: -2.0e-4
+      action_rate: -0.01
+      collision: -1.0
+      feet_air_time: 1.0
+      foot_end_position: 0.3
+      dof_pos_limits: -1.0
+      foot_slip: -0.25
+teacher:
+  # About 30-40 minutes on 2 cores for the flat-walking criterion; the terrain and force curricula keep
+  # going after it (iterations can be raised, or a run resumed with more).
+  iterations: 1500
+  checkpoint_interval: 50
+  networks:
+    # Leaner than the paper's [512, 256, 128]: on 2 cores the update step is a large share of an
+    # iteration, and [256, 128, 64] learned a clean trot on this machine within the flat budget.
+    actor_hidden: [256, 128, 64]
+    critic_hidden: [256, 128, 64]
+    # The terrain encoder is the largest network after the critic; [128, 64] halves its cost.
+    terrain_encoder_hidden: [128, 64]
+  ppo:
+    # On 2 cores the PPO update is half of an iteration; 3 epochs instead of 5 buy ~40 % more samples
+    # per second, which wins on wall-clock here.
+    num_learning_epochs: 3

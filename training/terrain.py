@@ -1,0 +1,209 @@
+"""Terrain for training: a grid of square tiles at rising difficulty, as one height map.
+
+Tiles are laid out as in legged_gym: difficulty levels along world x (level l covers
+x in [border + l * tile, border + (l + 1) * tile]), one terrain type per column along y.
+Each tile has a flat platform in its centre where worlds spawn; tile edges are at height 0
+so that neighbouring tiles meet without walls (stairs and slopes go up or down towards the
+centre). The map is one MuJoCo height field shared by every world: the worlds are separate
+simulations, so any number of them can stand on one tile, and a world that walks off its
+tile walks onto the next one.
+
+Heights are ``heights[iy, ix]`` at world point (ix * resolution, iy * resolution): rows along
+y and columns along x, as MuJoCo's height-field data.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from training.config import TerrainConfig
+
+TERRAIN_TYPES: tuple[str, ...] = (
+    "rough_flat",
+    "smooth_slope",
+    "rough_slope",
+    "stairs_up",
+    "stairs_down",
+    "discrete_obstacles",
+)
+
+
+@dataclass(frozen=True)
+class TerrainMap:
+    heights: np.ndarray
+    """m; (ny, nx) heights, row iy along y, column ix along x."""
+    resolution: float
+    """m; spacing of the height samples."""
+    tile_centers_W: np.ndarray
+    """m; (num_levels, num_columns, 2) world xy of each tile's centre."""
+    column_types: tuple[str, ...]
+    """Terrain type of each column."""
+
+    @property
+    def size_W(self) -> tuple[float, float]:
+        """m; extent of the map along x and y (it starts at the world origin)."""
+        ny, nx = self.heights.shape
+        return (nx - 1) * self.resolution, (ny - 1) * self.resolution
+
+    @property
+    def num_levels(self) -> int:
+        return self.tile_centers_W.shape[0]
+
+
+def _level_value(bounds: tuple[float, float], difficulty: float) -> float:
+    return bounds[0] + difficulty * (bounds[1] - bounds[0])
+
+
+def _tile_coordinates(points_per_tile: int, resolution: float) -> tuple[np.ndarray, np.ndarray]:
+    """Local (u, v) of a tile's samples, (n, n) each, indexed [iv, iu], tile centre at 0."""
+    local = (np.arange(points_per_tile) - points_per_tile / 2.0) * resolution
+    u, v = np.meshgrid(local, local, indexing="xy")
+    return u, v
+
+
+def _distance_outside_platform(u: np.ndarray, v: np.ndarray, platform_size: float) -> np.ndarray:
+    return np.maximum(np.maximum(np.abs(u), np.abs(v)) - platform_size / 2.0, 0.0)
+
+
+def rough_flat_tile(u, v, difficulty, config: TerrainConfig, rng: np.random.Generator) -> np.ndarray:
+    roughness = _level_value(config.roughness, difficulty)
+    return rng.uniform(-roughness, roughness, size=u.shape)
+
+
+def smooth_slope_tile(u, v, difficulty, config: TerrainConfig, rng: np.random.Generator) -> np.ndarray:
+    """A pyramid, up or down towards the platform at random, rising slope m per m from the tile edge."""
+    slope = _level_value(config.slope, difficulty)
+    half = config.tile_size / 2.0
+    distance_from_edge = np.minimum(half - np.maximum(np.abs(u), np.abs(v)), half - config.platform_size / 2.0)
+    sign = 1.0 if rng.uniform() < 0.5 else -1.0
+    return sign * slope * np.maximum(distance_from_edge, 0.0)
+
+
+def rough_slope_tile(u, v, difficulty, config: TerrainConfig, rng: np.random.Generator) -> np.ndarray:
+    return smooth_slope_tile(u, v, difficulty, config, rng) + rough_flat_tile(u, v, difficulty, config, rng)
+
+
+def _stairs(u, v, difficulty, config: TerrainConfig) -> np.ndarray:
+    """Steps of step_height every step_width from the tile edge in, up to the platform (edges at 0)."""
+    step_height = _level_value(config.step_height, difficulty)
+    half = config.tile_size / 2.0
+    distance_from_edge = half - np.maximum(np.abs(u), np.abs(v))
+    num_steps_to_platform = np.floor((half - config.platform_size / 2.0) / config.step_width)
+    steps = np.minimum(np.floor(np.maximum(distance_from_edge, 0.0) / config.step_width), num_steps_to_platform)
+    return step_height * steps
+
+
+def stairs_up_tile(u, v, difficulty, config: TerrainConfig, rng: np.random.Generator) -> np.ndarray:
+    """The platform at the bottom of a pit: walking away from the spawn climbs the stairs."""
+    return -_stairs(u, v, difficulty, config)
+
+
+def stairs_down_tile(u, v, difficulty, config: TerrainConfig, rng: np.random.Generator) -> np.ndarray:
+    """The platform on top: walking away from the spawn descends the stairs."""
+    return _stairs(u, v, difficulty, config)
+
+
+def discrete_obstacles_tile(u, v, difficulty, config: TerrainConfig, rng: np.random.Generator) -> np.ndarray:
+    """Random rectangular blocks, raised or sunk, outside the platform (legged_gym's discrete obstacles)."""
+    height = _level_value(config.obstacle_height, difficulty)
+    heights = np.zeros(u.shape)
+    half = config.tile_size / 2.0
+    for _ in range(20):
+        width_x, width_y = rng.uniform(0.5, 2.0, size=2)
+        center_x, center_y = rng.uniform(-half, half, size=2)
+        block = (np.abs(u - center_x) <= width_x / 2.0) & (np.abs(v - center_y) <= width_y / 2.0)
+        heights[block] = rng.choice([-height, -height / 2.0, height / 2.0, height])
+    heights[_distance_outside_platform(u, v, config.platform_size) <= 0.0] = 0.0
+    return heights
+
+
+TILE_GENERATORS: dict[str, Callable[..., np.ndarray]] = {
+    "rough_flat": rough_flat_tile,
+    "smooth_slope": smooth_slope_tile,
+    "rough_slope": rough_slope_tile,
+    "stairs_up": stairs_up_tile,
+    "stairs_down": stairs_down_tile,
+    "discrete_obstacles": discrete_obstacles_tile,
+}
+
+
+def column_types(config: TerrainConfig) -> tuple[str, ...]:
+    """Terrain type of each column: cumulative proportions over the columns, in TERRAIN_TYPES order."""
+    unknown = sorted(set(config.proportions) - set(TERRAIN_TYPES))
+    if unknown:
+        raise ValueError(f"unknown terrain type {unknown[0]!r} in terrain.proportions; known: {TERRAIN_TYPES}")
+    shares = np.array([max(config.proportions.get(kind, 0.0), 0.0) for kind in TERRAIN_TYPES])
+    if shares.sum() <= 0.0:
+        raise ValueError("terrain.proportions must give at least one type a positive share")
+    cumulative = np.cumsum(shares / shares.sum())
+    types = []
+    for column in range(config.num_columns):
+        position = (column + 0.5) / config.num_columns
+        types.append(TERRAIN_TYPES[int(np.searchsorted(cumulative, position, side="right"))])
+    return tuple(types)
+
+
+def generate_terrain(config: TerrainConfig, rng: np.random.Generator) -> TerrainMap:
+    """The tile grid of a terrain config, with its random features drawn from rng."""
+    resolution = config.horizontal_resolution
+    points_per_tile = int(round(config.tile_size / resolution))
+    border_points = int(round(config.border / resolution))
+    nx = 2 * border_points + config.num_levels * points_per_tile + 1
+    ny = 2 * border_points + config.num_columns * points_per_tile + 1
+    heights = np.zeros((ny, nx))
+    u, v = _tile_coordinates(points_per_tile, resolution)
+    types = column_types(config)
+    centers = np.zeros((config.num_levels, config.num_columns, 2))
+    for level in range(config.num_levels):
+        difficulty = level / max(config.num_levels - 1, 1)
+        for column, kind in enumerate(types):
+            x_start = border_points + level * points_per_tile
+            y_start = border_points + column * points_per_tile
+            heights[y_start : y_start + points_per_tile, x_start : x_start + points_per_tile] = TILE_GENERATORS[kind](
+                u, v, difficulty, config, rng
+            )
+            centers[level, column] = (
+                (x_start + points_per_tile / 2.0) * resolution,
+                (y_start + points_per_tile / 2.0) * resolution,
+            )
+    return TerrainMap(heights=heights, resolution=resolution, tile_centers_W=centers, column_types=types)
+
+
+def sample_heights(terrain: TerrainMap, points_W: np.ndarray) -> np.ndarray:
+    """m; terrain height at world xy points (..., 2), bilinear between samples; the edge value outside the map."""
+    points_W = np.asarray(points_W, dtype=float)
+    ny, nx = terrain.heights.shape
+    fx = np.clip(points_W[..., 0] / terrain.resolution, 0.0, nx - 1.000001)
+    fy = np.clip(points_W[..., 1] / terrain.resolution, 0.0, ny - 1.000001)
+    ix, iy = fx.astype(np.intp), fy.astype(np.intp)
+    tx, ty = fx - ix, fy - iy
+    flat = terrain.heights.ravel()
+    index = iy * nx + ix
+    h00, h01 = flat[index], flat[index + 1]
+    h10, h11 = flat[index + nx], flat[index + nx + 1]
+    return (h00 * (1.0 - tx) + h01 * tx) * (1.0 - ty) + (h10 * (1.0 - tx) + h11 * tx) * ty
+
+
+def update_terrain_levels(
+    levels: np.ndarray,
+    timed_out: np.ndarray,
+    terminated: np.ndarray,
+    episode_tracking: np.ndarray,
+    config: TerrainConfig,
+    rng: np.random.Generator,
+) -> np.ndarray:
+    """New levels of worlds that finished an episode (the paper's promote / demote rule).
+
+    A world that lasted to the time limit with mean tracking above promote_tracking moves up; one that
+    fell or tracked below demote_tracking moves down (not below 0); others stay. A world promoted past
+    the hardest level goes to a random level, so that solved worlds keep covering the map (legged_gym).
+    """
+    promote = timed_out & (episode_tracking >= config.promote_tracking)
+    demote = ~promote & (terminated | (episode_tracking < config.demote_tracking))
+    new_levels = levels + promote.astype(levels.dtype) - demote.astype(levels.dtype)
+    beyond = new_levels >= config.num_levels
+    new_levels[beyond] = rng.integers(0, config.num_levels, size=int(beyond.sum()))
+    return np.maximum(new_levels, 0)
