@@ -266,6 +266,10 @@ class Go1MujocoEnv(VecEnv):
             joint_torques=sensordata[:, columns.actuator_force],
         )
 
+    def robot_quantities(self) -> RobotQuantities:
+        """The robot quantities of every world now (copies), e.g. for evaluation metrics."""
+        return self._read_quantities()
+
     def _terrain_heights(self, p_WB: np.ndarray, R_WB: np.ndarray) -> np.ndarray:
         """m; (n, 187) terrain heights at the T_t samples of n worlds.
 

@@ -1,0 +1,133 @@
+"""The teacher stage end to end with the smoke preset: train, checkpoint, resume, export, evaluate."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+import yaml
+
+from paloco_drake.metrics import duty_factors, foot_slip_speed, masked_mean
+from paloco_drake.policies import load_policy_file
+from training import evaluate, export, train
+from training.checkpoints import CheckpointError, latest_checkpoint, load_checkpoint, save_checkpoint
+
+
+@pytest.mark.parametrize("variant", ["paloco", "sefa", "robust"])
+def test_smoke_run_of_each_variant_writes_checkpoints_and_a_policy(variant, tmp_path):
+    run = tmp_path / variant
+    assert (
+        train.main(["teacher", "--variant", variant, "--preset", "smoke", "--run-dir", str(run), "--no-progress"]) == 0
+    )
+    assert (run / "config.yaml").is_file()
+    assert yaml.safe_load((run / "config.yaml").read_text())["variant"] == variant
+    assert latest_checkpoint(run).name == "checkpoint_000002.pt"
+    assert list(run.glob("events.out.tfevents.*"))
+    policy = load_policy_file(run / "policy.pt")
+    assert policy.variant == variant
+
+
+def test_resume_continues_iterations_optimizer_and_curricula(tmp_path):
+    run = tmp_path / "run"
+    assert train.main(["teacher", "--preset", "smoke", "--run-dir", str(run), "--no-progress"]) == 0
+    first = load_checkpoint(latest_checkpoint(run))
+    # Pretend the force curriculum had advanced, to see it carried over.
+    first["env_curriculum"]["max_force_xy"] = 23.0
+    save_checkpoint({k: v for k, v in first.items() if k not in ("format", "version")}, latest_checkpoint(run))
+    assert train.main(["teacher", "--resume", str(run), "--iterations", "1", "--no-progress"]) == 0
+    resumed = load_checkpoint(latest_checkpoint(run))
+    assert latest_checkpoint(run).name == "checkpoint_000003.pt"
+    assert resumed["completed_iterations"] == 3
+    assert resumed["env_curriculum"]["max_force_xy"] >= 23.0
+    assert resumed["total_timesteps"] > first["total_timesteps"]
+    assert resumed["algorithm"]["optimizer_state_dict"]["state"]  # Adam moments carried on, not restarted
+
+
+def test_a_new_run_refuses_a_folder_that_holds_one_and_resume_needs_a_run(tmp_path, capsys):
+    run = tmp_path / "run"
+    assert train.main(["teacher", "--preset", "smoke", "--run-dir", str(run), "--no-progress"]) == 0
+    assert train.main(["teacher", "--preset", "smoke", "--run-dir", str(run), "--no-progress"]) == 2
+    assert "--resume" in capsys.readouterr().err
+    assert train.main(["teacher", "--resume", str(tmp_path / "nothing")]) == 2
+    assert "no config.yaml" in capsys.readouterr().err
+    assert train.main(["teacher", "--preset", "nonesuch"]) == 2
+    assert "no preset named 'nonesuch'" in capsys.readouterr().err
+
+
+def test_checkpoints_are_atomic_and_safe_to_load(tmp_path):
+    path = tmp_path / "checkpoint_000001.pt"
+    save_checkpoint({"completed_iterations": 1, "weights": torch.ones(2)}, path)
+    assert not list(tmp_path.glob(".*.tmp"))
+    assert load_checkpoint(path)["completed_iterations"] == 1
+    torch.save({"format": "something else"}, tmp_path / "checkpoint_000002.pt")
+    with pytest.raises(CheckpointError, match="not a paloco_drake training checkpoint"):
+        load_checkpoint(tmp_path / "checkpoint_000002.pt")
+
+    class Evil:
+        def __reduce__(self):
+            return (print, ("this must never run",))
+
+    torch.save({"format": "paloco_drake.checkpoint", "version": 1, "x": Evil()}, tmp_path / "evil.pt")
+    with pytest.raises(CheckpointError, match="not a readable checkpoint"):
+        load_checkpoint(tmp_path / "evil.pt")
+
+
+def test_export_from_a_checkpoint_gives_the_same_actions_as_the_saved_policy(tmp_path):
+    run = tmp_path / "run"
+    assert train.main(["teacher", "--preset", "smoke", "--run-dir", str(run), "--no-progress"]) == 0
+    assert export.main(["--run", str(run), "--out", str(tmp_path / "exported.pt")]) == 0
+    saved, exported = load_policy_file(run / "policy.pt"), load_policy_file(tmp_path / "exported.pt")
+    inputs = (torch.randn(3, 45), torch.randn(3, 30), torch.randn(3, 187), torch.randn(3, 28))
+    torch.testing.assert_close(saved(*inputs), exported(*inputs), rtol=0, atol=0)
+
+
+def test_gait_metrics_on_a_synthetic_trajectory():
+    T, N = 4, 2
+    valid = np.ones((T, N), dtype=bool)
+    valid[3, 1] = False  # world 1 fell before the last sample
+    contact = np.zeros((T, N, 4), dtype=bool)
+    contact[:2, :, 0] = True  # foot 0 down half the time
+    contact[:, :, 1] = True
+    v_foot = np.zeros((T, N, 4, 2))
+    v_foot[:, :, 1] = [0.3, 0.4]  # foot 1 slides at 0.5 m/s while down
+    v_foot[2:, :, 0] = [1.0, 0.0]  # foot 0 swings fast while in the air: not slip
+    np.testing.assert_allclose(duty_factors(contact, valid), [4 / 7, 1.0, 0.0, 0.0])
+    assert foot_slip_speed(v_foot, contact, valid) == pytest.approx((0 * 4 + 0.5 * 7) / 11)
+    heights = np.full((T, N), 0.3)
+    heights[3, 1] = 0.0
+    assert masked_mean(heights, valid) == pytest.approx(0.3)
+
+
+def test_evaluate_runs_a_teacher_and_prints_json(tmp_path, capsys):
+    run = tmp_path / "run"
+    assert train.main(["teacher", "--preset", "smoke", "--run-dir", str(run), "--no-progress"]) == 0
+    capsys.readouterr()
+    arguments = [
+        "--policy",
+        str(run / "policy.pt"),
+        "--preset",
+        "smoke",
+        "--num-envs",
+        "4",
+        "--duration",
+        "1.0",
+        "--settle",
+        "0.2",
+        "--json",
+    ]
+    assert evaluate.main(arguments) == 0
+    figures = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    for key in (
+        "survival_rate",
+        "mean_forward_velocity",
+        "tracking_error_vx",
+        "mean_trunk_height",
+        "mean_foot_slip_speed",
+        "duty_factor",
+    ):
+        assert key in figures
+    assert len(figures["duty_factor"]) == 4
+    assert evaluate.main(arguments) == 0
+    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1]) == figures  # deterministic
+    assert evaluate.main(["--policy", str(run / "policy.pt"), "--constant-force", "0", "30", "0"]) == 2
+    assert "go together" in capsys.readouterr().err
