@@ -89,6 +89,7 @@ def test_force_curriculum_steps_and_caps():
 def test_force_curriculum_in_the_env_after_good_tracking():
     env = _smoke(num_envs=4)
     env.episode_length_buf[:] = env.max_episode_length - 1
+    env.episode_step_count[:] = env.max_episode_length - 1
     env.episode_tracking_sum[:] = 0.95 * env.max_episode_length  # as if tracked well all episode
     env._steps_since_curriculum_check = env._curriculum_interval_steps
     _, _, dones, extras = env.step(torch.zeros(4, 12))
@@ -302,3 +303,57 @@ def test_curriculum_state_round_trip():
     # The restored worlds start on the tiles of their restored levels.
     centers = restored.terrain_map.tile_centers_W[[0, 1, 1, 0], restored.terrain_columns]
     assert np.all(np.abs(restored.origins_W[:, :2] - centers) <= restored.cfg.terrain.spawn_jitter + 1e-9)
+
+
+def test_a_fall_counts_against_tracking_over_the_whole_time_limit():
+    env = _smoke(num_envs=2, terrain={"mode": "flat"})
+    env.episode_step_count[:] = 50
+    env.episode_length_buf[:] = 50
+    env.episode_tracking_sum[:] = 50.0  # perfect tracking for 50 steps, then world 0 falls
+    env._qpos[0, 2] = 0.05
+    env._qpos[0, 3:7] = [0.0, 1.0, 0.0, 0.0]
+    _, _, dones, extras = env.step(torch.zeros(2, 12))
+    assert dones[0] and not extras["time_outs"][0]
+    # (plus the last step's own tracking, at most 1 / max_episode_length)
+    assert extras["log"]["episode/tracking_lin_vel"] == pytest.approx(50.0 / env.max_episode_length, abs=0.011)
+
+
+def test_the_force_curriculum_decides_on_every_episode_of_its_interval():
+    env = _smoke(num_envs=2, terrain={"mode": "flat"})
+    # A poor episode ends first ...
+    env.episode_length_buf[0] = env.max_episode_length - 1
+    env.episode_step_count[0] = env.max_episode_length - 1
+    env.episode_tracking_sum[0] = 0.5 * env.max_episode_length
+    env.step(torch.zeros(2, 12))
+    # ... then a perfect one at the check: their mean (0.75) is below 0.85, so Fmax stays.
+    env.episode_length_buf[1] = env.max_episode_length - 1
+    env.episode_step_count[1] = env.max_episode_length - 1
+    env.episode_tracking_sum[1] = 1.0 * env.max_episode_length
+    env._steps_since_curriculum_check = env._curriculum_interval_steps
+    _, _, _, extras = env.step(torch.zeros(2, 12))
+    assert extras["log"]["curriculum/interval_tracking_lin_vel"] == pytest.approx(0.75, abs=0.02)
+    assert env.max_force_xy == pytest.approx(5.0)
+
+
+def test_kicks_set_the_angular_velocity_with_a_phase_per_world():
+    env = _smoke(num_envs=64, terrain={"mode": "flat"})
+    interval = env._kick_interval_steps
+    kick_steps = [set() for _ in range(env.num_envs)]
+    for step in range(interval):
+        due = perturbation.kick_due(env._global_step + env._kick_phase, interval)
+        for world in np.flatnonzero(due):
+            kick_steps[world].add(step)
+        env.step(torch.zeros(env.num_envs, 12))
+    counts = [len(steps) for steps in kick_steps]
+    assert max(counts) <= 1 and sum(counts) >= env.num_envs - 2  # phase 0 worlds wait a full interval
+    first_steps = {min(steps) for steps in kick_steps if steps}
+    assert len(first_steps) > 10  # spread over the interval, not all at once
+
+
+def test_leaving_the_terrain_map_ends_the_episode():
+    env = _smoke(num_envs=2)  # the smoke preset has terrain tiles from the start
+    assert env.terrain_active
+    env._qpos[1, 0] = -0.5  # beyond the map's edge, where there is no ground
+    _, _, dones, extras = env.step(torch.zeros(2, 12))
+    assert dones[1] and not extras["time_outs"][1]
+    assert not dones[0]

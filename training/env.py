@@ -158,11 +158,20 @@ class Go1MujocoEnv(VecEnv):
         self.last_foot_contact = np.zeros((N, constants.NUM_LEGS), dtype=bool)
         self.origins_W = np.zeros((N, 3))
         self.episode_tracking_sum = np.zeros(N)
+        self.episode_step_count = np.zeros(N, dtype=np.int64)
+        """Policy steps since each world's reset (episode_length_buf may start at a random phase)."""
         self._steps_since_curriculum_check = 0
+        # Curricula decide on every episode that ended since their last check, not on one step's few.
+        self._interval_tracking_sum = 0.0
+        self._interval_episodes = 0
+        self._global_step = 0
         # H_t lives in a longer buffer and is returned as a window view of it (see _push_history).
         self._history_buffer = torch.zeros((N, HISTORY_BUFFER_FACTOR * HISTORY_LENGTH, OBSERVATION_SIZE))
         self._history_end = HISTORY_LENGTH
         self._kick_interval_steps = int(round(config.perturbation.kick_interval / self.dt))
+        # Kicks run on a clock of their own with a random phase per world, so that they neither line up
+        # across worlds nor fall at the same point of every episode (e.g. always inside the force window).
+        self._kick_phase = self._rng.integers(0, max(self._kick_interval_steps, 1), size=N)
         self._command_resampling_steps = max(int(round(config.commands.resampling_time / self.dt)), 1)
         self._curriculum_interval_steps = max(int(round(config.perturbation.curriculum_interval / self.dt)), 1)
 
@@ -212,7 +221,12 @@ class Go1MujocoEnv(VecEnv):
         self._apply_world_parameters(np.arange(self.num_envs))
         all_worlds = np.arange(self.num_envs)
         self._reset_worlds(all_worlds)
+        self._randomize_episode_phase()
         self._observations = self._compute_observations(all_worlds)
+
+    def _randomize_episode_phase(self) -> None:
+        """Spreads the worlds' episode clocks (time limit, force window) after a reset of every world."""
+        self.episode_length_buf[:] = torch.from_numpy(self._rng.integers(0, self.max_episode_length, self.num_envs))
 
     def _prepare_terrain_sampling(self) -> None:
         self._terrain_points_H = torch.from_numpy(privileged.terrain_sample_points_H().astype(np.float32))
@@ -294,6 +308,15 @@ class Go1MujocoEnv(VecEnv):
         )
         return heights[0, 0].numpy()
 
+    def _off_the_map(self, p_WB: np.ndarray) -> np.ndarray:
+        """Whether each trunk has left the terrain map (there is no ground beyond it to end a fall)."""
+        terrain = self.terrain_map
+        if terrain is None:
+            return np.zeros(p_WB.shape[0], dtype=bool)
+        size_x, size_y = terrain.size_W
+        x, y = p_WB[:, 0], p_WB[:, 1]
+        return (x < 0.0) | (x > size_x) | (y < 0.0) | (y > size_y)
+
     def _ground_height(self, points_W: np.ndarray) -> np.ndarray:
         terrain = self.terrain_map
         if terrain is None:
@@ -350,6 +373,7 @@ class Go1MujocoEnv(VecEnv):
         self.feet_air_time[ids] = 0.0
         self.last_foot_contact[ids] = False
         self.episode_tracking_sum[ids] = 0.0
+        self.episode_step_count[ids] = 0
 
     def set_world_state(self, world: int, state: Go1State) -> None:
         """Puts world `world` in a given robot state (tests, and evaluation from given states)."""
@@ -472,11 +496,13 @@ class Go1MujocoEnv(VecEnv):
         self._ctrl[:, self.training_model.actuators] = joint_targets_from_action(self.actions)
         episode_steps = self.episode_length_buf.numpy()
 
-        kicked = np.flatnonzero(perturbation.kick_due(episode_steps, self._kick_interval_steps))
+        kicked = np.flatnonzero(perturbation.kick_due(self._global_step + self._kick_phase, self._kick_interval_steps))
         if kicked.size:
-            self._qvel[kicked, 3:6] += perturbation.sample_kicks(
+            # The kick sets the trunk's angular velocity (trunk frame), as the authors' code does.
+            self._qvel[kicked, 3:6] = perturbation.sample_kicks(
                 self._rng, kicked.size, config.perturbation.kick_max_angular_velocity
             )
+        self._global_step += 1
         active = perturbation.force_window_active(episode_steps, self.max_episode_length, config.perturbation.window)
         self.applied_force_W = self.episode_forces_W * active[:, None]
         self._xfrc_applied[:, self.training_model.trunk_body, 0:3] = self.applied_force_W
@@ -490,6 +516,7 @@ class Go1MujocoEnv(VecEnv):
         clock = self._tick("physics", clock)
 
         self.episode_length_buf += 1
+        self.episode_step_count += 1
         quantities = self._read_quantities()
         # MuJoCo resets a simulation whose state blew up and counts a warning; treat both as a failure.
         warnings = self.batch.warning[:, :, 1]
@@ -559,14 +586,18 @@ class Go1MujocoEnv(VecEnv):
         clock = self._tick("rewards", clock)
 
         episode_steps = self.episode_length_buf.numpy()
-        terminated = (quantities.trunk_contact > 0) | failed
+        terminated = (quantities.trunk_contact > 0) | failed | self._off_the_map(quantities.p_WB)
         timed_out = (episode_steps >= self.max_episode_length) & ~terminated
         done = terminated | timed_out
         reset_ids = np.flatnonzero(done)
         log = {f"reward/{name}": float(np.mean(np.nan_to_num(values))) for name, values in weighted_terms.items()}
         self._steps_since_curriculum_check += 1
         if reset_ids.size:
-            episode_tracking = self.episode_tracking_sum[reset_ids] / np.maximum(episode_steps[reset_ids], 1)
+            # A fall counts against tracking: its episode is scored over the full time limit.
+            scored_steps = np.where(timed_out[reset_ids], self.episode_step_count[reset_ids], self.max_episode_length)
+            episode_tracking = self.episode_tracking_sum[reset_ids] / np.maximum(scored_steps, 1)
+            self._interval_tracking_sum += float(episode_tracking.sum())
+            self._interval_episodes += int(reset_ids.size)
             log["episode/tracking_lin_vel"] = float(episode_tracking.mean())
             log["episode/length_s"] = float(episode_steps[reset_ids].mean() * self.dt)
             log["episode/terminated"] = float(terminated[reset_ids].mean())
@@ -582,7 +613,9 @@ class Go1MujocoEnv(VecEnv):
             stage_change = False
             if self._steps_since_curriculum_check >= self._curriculum_interval_steps:
                 self._steps_since_curriculum_check = 0
-                mean_tracking = float(episode_tracking.mean())
+                mean_tracking = self._interval_tracking_sum / self._interval_episodes
+                self._interval_tracking_sum, self._interval_episodes = 0.0, 0
+                log["curriculum/interval_tracking_lin_vel"] = mean_tracking
                 self.max_force_xy = perturbation.next_max_force(self.max_force_xy, mean_tracking, config.perturbation)
                 stage_change = (
                     config.terrain.mode == "flat_then_curriculum"
@@ -627,6 +660,8 @@ class Go1MujocoEnv(VecEnv):
             "terrain_active": bool(self.terrain_active),
             "terrain_levels": torch.from_numpy(self.terrain_levels.copy()),
             "steps_since_curriculum_check": int(self._steps_since_curriculum_check),
+            "interval_tracking_sum": float(self._interval_tracking_sum),
+            "interval_episodes": int(self._interval_episodes),
             "rng_state": self._rng.bit_generator.state,
         }
 
@@ -635,12 +670,15 @@ class Go1MujocoEnv(VecEnv):
         self.max_force_xy = float(state["max_force_xy"])
         self.terrain_levels = state["terrain_levels"].numpy().astype(self.terrain_levels.dtype).copy()
         self._steps_since_curriculum_check = int(state["steps_since_curriculum_check"])
+        self._interval_tracking_sum = float(state["interval_tracking_sum"])
+        self._interval_episodes = int(state["interval_episodes"])
         self._rng.bit_generator.state = state["rng_state"]
         all_worlds = np.arange(self.num_envs)
         if state["terrain_active"] and not self.terrain_active:
             self.enable_terrain()
         else:
             self._reset_worlds(all_worlds)
+            self._randomize_episode_phase()
             self._observations = self._compute_observations(all_worlds)
 
     def _tick(self, section: str, since: float) -> float:

@@ -6,6 +6,9 @@
 # - collision -1 on thigh and calf contacts (paper "self collision" -0.001; -1 in its authors' code);
 # - dof_acc -2.5e-7 and action_rate -0.01 (the authors' code; paper -1e-7 and -0.005);
 # - foot_slip -0.25 (not in the paper): penalizes feet that slide while loaded.
+# - foot_end_position 0.1 (paper 0.3): summed over four feet, the paper's weight pays up to 1.2 per second
+#   for feet under the hips, more than linear tracking's 1.0; a first cpu run (1024 worlds, 250
+#   iterations) settled into standing still with tracking stuck at its standing value.
 env:
   num_envs: 1024
   terrain:
@@ -26,7 +29,7 @@ env:
       action_rate: -0.01
       collision: -1.0
       feet_air_time: 1.0
-      foot_end_position: 0.3
+      foot_end_position: 0.1
       dof_pos_limits: -1.0
       foot_slip: -0.25
 teacher:
