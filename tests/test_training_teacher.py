@@ -131,3 +131,25 @@ def test_evaluate_runs_a_teacher_and_prints_json(tmp_path, capsys):
     assert json.loads(capsys.readouterr().out.strip().splitlines()[-1]) == figures  # deterministic
     assert evaluate.main(["--policy", str(run / "policy.pt"), "--constant-force", "0", "30", "0"]) == 2
     assert "go together" in capsys.readouterr().err
+
+
+def test_stage_config_rejects_unknown_keys_and_wrong_types(tmp_path):
+    from training.config import ConfigError
+    from training.stage_config import load_teacher_run_config
+
+    bad_key = tmp_path / "bad_key.yaml"
+    bad_key.write_text("env:\n  num_envs: 8\nteacher:\n  ppo:\n    epochs: 3\n")
+    with pytest.raises(ConfigError, match=r"teacher\.ppo\.epochs"):
+        load_teacher_run_config(bad_key)
+    bad_type = tmp_path / "bad_type.yaml"
+    bad_type.write_text("teacher:\n  iterations: many\n")
+    with pytest.raises(ConfigError, match=r"teacher\.iterations: expected an integer"):
+        load_teacher_run_config(bad_type)
+    bad_section = tmp_path / "bad_section.yaml"
+    bad_section.write_text("trainer:\n  iterations: 3\n")
+    with pytest.raises(ConfigError, match="unknown top-level key trainer"):
+        load_teacher_run_config(bad_section)
+    cpu = load_teacher_run_config("cpu")
+    assert cpu.teacher.networks.actor_hidden == (256, 128, 64)
+    assert load_teacher_run_config("paper").teacher.networks.actor_hidden == (512, 256, 128)
+    assert load_teacher_run_config("paper").env.num_envs == 4096
