@@ -34,10 +34,8 @@ SHIPPED_POLICIES: dict[str, str | None] = {
     # name: file in this package, or None for a policy built in code. README.md beside the files says
     # how each was made (command, config, training figures).
     "default_pose": None,
+    "paloco_teacher": "paloco_teacher.pt",
 }
-for _teacher in ("paloco_teacher", "sefa_teacher", "robust_teacher"):
-    if resources.files(__name__).joinpath(f"{_teacher}.pt").is_file():
-        SHIPPED_POLICIES[_teacher] = f"{_teacher}.pt"
 DEFAULT_POLICY = "default_pose"
 
 
