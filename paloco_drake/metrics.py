@@ -6,6 +6,8 @@ that is False after a world fell (and, if wanted, during a settling period).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 
@@ -30,3 +32,128 @@ def foot_slip_speed(v_foot_W_xy: np.ndarray, foot_contact: np.ndarray, valid: np
     speed = np.linalg.norm(np.asarray(v_foot_W_xy, dtype=float), axis=-1)
     in_contact = np.asarray(foot_contact, dtype=bool) & np.asarray(valid, dtype=bool)[..., None]
     return float(speed[in_contact].mean()) if in_contact.any() else float("nan")
+
+
+# The impact protocol -------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class RecoveryTolerances:
+    """When a robot counts as recovered from a hit (the RT figure).
+
+    Recovered at the first time, after the pulse ended, from which the smoothed lateral velocity stays within
+    ``lateral_velocity`` of its pre-hit mean and the smoothed trunk height within ``height`` of its pre-hit mean,
+    both for ``hold`` seconds. Smoothing (a centred moving average) removes the trot's own sway, about
+    +-0.1 m/s and +-0.01 m at a stride's frequency, so that it is not mistaken for the hit's effect; ``hold``
+    keeps a velocity that only swings through the band from counting.
+    """
+
+    lateral_velocity: float = 0.25
+    """m/s; band around the pre-hit mean lateral velocity."""
+    height: float = 0.03
+    """m; band around the pre-hit mean trunk height."""
+    hold: float = 0.5
+    """s; how long both must stay in their bands."""
+    smoothing: float = 0.2
+    """s; width of the centred moving average (0: none)."""
+    reference_window: float = 1.0
+    """s before the hit over which the pre-hit means are taken."""
+
+
+def centred_moving_average(values: np.ndarray, window_samples: int) -> np.ndarray:
+    """Moving average along axis 0 of (T, ...) over window_samples (odd-rounded), edges padded with edge values."""
+    values = np.asarray(values, dtype=float)
+    half = int(window_samples) // 2
+    if half < 1:
+        return values.copy()
+    padded = np.concatenate([np.repeat(values[:1], half, axis=0), values, np.repeat(values[-1:], half, axis=0)])
+    cumulative = np.concatenate([np.zeros_like(values[:1]), np.cumsum(padded, axis=0)])
+    width = 2 * half + 1
+    return (cumulative[width:] - cumulative[:-width]) / width
+
+
+def impact_trial_metrics(
+    lateral_position: np.ndarray,
+    lateral_velocity: np.ndarray,
+    height: np.ndarray,
+    fallen: np.ndarray,
+    hit_index: np.ndarray,
+    dt: float,
+    pulse_duration: float = 0.1,
+    outcome_window: float = 5.0,
+    height_window: float = 2.0,
+    tolerances: RecoveryTolerances = RecoveryTolerances(),
+) -> dict[str, np.ndarray]:
+    """Per-trial success, LO, RT and HO of lateral hits, from (T, N) samples at times k dt.
+
+    lateral_position: m; the trunk's position along the push direction (horizontal, fixed in the world at the
+    hit), so LO includes walking off the line after a heading change. lateral_velocity: m/s; the trunk's
+    velocity along its own y axis (v_WB_B[1]), the one RT watches: a robot that walks straight again at its
+    new heading has recovered. height: m; trunk height above the ground. fallen: True from the first sample
+    after a fall on.
+    hit_index: (N,) sample at which each pulse starts (the sample is the state just before the hit).
+    Returns (N,) arrays: ``success`` (no fall within outcome_window after the hit, and the record covers it),
+    ``lateral_offset`` (m, largest |lateral position - its value just before the hit| after the hit, up to a
+    fall), ``recovery_time`` (s from the hit, see RecoveryTolerances; NaN if not recovered in the window),
+    ``height_offset`` (m, mean height change over height_window after the hit vs the pre-hit mean; NaN after a
+    fall within it).
+    """
+    lateral_position = np.asarray(lateral_position, dtype=float)
+    lateral_velocity = np.asarray(lateral_velocity, dtype=float)
+    height = np.asarray(height, dtype=float)
+    fallen = np.asarray(fallen, dtype=bool)
+    T, N = lateral_position.shape
+    smoothing_samples = int(round(tolerances.smoothing / dt))
+    smooth_velocity = centred_moving_average(lateral_velocity, smoothing_samples)
+    smooth_height = centred_moving_average(height, smoothing_samples)
+    outcome_samples = int(round(outcome_window / dt))
+    height_samples = int(round(height_window / dt))
+    reference_samples = max(int(round(tolerances.reference_window / dt)), 1)
+    pulse_samples = int(round(pulse_duration / dt))
+    hold_samples = max(int(round(tolerances.hold / dt)), 1)
+    results = {name: np.full(N, np.nan) for name in ("lateral_offset", "recovery_time", "height_offset")}
+    results["success"] = np.zeros(N, dtype=bool)
+    for trial in range(N):
+        hit = int(hit_index[trial])
+        end = min(hit + outcome_samples, T)
+        alive = ~fallen[hit:end, trial]
+        upright = int(np.argmin(alive)) if not alive.all() else end - hit  # samples before a fall
+        results["success"][trial] = bool(alive.all()) and hit + outcome_samples <= T
+        if upright == 0:
+            continue
+        offset = lateral_position[hit : hit + upright, trial] - lateral_position[hit, trial]
+        results["lateral_offset"][trial] = float(np.abs(offset).max())
+        before = slice(max(hit - reference_samples, 0), max(hit, 1))
+        reference_velocity = lateral_velocity[before, trial].mean()
+        reference_height = height[before, trial].mean()
+        if upright >= height_samples:
+            results["height_offset"][trial] = float(
+                (height[hit : hit + height_samples, trial] - reference_height).mean()
+            )
+        within = (
+            np.abs(smooth_velocity[hit : hit + upright, trial] - reference_velocity) <= tolerances.lateral_velocity
+        ) & (np.abs(smooth_height[hit : hit + upright, trial] - reference_height) <= tolerances.height)
+        for start in range(pulse_samples, upright - hold_samples + 1):
+            if within[start : start + hold_samples].all():
+                results["recovery_time"][trial] = start * dt
+                break
+    return results
+
+
+def impact_summary(trials: dict[str, np.ndarray]) -> dict[str, float]:
+    """success_rate over all trials; LO, RT (recovered ones), HO as means over the successful trials."""
+    success = np.asarray(trials["success"], dtype=bool)
+
+    def mean_over_successes(values: np.ndarray) -> float:
+        values = np.asarray(values, dtype=float)[success]
+        values = values[np.isfinite(values)]
+        return float(values.mean()) if values.size else float("nan")
+
+    recovered = success & np.isfinite(np.asarray(trials["recovery_time"], dtype=float))
+    return {
+        "success_rate": float(success.mean()) if success.size else float("nan"),
+        "lateral_offset": mean_over_successes(trials["lateral_offset"]),
+        "recovery_time": mean_over_successes(trials["recovery_time"]),
+        "recovered_rate": float(recovered.mean()) if success.size else float("nan"),
+        "height_offset": mean_over_successes(trials["height_offset"]),
+    }

@@ -41,6 +41,17 @@ class LatentDistillation(Distillation):
         self.learning_rate_decay_every = int(learning_rate_decay_every)
         self.initial_learning_rate = float(self.learning_rate)
 
+    def save(self) -> dict:
+        # The schedule's clock travels with the checkpoint, so that a resumed run keeps decaying from where it was.
+        return {**super().save(), "num_updates": int(self.num_updates)}
+
+    def load(self, loaded_dict: dict, load_cfg: dict | None, strict: bool) -> bool:
+        load_iteration = super().load(loaded_dict, load_cfg, strict)
+        if "num_updates" in loaded_dict:
+            self.num_updates = int(loaded_dict["num_updates"])
+            self.learning_rate = self.scheduled_learning_rate(self.num_updates)
+        return load_iteration
+
     def scheduled_learning_rate(self, num_updates: int) -> float:
         return self.initial_learning_rate * self.learning_rate_decay ** (num_updates / self.learning_rate_decay_every)
 

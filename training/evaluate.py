@@ -6,6 +6,15 @@ kicks and no curriculum force. ``--constant-force FX FY FZ --force-window T0 T1`
 force (N, world frame; worlds spawn facing +x, so FY > 0 pushes a robot walking forward to its left)
 on the trunk for T0 <= t < T1. Figures are taken after --settle seconds, over the worlds that
 have not fallen yet; a world survives if its trunk never touched the ground.
+
+``--lateral-impulse NS --trials K`` runs the paper's impact protocol instead: K worlds (one trial each) walk at
+the command; each is hit once, at its own random time uniform in [3 s, 4 s) (after a 3 s settling period; the
+1 s spread covers more than a stride, so hits land at every gait phase), by a 0.1 s force pulse of the given
+impulse (F = NS / 0.1 s) on the trunk, horizontal, along the trunk's +y axis at the hit: from the robot's right,
+pushing it left. LO is measured along that direction, fixed in the world at the hit (so a heading change after
+it, walking off the line, adds to LO); RT watches the trunk-frame lateral velocity. Per trial and overall it reports
+success (no fall within 5 s after the hit), LO, RT and HO as ``paloco_drake.metrics.impact_trial_metrics``
+defines them (RT's tolerances: ``RecoveryTolerances``).
 """
 
 from __future__ import annotations
@@ -35,6 +44,8 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--constant-force", type=float, nargs=3, metavar=("FX", "FY", "FZ"), default=None)
     parser.add_argument("--force-window", type=float, nargs=2, metavar=("T0", "T1"), default=None)
     parser.add_argument("--json", action="store_true", help="print one JSON line instead of a table")
+    parser.add_argument("--lateral-impulse", type=float, default=None, metavar="NS", help="N s; the impact protocol")
+    parser.add_argument("--trials", type=int, default=50, help="with --lateral-impulse: trials (one world each)")
     return parser.parse_args(argv)
 
 
@@ -142,6 +153,99 @@ def evaluate(policy, env_config, settle: float, constant_force=None) -> dict:
     }
 
 
+IMPACT_SETTLE_S = 3.0
+"""s of walking before the earliest hit."""
+IMPACT_HIT_SPREAD_S = 1.0
+"""s over which the hit times are spread (uniformly) after the settling period."""
+IMPACT_PULSE_S = 0.1
+"""s; the pulse's duration (the paper's pendulum contact, roughly)."""
+IMPACT_OUTCOME_S = 5.0
+"""s after the hit within which a fall counts as a failure."""
+
+
+def evaluate_impacts(policy, env_config, impulse: float, seed: int, show_progress: bool = True) -> dict:
+    """The impact protocol (module docstring) in every world of env_config; figures per trial and overall."""
+    from tqdm import tqdm
+
+    from paloco_drake.metrics import RecoveryTolerances, impact_summary, impact_trial_metrics
+    from training.env import Go1MujocoEnv
+
+    groups, act = policy_runner(policy)
+    env = Go1MujocoEnv(env_config, observation_groups=groups)
+    N, dt = env.num_envs, env.dt
+    rng = np.random.default_rng(seed)
+    hit_index = np.round((IMPACT_SETTLE_S + rng.uniform(0.0, IMPACT_HIT_SPREAD_S, N)) / dt).astype(int)
+    pulse_steps = int(round(IMPACT_PULSE_S / dt))
+    force_magnitude = impulse / (pulse_steps * dt)
+    push_direction_W = np.zeros((N, 2))
+    steps = int(hit_index.max()) + int(round(IMPACT_OUTCOME_S / dt)) + 1
+    if steps >= env.max_episode_length:
+        raise ValueError(f"the episode ({env.max_episode_length} steps) is shorter than the protocol ({steps})")
+    obs = env.get_observations()
+    fallen = np.zeros(N, dtype=bool)
+    records = {name: [] for name in ("p_WB_xy", "v_WB_B_y", "height", "fallen")}
+    for step in tqdm(range(steps), desc="impact trials", unit="step", disable=not show_progress, leave=False):
+        q = env.robot_quantities()
+        records["p_WB_xy"].append(q.p_WB[:, :2].copy())
+        records["v_WB_B_y"].append(q.v_WB_B[:, 1].copy())
+        records["height"].append(q.p_WB[:, 2] - env.origins_W[:, 2])
+        records["fallen"].append(fallen.copy())
+        hitting = hit_index == step
+        if hitting.any():
+            # Horizontal +y of the trunk at the hit, held for the pulse (a pendulum from the right hits along it).
+            y_axis_W = q.R_WB[hitting][:, :2, 1]
+            push_direction_W[hitting] = y_axis_W / np.linalg.norm(y_axis_W, axis=-1, keepdims=True)
+        in_pulse = (step >= hit_index) & (step < hit_index + pulse_steps)
+        env.episode_forces_W[:] = 0.0
+        env.episode_forces_W[in_pulse, :2] = force_magnitude * push_direction_W[in_pulse]
+        obs, _, dones, extras = env.step(act(obs))
+        fallen |= dones.numpy() & ~extras["time_outs"].numpy()
+    env.close()
+    p_WB_xy = np.stack(records["p_WB_xy"])
+    lateral_position = np.einsum("tnk,nk->tn", p_WB_xy, push_direction_W)
+    tolerances = RecoveryTolerances()
+    trials = impact_trial_metrics(
+        lateral_position,
+        np.stack(records["v_WB_B_y"]),
+        np.stack(records["height"]),
+        np.stack(records["fallen"]),
+        hit_index,
+        dt,
+        pulse_duration=pulse_steps * dt,
+        outcome_window=IMPACT_OUTCOME_S,
+        tolerances=tolerances,
+    )
+    per_trial = [
+        {
+            "hit_time": float(hit_index[k] * dt),
+            "success": bool(trials["success"][k]),
+            "lateral_offset": float(trials["lateral_offset"][k]),
+            "recovery_time": float(trials["recovery_time"][k]),
+            "height_offset": float(trials["height_offset"][k]),
+        }
+        for k in range(N)
+    ]
+    return {
+        "trials": N,
+        "lateral_impulse": float(impulse),
+        "pulse_force": float(force_magnitude),
+        "pulse_duration_s": float(pulse_steps * dt),
+        "command": [
+            env_config.commands.lin_vel_x[0],
+            env_config.commands.lin_vel_y[0],
+            env_config.commands.ang_vel_z[0],
+        ],
+        **impact_summary(trials),
+        "recovery_tolerances": {
+            "lateral_velocity": tolerances.lateral_velocity,
+            "height": tolerances.height,
+            "hold_s": tolerances.hold,
+            "smoothing_s": tolerances.smoothing,
+        },
+        "per_trial": per_trial,
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     arguments = _arguments(argv)
 
@@ -168,6 +272,31 @@ def main(argv: list[str] | None = None) -> int:
         base = load_env_config(arguments.preset)
     except (PolicyLoadError, ConfigError) as error:
         return fail(str(error))
+    if arguments.lateral_impulse is not None:
+        if arguments.trials < 1 or arguments.lateral_impulse < 0.0:
+            return fail(
+                f"need --trials >= 1 and --lateral-impulse >= 0, got {arguments.trials}, {arguments.lateral_impulse}"
+            )
+        duration = IMPACT_SETTLE_S + IMPACT_HIT_SPREAD_S + IMPACT_OUTCOME_S + 0.5
+        # The whole episode is the force window: the protocol sets each world's force at every step.
+        env_config = evaluation_env_config(
+            base, arguments.trials, duration, arguments.command, arguments.seed, force_window=(0.0, duration)
+        )
+        figures = evaluate_impacts(policy, env_config, arguments.lateral_impulse, arguments.seed)
+        figures["policy"] = arguments.policy
+        if arguments.json:
+            print(json.dumps(figures))
+            return 0
+        per_trial = figures.pop("per_trial")
+        for name, value in figures.items():
+            print(f"{name:<20}  {value:.3f}" if isinstance(value, float) else f"{name:<20}  {value}")
+        print("trial  hit_time  success  LO (m)  RT (s)  HO (m)")
+        for k, trial in enumerate(per_trial):
+            print(
+                f"{k:>5}  {trial['hit_time']:>8.2f}  {trial['success']!s:>7}  {trial['lateral_offset']:>6.3f}  "
+                f"{trial['recovery_time']:>6.2f}  {trial['height_offset']:>6.3f}"
+            )
+        return 0
     env_config = evaluation_env_config(
         base, arguments.num_envs, arguments.duration, arguments.command, arguments.seed, arguments.force_window
     )

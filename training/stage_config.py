@@ -1,4 +1,4 @@
-"""Configuration of the training stages (teacher PPO; later student and residual), apart from the env's.
+"""Configuration of the training stages (teacher PPO, student distillation, residual PPO), apart from the env's.
 
 A preset file (training/presets/<name>.yaml) holds an ``env:`` section (training.config) and one
 section per stage; each section only names what differs from the defaults below, which are the
@@ -82,6 +82,76 @@ class TeacherRunConfig:
         return {"env": config_to_dict(self.env), "teacher": config_to_dict(self.teacher)}
 
 
+@dataclass(frozen=True)
+class StudentStageConfig:
+    """Latent distillation (training.distillation.LatentDistillation); the authors' values by default."""
+
+    iterations: int = 6000
+    """Distillation iterations (rollout + update) of a run."""
+    checkpoint_interval: int = 50
+    """Iterations between checkpoints (and one at the end, or when interrupted)."""
+    num_steps_per_env: int = 24
+    """Rollout length per world and iteration, acted by the student."""
+    num_learning_epochs: int = 1
+    """Passes over a rollout per update."""
+    gradient_length: int = 4
+    """Time steps (each a batch of all worlds) whose losses are summed into one gradient step; a divisor of
+    num_learning_epochs x num_steps_per_env, else rsl_rl leaves the remainder unused (6 steps per iteration here)."""
+    learning_rate: float = 1.0e-4
+    """lr0 of the exponential schedule lr = lr0 * learning_rate_decay^(updates / learning_rate_decay_every)."""
+    learning_rate_decay: float = 0.995
+    learning_rate_decay_every: int = 10
+    """Updates per decay factor (the authors' 0.995 every 10 updates)."""
+    latent_loss_weight: float = 1.0
+    """Weight of MSE(l_teacher, l_student) beside MSE(a_teacher, a_student)."""
+    max_grad_norm: float = 1.0
+    """Gradient-norm clip of a step; 0 disables it."""
+    history_hidden: tuple[int, ...] = (1024, 512, 256)
+    """Hidden layers of E^H on the flattened H_t (50 x 45 = 2250 inputs). pi^S takes the teacher's shape."""
+    teacher_policy: str = ""
+    """The teacher: a teacher run folder, a shipped policy name or a teacher policy file; --teacher overrides it."""
+
+
+@dataclass(frozen=True)
+class ResidualPpoConfig(PpoConfig):
+    """PPO of the residual stage: the teacher's table with a small initial action noise."""
+
+    init_noise_std: float = 0.25
+    """Initial std of the Gaussian on the env action a_s + 0.4 a_r (0.06 rad at the joints): the student already
+    walks, so exploration starts near it (a teacher starts at 1.0)."""
+
+
+@dataclass(frozen=True)
+class ResidualStageConfig:
+    iterations: int = 6000
+    """PPO iterations of a run (the paper's 6000 per stage)."""
+    checkpoint_interval: int = 50
+    ppo: ResidualPpoConfig = field(default_factory=ResidualPpoConfig)
+    residual_hidden: tuple[int, ...] = (256, 128, 64)
+    """Hidden layers of R(o_t, l_t) -> 12 (the paper's network table)."""
+    critic_hidden: tuple[int, ...] = (512, 256, 128)
+    """Critic layers when no teacher critic is available to start from (else the teacher critic's shape)."""
+    student_policy: str = ""
+    """The student: a student run folder, a shipped policy name or a student policy file; --student overrides it."""
+
+
+STAGE_CONFIGS: dict[str, type] = {
+    "teacher": TeacherStageConfig,
+    "student": StudentStageConfig,
+    "residual": ResidualStageConfig,
+}
+
+
+def load_stage_config(stage: str, preset_or_path: str | Path) -> tuple[EnvConfig, Any]:
+    """(env config, stage config) of a preset's ``env:`` and ``<stage>:`` sections."""
+    path, document = read_preset(preset_or_path)
+    try:
+        stage_config = config_from_dict(STAGE_CONFIGS[stage], document.get(stage) or {}, stage)
+    except ConfigError as error:
+        raise ConfigError(f"{path}: {error}") from None
+    return load_env_config(path), stage_config
+
+
 def load_teacher_run_config(preset_or_path: str | Path) -> TeacherRunConfig:
     path, document = read_preset(preset_or_path)
     try:
@@ -130,5 +200,85 @@ def rsl_rl_teacher_config(variant: str, stage: TeacherStageConfig) -> dict[str, 
             "hidden_dims": list(networks.critic_hidden),
             "activation": "elu",
             "exclude_force": variant == "robust",
+        },
+    }
+
+
+def rsl_rl_student_config(
+    stage: StudentStageConfig, teacher_actor_kwargs: dict[str, Any], latent_dim: int
+) -> dict[str, Any]:
+    """The train_cfg dict of a distillation run: the student rolls out, the (deterministic) teacher labels.
+
+    teacher_actor_kwargs: TeacherActorModel keyword arguments (variant, hidden_dims, activation, encoder_sizes)
+    of the teacher being distilled; pi^S takes its hidden layers so that it can be warm-started from pi^T.
+    """
+    return {
+        "num_steps_per_env": stage.num_steps_per_env,
+        "save_interval": stage.checkpoint_interval,
+        "obs_groups": {"student": ["history"], "teacher": ["policy", "force", "terrain", "state"]},
+        "logger": "tensorboard",
+        "check_for_nan": True,
+        "algorithm": {
+            "class_name": "training.distillation:LatentDistillation",
+            "num_learning_epochs": stage.num_learning_epochs,
+            "gradient_length": stage.gradient_length,
+            "learning_rate": stage.learning_rate,
+            "learning_rate_decay": stage.learning_rate_decay,
+            "learning_rate_decay_every": stage.learning_rate_decay_every,
+            "latent_loss_weight": stage.latent_loss_weight,
+            "max_grad_norm": stage.max_grad_norm or None,
+        },
+        "student": {
+            "class_name": "training.student_models:StudentActorModel",
+            "latent_dim": latent_dim,
+            "history_hidden": list(stage.history_hidden),
+            "hidden_dims": list(teacher_actor_kwargs["hidden_dims"]),
+            "activation": teacher_actor_kwargs["activation"],
+        },
+        "teacher": {"class_name": "training.teacher_models:TeacherActorModel", **teacher_actor_kwargs},
+    }
+
+
+def rsl_rl_residual_config(
+    stage: ResidualStageConfig,
+    student_kwargs: dict[str, Any],
+    critic_hidden: tuple[int, ...] | list[int],
+    critic_exclude_force: bool,
+) -> dict[str, Any]:
+    """The train_cfg dict of the residual stage: PPO on R with the student frozen inside the actor."""
+    ppo = stage.ppo
+    return {
+        "num_steps_per_env": ppo.num_steps_per_env,
+        "save_interval": stage.checkpoint_interval,
+        "obs_groups": {"actor": ["history"], "critic": ["critic"]},
+        "logger": "tensorboard",
+        "check_for_nan": True,
+        "algorithm": {
+            "class_name": "PPO",
+            "num_learning_epochs": ppo.num_learning_epochs,
+            "num_mini_batches": ppo.num_mini_batches,
+            "clip_param": ppo.clip_param,
+            "gamma": ppo.gamma,
+            "lam": ppo.lam,
+            "value_loss_coef": ppo.value_loss_coef,
+            "entropy_coef": ppo.entropy_coef,
+            "learning_rate": ppo.learning_rate,
+            "max_grad_norm": ppo.max_grad_norm,
+            "use_clipped_value_loss": ppo.use_clipped_value_loss,
+            "schedule": ppo.schedule,
+            "desired_kl": ppo.desired_kl,
+        },
+        "actor": {
+            "class_name": "training.student_models:ResidualActorModel",
+            "student_kwargs": dict(student_kwargs),
+            "hidden_dims": list(stage.residual_hidden),
+            "activation": "elu",
+            "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": ppo.init_noise_std},
+        },
+        "critic": {
+            "class_name": "training.teacher_models:PrivilegedCriticModel",
+            "hidden_dims": list(critic_hidden),
+            "activation": "elu",
+            "exclude_force": bool(critic_exclude_force),
         },
     }

@@ -1,10 +1,19 @@
-"""``python -m training.train teacher --variant {paloco,sefa,robust} --preset {paper,cpu,smoke}``.
+"""Train a PA-LOCO stage:
 
-Each run lives in a folder (default runs/teacher/<variant>_<preset>_<time>) holding config.yaml
+``python -m training.train teacher --variant {paloco,sefa,robust} --preset {paper,cpu,smoke}``
+``python -m training.train student --variant {paloco,sefa,robust} --teacher TEACHER_RUN_OR_POLICY --preset ...``
+    latent distillation: E^H(H_t) and pi^S (warm-started from pi^T) imitate the teacher's latent and action on
+    trajectories that the student rolls out (training.distillation).
+``python -m training.train residual --student STUDENT_RUN_OR_POLICY [--teacher TEACHER_RUN] --preset ...``
+    PPO on the residual R(o_t, l_t) over the frozen student, the critic starting from the teacher run's
+    (by default the teacher that the student run was distilled from).
+
+Each run lives in a folder (default runs/<stage>/<variant>_<preset>_<time>) holding config.yaml
 (the full config the run was made from), TensorBoard event files, train.log (rsl_rl's per-iteration
 report), atomic checkpoints checkpoint_<iteration>.pt and, at the end, policy.pt: the deterministic
-teacher as a torch-only paloco_drake policy file. ``--resume RUN`` continues a run from its newest
-checkpoint with its own config.yaml (iteration count, optimizer, learning rate and curricula).
+policy (TeacherPolicy, StudentPolicy or ResidualPolicy) as a torch-only paloco_drake policy file.
+``--resume RUN`` continues a run from its newest checkpoint with its own config.yaml (iteration count,
+optimizer, learning rate and curricula).
 """
 
 from __future__ import annotations
@@ -33,6 +42,23 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
     teacher.add_argument("--run-dir", type=Path, default=None, help="folder of a new run")
     teacher.add_argument("--seed", type=int, default=None, help="override the env and torch seed")
     teacher.add_argument("--no-progress", action="store_true", help="no progress bar (e.g. in logs)")
+    student = stages.add_parser("student", help="distil a teacher into the proprioceptive-history student")
+    student.add_argument(
+        "--variant", choices=("paloco", "sefa", "robust"), default=None, help="must match the teacher's (checked)"
+    )
+    student.add_argument("--teacher", default=None, help="a teacher run folder, shipped policy name or policy file")
+    residual = stages.add_parser("residual", help="PPO on the residual over a frozen student")
+    residual.add_argument("--student", default=None, help="a student run folder, shipped policy name or policy file")
+    residual.add_argument(
+        "--teacher", type=Path, default=None, help="teacher run whose critic starts the stage (default: the student's)"
+    )
+    for stage in (student, residual):
+        stage.add_argument("--preset", default="cpu", help="paper, cpu, smoke, or a YAML file")
+        stage.add_argument("--resume", type=Path, default=None, help="a run folder to continue")
+        stage.add_argument("--iterations", type=int, default=None, help="iterations to run (default: the preset's)")
+        stage.add_argument("--run-dir", type=Path, default=None, help="folder of a new run")
+        stage.add_argument("--seed", type=int, default=None, help="override the env and torch seed")
+        stage.add_argument("--no-progress", action="store_true", help="no progress bar (e.g. in logs)")
     return parser.parse_args(argv)
 
 
@@ -130,15 +156,229 @@ def train_teacher(arguments: argparse.Namespace) -> int:
     return 0
 
 
+def _open_run(stage: str, label: str, arguments: argparse.Namespace, document: dict | None):
+    """(run folder, saved config document, checkpoint to resume from or None) of a new or resumed run.
+
+    document: the config.yaml of a new run (None when resuming, which reads the run's own).
+    """
+    from training.checkpoints import CheckpointError, latest_checkpoint
+    from training.config import ConfigError
+
+    if arguments.iterations is not None and arguments.iterations < 1:
+        raise ConfigError(f"--iterations must be at least 1, got {arguments.iterations}")
+    if arguments.resume is not None:
+        run_dir = arguments.resume
+        config_file = run_dir / "config.yaml"
+        if not config_file.is_file():
+            raise ConfigError(f"--resume {str(run_dir)!r}: no config.yaml there; give the folder of a {stage} run")
+        saved = yaml.safe_load(config_file.read_text())
+        if saved.get("stage") != stage:
+            raise ConfigError(f"--resume {str(run_dir)!r} is a {saved.get('stage')!r} run, not a {stage} run")
+        checkpoint = latest_checkpoint(run_dir)
+        if checkpoint is None:
+            raise CheckpointError(f"--resume {str(run_dir)!r}: no checkpoint_*.pt in it yet")
+        return run_dir, saved, checkpoint
+    preset_name = Path(arguments.preset).stem
+    run_dir = arguments.run_dir or Path("runs") / stage / f"{label}_{preset_name}_{time.strftime('%Y%m%d_%H%M%S')}"
+    if latest_checkpoint(run_dir) is not None:
+        raise ConfigError(f"{str(run_dir)!r} already holds a run; use --resume {run_dir} to continue it")
+    run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / "config.yaml").write_text(yaml.safe_dump({"stage": stage, **document}, sort_keys=False))
+    return run_dir, document, None
+
+
+def _stage_configs(stage: str, arguments: argparse.Namespace):
+    """(env config, stage config) of a new run: the preset's, with --seed applied."""
+    from dataclasses import replace
+
+    from training.stage_config import load_stage_config
+
+    env_config, stage_config = load_stage_config(stage, arguments.preset)
+    if arguments.seed is not None:
+        env_config = replace(env_config, seed=arguments.seed)
+    return env_config, stage_config
+
+
+def _run_stage(
+    runner, env, checkpoint, total_iterations: int, arguments: argparse.Namespace, run_dir: Path, name: str
+) -> tuple[int, float]:
+    """Resume if asked, then the loop; (130 when interrupted else 0, wall-clock seconds)."""
+    if checkpoint is not None:
+        runner.load_checkpoint(checkpoint)
+        print(f"resuming {run_dir} from {checkpoint.name} (iteration {runner.completed_iterations})")
+    remaining = total_iterations - runner.completed_iterations
+    iterations = arguments.iterations if arguments.iterations is not None else max(remaining, 0)
+    print(f"{name}: {env.num_envs} worlds, {iterations} iterations, run folder {run_dir}")
+    started = time.time()
+    try:
+        runner.learn(
+            iterations,
+            init_at_random_ep_len=True,
+            checkpoint_interval=runner.cfg["save_interval"],
+            progress_fields=_progress_fields,
+            show_progress=not arguments.no_progress,
+        )
+    except KeyboardInterrupt:
+        print(f"interrupted; the last checkpoint in {run_dir} holds iteration {runner.completed_iterations}")
+        return 130, time.time() - started
+    return 0, time.time() - started
+
+
+def train_student(arguments: argparse.Namespace) -> int:
+    import torch
+
+    from paloco_drake.policies import save_policy
+    from training.config import ConfigError, EnvConfig, config_from_dict, config_to_dict
+    from training.env import Go1MujocoEnv
+    from training.runner import TrainingRunner
+    from training.stage_config import StudentStageConfig, rsl_rl_student_config
+    from training.stage_sources import resolve_teacher
+
+    teacher = None
+    if arguments.resume is None:
+        env_config, stage = _stage_configs("student", arguments)
+        teacher = resolve_teacher(arguments.teacher or stage.teacher_policy)
+        variant = teacher.actor_kwargs["variant"]
+        if arguments.variant is not None and arguments.variant != variant:
+            raise ConfigError(f"--variant {arguments.variant} but the teacher {teacher.reference!r} is {variant!r}")
+        latent_dim = int(teacher.policy.encoder.latent_dim)
+        student_kwargs = {
+            "latent_dim": latent_dim,
+            "history_hidden": list(stage.history_hidden),
+            "actor_hidden": list(teacher.actor_kwargs["hidden_dims"]),
+            "activation": teacher.actor_kwargs["activation"],
+        }
+        document = {
+            "variant": variant,
+            "teacher": teacher.reference,
+            "teacher_actor_kwargs": teacher.actor_kwargs,
+            "student_policy_kwargs": student_kwargs,
+            "env": config_to_dict(env_config),
+            "student": config_to_dict(stage),
+        }
+    else:
+        document = None
+    run_dir, saved, checkpoint = _open_run("student", document["variant"] if document else "", arguments, document)
+    if checkpoint is not None:
+        env_config = config_from_dict(EnvConfig, saved["env"], "env")
+        stage = config_from_dict(StudentStageConfig, saved["student"], "student")
+    latent_dim = int(saved["student_policy_kwargs"]["latent_dim"])
+
+    torch.manual_seed(env_config.seed)
+    # The teacher reads the privileged groups, the student H_t; no critic in distillation.
+    env = Go1MujocoEnv(env_config, observation_groups=("policy", "history", "force", "terrain", "state"))
+    train_cfg = rsl_rl_student_config(stage, saved["teacher_actor_kwargs"], latent_dim)
+    runner = TrainingRunner(env, train_cfg, run_dir)
+    if teacher is not None:
+        # A new run: the teacher's weights into the labelling model, pi^T into pi^S (the paper's warm start).
+        runner.alg.teacher.encoder.load_state_dict(teacher.policy.encoder.state_dict())
+        runner.alg.teacher.mlp.load_state_dict(teacher.policy.actor.state_dict())
+        runner.alg.student.warm_start_from(runner.alg.teacher)
+        if teacher.checkpoint is not None and "env_curriculum" in teacher.checkpoint:
+            _continue_curricula(env, teacher.checkpoint["env_curriculum"])
+    runner.alg.teacher_loaded = True  # on resume the checkpoint carries the teacher's weights
+    status, elapsed = _run_stage(
+        runner, env, checkpoint, stage.iterations, arguments, run_dir, f"student {saved['variant']}"
+    )
+    if status != 0:
+        return status
+    student = runner.alg.get_policy().to_student_policy()
+    save_policy(student, "student", student.policy_kwargs(), run_dir / "policy.pt")
+    print(
+        f"done: {runner.completed_iterations} iterations, {runner.logger.tot_timesteps} env steps, "
+        f"{elapsed:.0f} s; wrote {run_dir / 'policy.pt'}"
+    )
+    return 0
+
+
+def _continue_curricula(env, curriculum: dict) -> None:
+    """Starts a later stage at the teacher's terrain and force curriculum ("the same curricula"), when the
+    teacher's per-world terrain levels fit this env (same number of worlds); else the curricula restart."""
+    if int(curriculum["terrain_levels"].shape[0]) != env.num_envs:
+        print(
+            f"note: the teacher ran {curriculum['terrain_levels'].shape[0]} worlds, this stage {env.num_envs}; "
+            "its curricula start afresh"
+        )
+        return
+    env.load_curriculum_state(curriculum)
+
+
+def train_residual(arguments: argparse.Namespace) -> int:
+    import torch
+
+    from paloco_drake.policies import save_policy
+    from training.config import EnvConfig, config_from_dict, config_to_dict
+    from training.env import Go1MujocoEnv
+    from training.runner import TrainingRunner
+    from training.stage_config import ResidualStageConfig, rsl_rl_residual_config
+    from training.stage_sources import resolve_student, teacher_critic
+
+    student = critic = curriculum = None
+    if arguments.resume is None:
+        env_config, stage = _stage_configs("residual", arguments)
+        student = resolve_student(arguments.student or stage.student_policy)
+        teacher_run = arguments.teacher
+        if teacher_run is None and student.teacher_reference and Path(student.teacher_reference).is_dir():
+            teacher_run = Path(student.teacher_reference)
+        critic_hidden, exclude_force = tuple(stage.critic_hidden), False
+        if teacher_run is not None:
+            critic, critic_hidden, exclude_force, curriculum = teacher_critic(teacher_run)
+        else:
+            print("note: no teacher run to take the critic from; the critic starts untrained")
+        document = {
+            "student": student.reference,
+            "critic_from": str(Path(teacher_run).resolve()) if teacher_run is not None else None,
+            "student_policy_kwargs": student.policy.policy_kwargs(),
+            "critic_hidden": list(critic_hidden),
+            "critic_exclude_force": exclude_force,
+            "env": config_to_dict(env_config),
+            "residual": config_to_dict(stage),
+        }
+    else:
+        document = None
+    run_dir, saved, checkpoint = _open_run("residual", "residual", arguments, document)
+    if checkpoint is not None:
+        env_config = config_from_dict(EnvConfig, saved["env"], "env")
+        stage = config_from_dict(ResidualStageConfig, saved["residual"], "residual")
+
+    torch.manual_seed(env_config.seed)
+    env = Go1MujocoEnv(env_config, observation_groups=("history", "critic"))
+    train_cfg = rsl_rl_residual_config(
+        stage, saved["student_policy_kwargs"], saved["critic_hidden"], saved["critic_exclude_force"]
+    )
+    runner = TrainingRunner(env, train_cfg, run_dir)
+    if student is not None:
+        runner.alg.actor.load_student(student.policy)
+        if critic is not None:
+            runner.alg.critic.load_state_dict(critic)
+        if curriculum is not None:
+            _continue_curricula(env, curriculum)
+    status, elapsed = _run_stage(runner, env, checkpoint, stage.iterations, arguments, run_dir, "residual")
+    if status != 0:
+        return status
+    policy = runner.alg.get_policy().to_residual_policy()
+    save_policy(policy, "residual", policy.policy_kwargs(), run_dir / "policy.pt")
+    print(
+        f"done: {runner.completed_iterations} iterations, {runner.logger.tot_timesteps} env steps, "
+        f"{elapsed:.0f} s; wrote {run_dir / 'policy.pt'}"
+    )
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     arguments = _arguments(argv)
+    from paloco_drake.policies import PolicyLoadError
     from training.checkpoints import CheckpointError
     from training.config import ConfigError
 
     try:
         if arguments.stage == "teacher":
             return train_teacher(arguments)
-    except (ConfigError, CheckpointError) as error:
+        if arguments.stage == "student":
+            return train_student(arguments)
+        if arguments.stage == "residual":
+            return train_residual(arguments)
+    except (ConfigError, CheckpointError, PolicyLoadError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
     return 2

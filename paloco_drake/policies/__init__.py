@@ -19,6 +19,7 @@ from typing import Any
 import torch
 
 from paloco_drake.policy import DefaultPosePolicy, HistoryMlpPolicy
+from paloco_drake.policy.student import ResidualPolicy, StudentPolicy
 from paloco_drake.policy.teacher import TeacherPolicy
 
 POLICY_FILE_FORMAT = "paloco_drake.policy"
@@ -28,7 +29,16 @@ ARCHITECTURES: dict[str, type[torch.nn.Module]] = {
     "default_pose": DefaultPosePolicy,
     "history_mlp": HistoryMlpPolicy,
     "teacher": TeacherPolicy,
+    "student": StudentPolicy,
+    "residual": ResidualPolicy,
 }
+"""``student`` and ``residual`` files store ``policy_kwargs()`` of the module (plain values; a residual's
+``student`` entry is the student's kwargs)."""
+
+RESERVED_POLICY_NAMES = ("robust", "sefa", "mefa", "paloco")
+"""Names kept for the four deployable policies of the paper's comparison (students of the Robust, SEFA and
+PA-LOCO teachers, and PA-LOCO = MEFA + residual); they are shipped once trained, and until then loading one
+says so instead of looking for a file of that name."""
 
 SHIPPED_POLICIES: dict[str, str | None] = {
     # name: file in this package, or None for a policy built in code. README.md beside the files says
@@ -96,6 +106,11 @@ def load_policy_file(path: str | Path) -> torch.nn.Module:
 
 def load_policy(name_or_path: str) -> torch.nn.Module:
     """A shipped policy by name, or a policy file by path."""
+    if name_or_path in RESERVED_POLICY_NAMES and name_or_path not in SHIPPED_POLICIES:
+        raise PolicyLoadError(
+            f"policy {name_or_path!r} is not shipped yet (no trained file); train it with python -m training.train "
+            "student / residual, or give the path of a policy .pt file"
+        )
     if name_or_path in SHIPPED_POLICIES:
         file_name = SHIPPED_POLICIES[name_or_path]
         if file_name is None:

@@ -33,8 +33,21 @@ class StudentPolicy(torch.nn.Module):
         super().__init__()
         self.history_length = int(history_length)
         self.latent_dim = int(latent_dim)
+        self.history_hidden = tuple(int(width) for width in history_hidden)
+        self.actor_hidden = tuple(int(width) for width in actor_hidden)
+        self.activation = activation
         self.history_encoder = mlp(self.history_length * OBSERVATION_SIZE, history_hidden, latent_dim, activation)
         self.actor = mlp(OBSERVATION_SIZE + latent_dim, actor_hidden, NUM_JOINTS, activation)
+
+    def policy_kwargs(self) -> dict:
+        """Plain keyword arguments that rebuild this module (what a policy file stores)."""
+        return {
+            "latent_dim": self.latent_dim,
+            "history_hidden": list(self.history_hidden),
+            "actor_hidden": list(self.actor_hidden),
+            "history_length": self.history_length,
+            "activation": self.activation,
+        }
 
     def latent(self, observation_history: torch.Tensor) -> torch.Tensor:
         """l_t (B, latent_dim) from H_t (B, history_length, 45)."""
@@ -48,18 +61,30 @@ class StudentPolicy(torch.nn.Module):
 
 
 class ResidualPolicy(torch.nn.Module):
-    """The student with the residual network R(o_t, l_t) on top."""
+    """The student with the residual network R(o_t, l_t) on top.
+
+    student: the module, or its ``policy_kwargs()`` (how a policy file rebuilds it from plain values).
+    """
 
     def __init__(
         self,
-        student: StudentPolicy,
+        student: StudentPolicy | dict,
         residual_hidden: Sequence[int] = (256, 128, 64),
         activation: str = "elu",
     ):
         super().__init__()
-        self.student = student
-        self.residual = mlp(OBSERVATION_SIZE + student.latent_dim, residual_hidden, NUM_JOINTS, activation)
+        self.student = StudentPolicy(**student) if isinstance(student, dict) else student
+        self.residual_hidden = tuple(int(width) for width in residual_hidden)
+        self.activation = activation
+        self.residual = mlp(OBSERVATION_SIZE + self.student.latent_dim, residual_hidden, NUM_JOINTS, activation)
         self.residual_weight = RESIDUAL_ACTION_SCALE / ACTION_SCALE
+
+    def policy_kwargs(self) -> dict:
+        return {
+            "student": self.student.policy_kwargs(),
+            "residual_hidden": list(self.residual_hidden),
+            "activation": self.activation,
+        }
 
     def residual_action(self, observation_history: torch.Tensor, latent: torch.Tensor) -> torch.Tensor:
         return self.residual(torch.cat([observation_history[:, -1, :], latent], dim=-1))

@@ -48,3 +48,18 @@ teacher:
     # On 2 cores the PPO update is half of an iteration; 3 epochs instead of 5 buy ~40 % more samples
     # per second, which wins on wall-clock here.
     num_learning_epochs: 3
+student:
+  # Distillation is supervised and cheap per sample next to the 1024-world rollout with H_t; 1000
+  # iterations is ~24 M samples. pi^S takes the teacher's shape (the cpu teacher's [256, 128, 64]).
+  iterations: 1000
+  # Leaner than the paper's E^H [1024, 512, 256]: its first layer (2250 x 1024 = 2.3 M weights) would be most of
+  # a student update on 2 cores; [512, 256, 128] keeps three layers at half the width (1.2 M weights in the
+  # first). Expect a somewhat larger latent imitation error than with the paper's E^H.
+  history_hidden: [512, 256, 128]
+residual:
+  iterations: 1000
+  # The critic is the teacher's (its shape too) when the student run names a teacher run; this is only
+  # the fallback shape, the cpu teacher's.
+  critic_hidden: [256, 128, 64]
+  ppo:
+    num_learning_epochs: 3

@@ -31,3 +31,18 @@ teacher:
     state_encoder_hidden: [8]
     force_encoder_hidden: [8]
     single_encoder_hidden: [16]
+student:
+  iterations: 2
+  checkpoint_interval: 1
+  num_steps_per_env: 4
+  gradient_length: 2
+  history_hidden: [32, 16]
+residual:
+  iterations: 2
+  checkpoint_interval: 1
+  residual_hidden: [16, 8]
+  critic_hidden: [32, 16]
+  ppo:
+    num_steps_per_env: 4
+    num_learning_epochs: 1
+    num_mini_batches: 1

@@ -1,0 +1,253 @@
+"""The student and residual stages end to end with the smoke preset, and the residual actor's action mix."""
+
+import pytest
+import torch
+import yaml
+from tensordict import TensorDict
+
+from paloco_drake.action import joint_targets_from_action
+from paloco_drake.policies import load_policy_file
+from paloco_drake.policy.student import ResidualPolicy, StudentPolicy
+from training import train
+from training.checkpoints import latest_checkpoint, load_checkpoint
+from training.stage_sources import student_from_checkpoint
+from training.student_models import ResidualActorModel
+
+
+def _train(*arguments: str) -> int:
+    return train.main([*arguments, "--no-progress"])
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """A smoke teacher, its student and a residual on the student, trained once for the module."""
+    root = tmp_path_factory.mktemp("stages")
+    assert _train("teacher", "--preset", "smoke", "--run-dir", str(root / "teacher")) == 0
+    assert (
+        _train("student", "--teacher", str(root / "teacher"), "--preset", "smoke", "--run-dir", str(root / "student"))
+        == 0
+    )
+    assert (
+        _train("residual", "--student", str(root / "student"), "--preset", "smoke", "--run-dir", str(root / "residual"))
+        == 0
+    )
+    return root
+
+
+def test_student_smoke_run_writes_checkpoints_tensorboard_and_a_student_policy(runs):
+    run = runs / "student"
+    saved = yaml.safe_load((run / "config.yaml").read_text())
+    assert saved["stage"] == "student" and saved["variant"] == "paloco"
+    assert saved["teacher"] == str((runs / "teacher").resolve())
+    assert latest_checkpoint(run).name == "checkpoint_000002.pt"
+    assert list(run.glob("events.out.tfevents.*"))
+    policy = load_policy_file(run / "policy.pt")
+    assert type(policy) is StudentPolicy
+    assert policy.history_hidden == (32, 16)  # the smoke preset's E^H
+    # The checkpoint's student is the saved policy.
+    from_checkpoint, _ = student_from_checkpoint(run)
+    history = torch.randn(3, 50, 45)
+    torch.testing.assert_close(from_checkpoint(history), policy(history), rtol=0, atol=0)
+
+
+def test_student_resume_continues_and_the_learning_rate_keeps_decaying(runs, tmp_path):
+    import shutil
+
+    run = tmp_path / "student"
+    shutil.copytree(runs / "student", run)
+    before = load_checkpoint(latest_checkpoint(run))
+    assert _train("student", "--resume", str(run), "--iterations", "1") == 0
+    after = load_checkpoint(latest_checkpoint(run))
+    assert after["completed_iterations"] == 3
+    assert after["learning_rate"] < before["learning_rate"]  # lr0 * 0.995^(updates / 10)
+    assert after["algorithm"]["optimizer_state_dict"]["state"]
+
+
+@pytest.mark.parametrize("variant", ["sefa", "robust"])
+def test_student_of_each_teacher_variant(variant, tmp_path):
+    assert (
+        _train(
+            "teacher", "--variant", variant, "--preset", "smoke", "--run-dir", str(tmp_path / "t"), "--iterations", "1"
+        )
+        == 0
+    )
+    assert (
+        _train(
+            "student",
+            "--variant",
+            variant,
+            "--teacher",
+            str(tmp_path / "t"),
+            "--preset",
+            "smoke",
+            "--run-dir",
+            str(tmp_path / "s"),
+            "--iterations",
+            "1",
+        )
+        == 0
+    )
+    policy = load_policy_file(tmp_path / "s" / "policy.pt")
+    assert policy.latent_dim == (19 if variant == "robust" else 22)
+
+
+def test_student_from_the_shipped_teacher_policy_and_a_variant_mismatch_is_an_error(tmp_path, capsys):
+    run = tmp_path / "s"
+    assert (
+        _train(
+            "student", "--teacher", "paloco_teacher", "--preset", "smoke", "--run-dir", str(run), "--iterations", "1"
+        )
+        == 0
+    )
+    assert yaml.safe_load((run / "config.yaml").read_text())["teacher"] == "paloco_teacher"
+    capsys.readouterr()
+    assert (
+        _train(
+            "student",
+            "--variant",
+            "sefa",
+            "--teacher",
+            "paloco_teacher",
+            "--preset",
+            "smoke",
+            "--run-dir",
+            str(tmp_path / "other"),
+        )
+        == 2
+    )
+    assert "is 'paloco'" in capsys.readouterr().err
+    assert _train("student", "--preset", "smoke", "--run-dir", str(tmp_path / "none")) == 2
+
+
+def test_residual_smoke_run_keeps_the_student_frozen_and_starts_from_the_teacher_critic(runs):
+    run = runs / "residual"
+    saved = yaml.safe_load((run / "config.yaml").read_text())
+    assert saved["critic_from"] == str((runs / "teacher").resolve())
+    assert saved["critic_hidden"] == [32, 16]  # the teacher's critic shape, not the residual section's fallback
+    assert latest_checkpoint(run).name == "checkpoint_000002.pt"
+    residual = load_policy_file(run / "policy.pt")
+    student = load_policy_file(runs / "student" / "policy.pt")
+    assert isinstance(residual, ResidualPolicy)
+    # Two PPO iterations later the student inside is bit for bit the student run's.
+    for name, tensor in student.state_dict().items():
+        torch.testing.assert_close(residual.student.state_dict()[name], tensor, rtol=0, atol=0, msg=name)
+    actor = load_checkpoint(latest_checkpoint(run))["algorithm"]["actor_state_dict"]
+    for name, tensor in student.state_dict().items():
+        torch.testing.assert_close(actor[f"student.{name}"], tensor, rtol=0, atol=0, msg=name)
+    # ... while R did learn something (its last layer started at zero).
+    assert any(value.abs().sum() > 0 for name, value in residual.residual.state_dict().items() if name.startswith("4."))
+
+
+def test_residual_resume(runs, tmp_path):
+    import shutil
+
+    run = tmp_path / "residual"
+    shutil.copytree(runs / "residual", run)
+    assert _train("residual", "--resume", str(run), "--iterations", "1") == 0
+    assert load_checkpoint(latest_checkpoint(run))["completed_iterations"] == 3
+
+
+def _residual_actor() -> tuple[ResidualActorModel, TensorDict]:
+    torch.manual_seed(0)
+    obs = TensorDict({"history": torch.randn(4, 50, 45)}, batch_size=[4])
+    student_kwargs = {"history_hidden": [32], "actor_hidden": [32]}
+    actor = ResidualActorModel(
+        obs,
+        {"actor": ["history"]},
+        "actor",
+        12,
+        student_kwargs=student_kwargs,
+        hidden_dims=(16,),
+        distribution_cfg={"class_name": "GaussianDistribution", "init_std": 0.25},
+    )
+    return actor, obs
+
+
+def test_residual_actor_starts_as_the_student_and_mixes_a_s_plus_0_4_a_r():
+    actor, obs = _residual_actor()
+    history = obs["history"]
+    student_action = actor.student(history)
+    torch.testing.assert_close(actor(obs), student_action, rtol=0, atol=0)  # R's last layer starts at zero
+    for parameter in actor.mlp.parameters():
+        torch.nn.init.normal_(parameter)
+    residual_action = actor.mlp(torch.cat([history[:, -1], actor.student.latent(history)], dim=-1))
+    mean = actor(obs).detach()
+    torch.testing.assert_close(mean, (student_action + 0.4 * residual_action).detach())
+    # q* = q_default + s (0.25 a_s + 0.1 a_r), through the library's one action mapping.
+    torch.testing.assert_close(
+        torch.as_tensor(joint_targets_from_action(mean.double().numpy())),
+        torch.as_tensor(
+            joint_targets_from_action(
+                student_action.detach().double().numpy(), residual_action=residual_action.detach().double().numpy()
+            )
+        ),
+        rtol=0,
+        atol=1e-6,
+    )
+    # The deployable ResidualPolicy gives the same action.
+    torch.testing.assert_close(actor.to_residual_policy()(history), mean, rtol=0, atol=1e-6)
+
+
+def test_residual_actor_optimizer_steps_leave_the_student_unchanged():
+    actor, obs = _residual_actor()
+    frozen = {name: tensor.clone() for name, tensor in actor.student.state_dict().items()}
+    assert not any(parameter.requires_grad for parameter in actor.student.parameters())
+    optimizer = torch.optim.Adam(actor.parameters(), lr=1e-2)
+    for _ in range(3):
+        actor.train()
+        actions = actor(obs, stochastic_output=True)
+        loss = -actor.get_output_log_prob(actions.detach()).mean() + actor(obs).pow(2).mean()
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+    for name, tensor in actor.student.state_dict().items():
+        torch.testing.assert_close(tensor, frozen[name], rtol=0, atol=0, msg=name)
+    assert actor.mlp[0].weight.grad is not None
+
+
+@pytest.mark.parametrize("preset", ["paper", "cpu", "smoke"])
+def test_every_preset_has_student_and_residual_sections(preset):
+    from training.stage_config import load_stage_config
+
+    _, student = load_stage_config("student", preset)
+    _, residual = load_stage_config("residual", preset)
+    assert student.learning_rate == 1e-4 and student.learning_rate_decay == 0.995
+    assert student.learning_rate_decay_every == 10 and student.latent_loss_weight == 1.0
+    assert residual.ppo.init_noise_std == 0.25  # the residual's own default survives a partial ppo section
+    if preset == "paper":
+        assert student.history_hidden == (1024, 512, 256) and residual.residual_hidden == (256, 128, 64)
+
+
+def test_stages_start_from_the_teacher_and_the_student(runs, tmp_path, monkeypatch):
+    """What each stage holds when its first iteration starts: the teacher's weights, the warm start, the critic."""
+    from training.runner import TrainingRunner
+
+    starts = []
+    original_learn = TrainingRunner.learn
+
+    def recording_learn(self, *args, **kwargs):
+        models = ("student_state_dict", "teacher_state_dict", "actor_state_dict", "critic_state_dict")
+        saved = self.alg.save()
+        starts.append({key: {name: t.clone() for name, t in saved[key].items()} for key in models if key in saved})
+        return original_learn(self, *args, **kwargs)
+
+    monkeypatch.setattr(TrainingRunner, "learn", recording_learn)
+    teacher_run = runs / "teacher"
+    arguments = ["--preset", "smoke", "--iterations", "1"]
+    assert _train("student", "--teacher", str(teacher_run), "--run-dir", str(tmp_path / "s"), *arguments) == 0
+    assert _train("residual", "--student", str(tmp_path / "s"), "--run-dir", str(tmp_path / "r"), *arguments) == 0
+    student_start, residual_start = starts
+
+    teacher_checkpoint = load_checkpoint(latest_checkpoint(teacher_run))["algorithm"]
+    teacher_actor = teacher_checkpoint["actor_state_dict"]
+    for name, tensor in student_start["teacher_state_dict"].items():
+        torch.testing.assert_close(tensor, teacher_actor[name], rtol=0, atol=0, msg=name)  # the teacher's weights
+    for name, tensor in student_start["student_state_dict"].items():
+        if name.startswith("mlp."):
+            torch.testing.assert_close(tensor, teacher_actor[name], rtol=0, atol=0, msg=name)  # pi^S <- pi^T
+
+    for name, tensor in residual_start["critic_state_dict"].items():
+        torch.testing.assert_close(tensor, teacher_checkpoint["critic_state_dict"][name], rtol=0, atol=0, msg=name)
+    student = load_policy_file(tmp_path / "s" / "policy.pt")
+    for name, tensor in student.state_dict().items():
+        torch.testing.assert_close(residual_start["actor_state_dict"][f"student.{name}"], tensor, rtol=0, atol=0)
