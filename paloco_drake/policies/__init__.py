@@ -45,6 +45,7 @@ SHIPPED_POLICIES: dict[str, str | None] = {
     # how each was made (command, config, training figures).
     "default_pose": None,
     "paloco_teacher": "paloco_teacher.pt",
+    "sefa_teacher": "sefa_teacher.pt",
 }
 DEFAULT_POLICY = "default_pose"
 
