@@ -161,6 +161,25 @@ def load_teacher_run_config(preset_or_path: str | Path) -> TeacherRunConfig:
     return TeacherRunConfig(env=load_env_config(path), teacher=teacher)
 
 
+def ppo_algorithm_config(ppo: PpoConfig) -> dict[str, Any]:
+    """The ``algorithm`` section of rsl_rl's train_cfg for its PPO."""
+    return {
+        "class_name": "PPO",
+        "num_learning_epochs": ppo.num_learning_epochs,
+        "num_mini_batches": ppo.num_mini_batches,
+        "clip_param": ppo.clip_param,
+        "gamma": ppo.gamma,
+        "lam": ppo.lam,
+        "value_loss_coef": ppo.value_loss_coef,
+        "entropy_coef": ppo.entropy_coef,
+        "learning_rate": ppo.learning_rate,
+        "max_grad_norm": ppo.max_grad_norm,
+        "use_clipped_value_loss": ppo.use_clipped_value_loss,
+        "schedule": ppo.schedule,
+        "desired_kl": ppo.desired_kl,
+    }
+
+
 def rsl_rl_teacher_config(variant: str, stage: TeacherStageConfig) -> dict[str, Any]:
     """The train_cfg dict of rsl_rl's OnPolicyRunner for a teacher variant."""
     if variant not in TEACHER_VARIANTS:
@@ -172,21 +191,7 @@ def rsl_rl_teacher_config(variant: str, stage: TeacherStageConfig) -> dict[str, 
         "obs_groups": {"actor": ["policy", "force", "terrain", "state"], "critic": ["critic"]},
         "logger": "tensorboard",
         "check_for_nan": True,
-        "algorithm": {
-            "class_name": "PPO",
-            "num_learning_epochs": ppo.num_learning_epochs,
-            "num_mini_batches": ppo.num_mini_batches,
-            "clip_param": ppo.clip_param,
-            "gamma": ppo.gamma,
-            "lam": ppo.lam,
-            "value_loss_coef": ppo.value_loss_coef,
-            "entropy_coef": ppo.entropy_coef,
-            "learning_rate": ppo.learning_rate,
-            "max_grad_norm": ppo.max_grad_norm,
-            "use_clipped_value_loss": ppo.use_clipped_value_loss,
-            "schedule": ppo.schedule,
-            "desired_kl": ppo.desired_kl,
-        },
+        "algorithm": ppo_algorithm_config(ppo),
         "actor": {
             "class_name": "training.teacher_models:TeacherActorModel",
             "variant": variant,
@@ -253,21 +258,7 @@ def rsl_rl_residual_config(
         "obs_groups": {"actor": ["history"], "critic": ["critic"]},
         "logger": "tensorboard",
         "check_for_nan": True,
-        "algorithm": {
-            "class_name": "PPO",
-            "num_learning_epochs": ppo.num_learning_epochs,
-            "num_mini_batches": ppo.num_mini_batches,
-            "clip_param": ppo.clip_param,
-            "gamma": ppo.gamma,
-            "lam": ppo.lam,
-            "value_loss_coef": ppo.value_loss_coef,
-            "entropy_coef": ppo.entropy_coef,
-            "learning_rate": ppo.learning_rate,
-            "max_grad_norm": ppo.max_grad_norm,
-            "use_clipped_value_loss": ppo.use_clipped_value_loss,
-            "schedule": ppo.schedule,
-            "desired_kl": ppo.desired_kl,
-        },
+        "algorithm": ppo_algorithm_config(ppo),
         "actor": {
             "class_name": "training.student_models:ResidualActorModel",
             "student_kwargs": dict(student_kwargs),

@@ -78,8 +78,7 @@ def train_teacher(arguments: argparse.Namespace) -> int:
     import torch
 
     from paloco_drake.policies import save_policy
-    from training.checkpoints import CheckpointError, latest_checkpoint
-    from training.config import ConfigError, config_from_dict
+    from training.config import EnvConfig, config_from_dict
     from training.env import Go1MujocoEnv
     from training.runner import TrainingRunner
     from training.stage_config import (
@@ -89,71 +88,40 @@ def train_teacher(arguments: argparse.Namespace) -> int:
         rsl_rl_teacher_config,
     )
 
-    if arguments.iterations is not None and arguments.iterations < 1:
-        raise ConfigError(f"--iterations must be at least 1, got {arguments.iterations}")
-    if arguments.resume is not None:
-        run_dir = arguments.resume
-        config_file = run_dir / "config.yaml"
-        if not config_file.is_file():
-            raise ConfigError(f"--resume {str(run_dir)!r}: no config.yaml there; give the folder of a teacher run")
-        saved = yaml.safe_load(config_file.read_text())
-        variant = saved["variant"]
-        from training.config import EnvConfig
-
-        config = TeacherRunConfig(
-            env=config_from_dict(EnvConfig, saved["env"], "env"),
-            teacher=config_from_dict(TeacherStageConfig, saved["teacher"], "teacher"),
-        )
-        checkpoint = latest_checkpoint(run_dir)
-        if checkpoint is None:
-            raise CheckpointError(f"--resume {str(run_dir)!r}: no checkpoint_*.pt in it yet")
-    else:
-        variant = arguments.variant
+    document = None
+    if arguments.resume is None:
         config = load_teacher_run_config(arguments.preset)
         if arguments.seed is not None:
             from dataclasses import replace
 
             config = TeacherRunConfig(env=replace(config.env, seed=arguments.seed), teacher=config.teacher)
-        preset_name = Path(arguments.preset).stem
-        run_dir = (
-            arguments.run_dir or Path("runs") / "teacher" / f"{variant}_{preset_name}_{time.strftime('%Y%m%d_%H%M%S')}"
-        )
-        if latest_checkpoint(run_dir) is not None:
-            raise ConfigError(f"{str(run_dir)!r} already holds a run; use --resume {run_dir} to continue it")
-        run_dir.mkdir(parents=True, exist_ok=True)
-        (run_dir / "config.yaml").write_text(
-            yaml.safe_dump({"stage": "teacher", "variant": variant, **config.to_dict()}, sort_keys=False)
-        )
-        checkpoint = None
+        document = {"variant": arguments.variant, **config.to_dict()}
+    run_dir, saved, checkpoint = _open_run("teacher", arguments.variant, arguments, document)
+    variant = saved["variant"]
+    config = TeacherRunConfig(
+        env=config_from_dict(EnvConfig, saved["env"], "env"),
+        teacher=config_from_dict(TeacherStageConfig, saved["teacher"], "teacher"),
+    )
 
     torch.manual_seed(config.env.seed)
     env = Go1MujocoEnv(config.env, observation_groups=("policy", "force", "terrain", "state", "critic"))
     runner = TrainingRunner(env, rsl_rl_teacher_config(variant, config.teacher), run_dir)
-    if checkpoint is not None:
-        runner.load_checkpoint(checkpoint)
-        print(f"resuming {run_dir} from {checkpoint.name} (iteration {runner.completed_iterations})")
-    remaining = config.teacher.iterations - runner.completed_iterations
-    iterations = arguments.iterations if arguments.iterations is not None else max(remaining, 0)
-    print(f"teacher {variant}: {config.env.num_envs} worlds, {iterations} iterations, run folder {run_dir}")
-    started = time.time()
-    try:
-        runner.learn(
-            iterations,
-            init_at_random_ep_len=True,
-            checkpoint_interval=config.teacher.checkpoint_interval,
-            progress_fields=_progress_fields,
-            show_progress=not arguments.no_progress,
-        )
-    except KeyboardInterrupt:
-        print(f"interrupted; the last checkpoint in {run_dir} holds iteration {runner.completed_iterations}")
-        return 130
+    status, elapsed = _run_stage(
+        runner, env, checkpoint, config.teacher.iterations, arguments, run_dir, f"teacher {variant}"
+    )
+    if status != 0:
+        return status
     actor = runner.alg.get_policy()
     save_policy(actor.to_teacher_policy(), "teacher", actor.teacher_policy_kwargs(), run_dir / "policy.pt")
+    _report_done(runner, elapsed, run_dir)
+    return 0
+
+
+def _report_done(runner, elapsed: float, run_dir: Path) -> None:
     print(
         f"done: {runner.completed_iterations} iterations, {runner.logger.tot_timesteps} env steps, "
-        f"{time.time() - started:.0f} s; wrote {run_dir / 'policy.pt'}"
+        f"{elapsed:.0f} s; wrote {run_dir / 'policy.pt'}"
     )
-    return 0
 
 
 def _open_run(stage: str, label: str, arguments: argparse.Namespace, document: dict | None):
@@ -284,10 +252,7 @@ def train_student(arguments: argparse.Namespace) -> int:
         return status
     student = runner.alg.get_policy().to_student_policy()
     save_policy(student, "student", student.policy_kwargs(), run_dir / "policy.pt")
-    print(
-        f"done: {runner.completed_iterations} iterations, {runner.logger.tot_timesteps} env steps, "
-        f"{elapsed:.0f} s; wrote {run_dir / 'policy.pt'}"
-    )
+    _report_done(runner, elapsed, run_dir)
     return 0
 
 
@@ -358,10 +323,7 @@ def train_residual(arguments: argparse.Namespace) -> int:
         return status
     policy = runner.alg.get_policy().to_residual_policy()
     save_policy(policy, "residual", policy.policy_kwargs(), run_dir / "policy.pt")
-    print(
-        f"done: {runner.completed_iterations} iterations, {runner.logger.tot_timesteps} env steps, "
-        f"{elapsed:.0f} s; wrote {run_dir / 'policy.pt'}"
-    )
+    _report_done(runner, elapsed, run_dir)
     return 0
 
 
