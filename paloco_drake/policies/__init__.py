@@ -46,6 +46,7 @@ SHIPPED_POLICIES: dict[str, str | None] = {
     "default_pose": None,
     "paloco_teacher": "paloco_teacher.pt",
     "sefa_teacher": "sefa_teacher.pt",
+    "robust_teacher": "robust_teacher.pt",
 }
 DEFAULT_POLICY = "default_pose"
 
