@@ -15,19 +15,14 @@ from pathlib import Path
 
 import numpy as np
 
-
-class _OneLineErrorParser(argparse.ArgumentParser):
-    """Reports a bad argument as one line on stderr and exit status 2 (argparse adds the usage otherwise)."""
-
-    def error(self, message: str) -> None:
-        self.exit(2, f"error: {message} (see --help)\n")
+from paloco_drake.cli import OneLineErrorParser
 
 
 def _parse_arguments(argv: list[str] | None) -> argparse.Namespace:
     from paloco_drake.policies import DEFAULT_POLICY, SHIPPED_POLICIES
     from paloco_drake.scenarios import DEFAULT_SCENARIO, SCENARIOS
 
-    parser = _OneLineErrorParser(
+    parser = OneLineErrorParser(
         prog="python -m paloco_drake.simulate", description="Run a closed-loop Go1 scenario in Drake."
     )
     parser.add_argument("--scenario", default=DEFAULT_SCENARIO, help=f"one of {', '.join(SCENARIOS)}")

@@ -26,14 +26,11 @@ from dataclasses import replace
 
 import numpy as np
 
-
-class _OneLineErrorParser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:
-        self.exit(2, f"error: {message} (see --help)\n")
+from paloco_drake.cli import OneLineErrorParser
 
 
 def _arguments(argv: list[str] | None) -> argparse.Namespace:
-    parser = _OneLineErrorParser(prog="python -m training.evaluate", description=__doc__.splitlines()[0])
+    parser = OneLineErrorParser(prog="python -m training.evaluate", description=__doc__.splitlines()[0])
     parser.add_argument("--policy", required=True, help="a shipped policy name or a policy .pt file")
     parser.add_argument("--preset", default="cpu", help="env preset whose randomization and noise are used")
     parser.add_argument("--num-envs", type=int, default=256)

@@ -13,16 +13,12 @@
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
 import yaml
 
-
-class _OneLineErrorParser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:
-        self.exit(2, f"error: {message} (see --help)\n")
+from paloco_drake.cli import OneLineErrorParser
 
 
 def teacher_actor_from_checkpoint(run_dir: Path, checkpoint: Path | None = None):
@@ -119,7 +115,7 @@ def export_policy(name_or_path: str, out_dir: Path) -> tuple[Path, Path]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = _OneLineErrorParser(prog="python -m training.export", description=__doc__.splitlines()[0])
+    parser = OneLineErrorParser(prog="python -m training.export", description=__doc__.splitlines()[0])
     source = parser.add_mutually_exclusive_group(required=True)
     source.add_argument("--run", type=Path, help="a training run folder")
     source.add_argument("--policy", help="a shipped policy name or a policy file (for TorchScript / ONNX)")

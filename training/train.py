@@ -25,15 +25,12 @@ from pathlib import Path
 
 import yaml
 
-
-class _OneLineErrorParser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:
-        self.exit(2, f"error: {message} (see --help)\n")
+from paloco_drake.cli import OneLineErrorParser
 
 
 def _arguments(argv: list[str] | None) -> argparse.Namespace:
-    parser = _OneLineErrorParser(prog="python -m training.train", description="Train a PA-LOCO stage.")
-    stages = parser.add_subparsers(dest="stage", required=True, parser_class=_OneLineErrorParser)
+    parser = OneLineErrorParser(prog="python -m training.train", description="Train a PA-LOCO stage.")
+    stages = parser.add_subparsers(dest="stage", required=True, parser_class=OneLineErrorParser)
     teacher = stages.add_parser("teacher", help="PPO teacher with privileged encoders")
     teacher.add_argument("--variant", choices=("paloco", "sefa", "robust"), default="paloco")
     teacher.add_argument("--preset", default="cpu", help="paper, cpu, smoke, or a YAML file")
