@@ -33,12 +33,6 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
     stages = parser.add_subparsers(dest="stage", required=True, parser_class=OneLineErrorParser)
     teacher = stages.add_parser("teacher", help="PPO teacher with privileged encoders")
     teacher.add_argument("--variant", choices=("paloco", "sefa", "robust"), default="paloco")
-    teacher.add_argument("--preset", default="cpu", help="paper, cpu, smoke, or a YAML file")
-    teacher.add_argument("--resume", type=Path, default=None, help="a run folder to continue")
-    teacher.add_argument("--iterations", type=int, default=None, help="iterations to run (default: the preset's)")
-    teacher.add_argument("--run-dir", type=Path, default=None, help="folder of a new run")
-    teacher.add_argument("--seed", type=int, default=None, help="override the env and torch seed")
-    teacher.add_argument("--no-progress", action="store_true", help="no progress bar (e.g. in logs)")
     student = stages.add_parser("student", help="distil a teacher into the proprioceptive-history student")
     student.add_argument(
         "--variant", choices=("paloco", "sefa", "robust"), default=None, help="must match the teacher's (checked)"
@@ -49,7 +43,7 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
     residual.add_argument(
         "--teacher", type=Path, default=None, help="teacher run whose critic starts the stage (default: the student's)"
     )
-    for stage in (student, residual):
+    for stage in (teacher, student, residual):
         stage.add_argument("--preset", default="cpu", help="paper, cpu, smoke, or a YAML file")
         stage.add_argument("--resume", type=Path, default=None, help="a run folder to continue")
         stage.add_argument("--iterations", type=int, default=None, help="iterations to run (default: the preset's)")
