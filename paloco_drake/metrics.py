@@ -27,6 +27,17 @@ def duty_factors(foot_contact: np.ndarray, valid: np.ndarray) -> np.ndarray:
     return np.array([contact[..., k][mask].mean() if mask.any() else np.nan for k in range(contact.shape[-1])])
 
 
+def foot_bottom_velocity(v_WF: np.ndarray, w_WF: np.ndarray, foot_radius: float) -> np.ndarray:
+    """m/s; velocity of the foot sphere's lowest material point, from its centre's velocity and angular velocity.
+
+    This is the velocity of the foot at the contact on flat ground (approximately on terrain): zero for a
+    foot that rolls without slipping, whose centre still moves at radius x angular velocity (about
+    0.07 m/s for a Go1 stance leg swinging back at 3 rad/s). Shapes (..., 3), world frame.
+    """
+    r_FC_W = np.array([0.0, 0.0, -foot_radius])
+    return np.asarray(v_WF, dtype=float) + np.cross(np.asarray(w_WF, dtype=float), r_FC_W)
+
+
 def foot_slip_speed(v_foot_W_xy: np.ndarray, foot_contact: np.ndarray, valid: np.ndarray) -> float:
     """m/s; mean horizontal speed of the feet while they are in contact, over all contacts. (T, N, 4, 2)."""
     speed = np.linalg.norm(np.asarray(v_foot_W_xy, dtype=float), axis=-1)

@@ -357,3 +357,53 @@ def test_leaving_the_terrain_map_ends_the_episode():
     _, _, dones, extras = env.step(torch.zeros(2, 12))
     assert dones[1] and not extras["time_outs"][1]
     assert not dones[0]
+
+
+def test_current_foot_velocities_are_those_of_the_state_now():
+    env = _smoke()
+    _rollout(env, 5)
+    v_WF, w_WF = env.current_foot_velocities()
+    model = env.training_model.model
+    data = mujoco.MjData(model)
+    columns = env.training_model.sensors
+    for world in range(env.num_envs):
+        data.qpos[:] = env._qpos[world]
+        data.qvel[:] = env._qvel[world]
+        mujoco.mj_forward(model, data)  # the sensors of this state, another path than mj_objectVelocity
+        np.testing.assert_allclose(v_WF[world], data.sensordata[columns.foot_velocity], atol=1e-9)
+        np.testing.assert_allclose(w_WF[world], data.sensordata[columns.foot_angular_velocity], atol=1e-9)
+    # The sensors' reading is a substep older, so it differs from the state now while the robot moves.
+    assert np.abs(env.robot_quantities().v_WF - v_WF).max() > 1e-4
+
+
+def test_running_duty_factor_follows_the_foot_contacts():
+    env = _smoke(episode_length=10.0, perturbation={"kick_interval": 0.0})
+    assert np.all(env.foot_duty_average == 0.5)
+    zero = torch.zeros(env.num_envs, 12)
+    for _ in range(int(4.0 / env.dt)):  # standing at the default pose: every foot down after landing
+        env.step(zero)
+    # 4 s at a 1 s time constant: within 0.5 exp(-4) of all feet down, less what the landing costs.
+    assert np.all(env.foot_duty_average > 0.95)
+    env.foot_duty_average[:] = 0.5
+    env.step(zero)  # one more step with every foot down moves it dt / tau closer
+    np.testing.assert_allclose(env.foot_duty_average, 0.5 + 0.5 * env.dt / 1.0, atol=1e-12)
+
+
+def test_linear_kicks_change_the_horizontal_trunk_velocity():
+    samples = perturbation.sample_linear_kicks(np.random.default_rng(0), 10_000, 1.5)
+    assert samples.shape == (10_000, 2) and np.abs(samples).max() <= 1.5 and np.abs(samples).max() > 1.45
+    overrides = {"num_envs": 32, "terrain": {"mode": "flat"}}
+    pushed = _smoke(**overrides, perturbation={"kick_max_linear_velocity_xy": 1.5})
+    plain = _smoke(**overrides)
+    zero = torch.zeros(32, 12)
+    for _ in range(pushed._kick_interval_steps):
+        due = perturbation.kick_due(pushed._global_step + pushed._kick_phase, pushed._kick_interval_steps)
+        pushed.step(zero)
+        plain.step(zero)
+        if due.any():
+            break
+    assert due.any()
+    speed_change = np.linalg.norm(pushed._qvel[due, 0:2] - plain._qvel[due, 0:2], axis=1)
+    # One 20 ms step after the kick: the feet have braked some of it, most of it is still there.
+    assert np.median(speed_change) > 0.3
+    np.testing.assert_allclose(pushed._qvel[~due], plain._qvel[~due], atol=1e-12)

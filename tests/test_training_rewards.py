@@ -68,6 +68,11 @@ def test_foot_slip_counts_only_feet_in_contact():
     np.testing.assert_allclose(rewards.foot_slip(contact, v_xy), [0.05 + 0.09])
 
 
+def test_duty_factor_floor_penalizes_only_feet_below_it():
+    duty = np.array([[0.5, 0.3, 0.4, 0.1], [0.9, 0.9, 0.9, 0.9]])
+    np.testing.assert_allclose(rewards.duty_factor_floor(duty, 0.4), [0.1 + 0.3, 0.0])
+
+
 def _inputs(num_worlds: int = 2) -> rewards.RewardInputs:
     zeros3, zeros12, zeros4 = np.zeros((num_worlds, 3)), np.zeros((num_worlds, 12)), np.zeros((num_worlds, 4))
     return rewards.RewardInputs(
@@ -89,6 +94,7 @@ def _inputs(num_worlds: int = 2) -> rewards.RewardInputs:
         first_contact=zeros4,
         p_HipFoot_H_xy=np.zeros((num_worlds, 4, 2)),
         v_foot_W_xy=np.zeros((num_worlds, 4, 2)),
+        foot_duty_average=np.full((num_worlds, 4), 0.5),
     )
 
 
@@ -99,6 +105,7 @@ PARAMETERS = rewards.RewardParameters(
     feet_air_time_target=0.5,
     foot_end_sigma=0.02,
     soft_dof_pos_limit=0.95,
+    duty_factor_floor=0.4,
 )
 
 

@@ -43,6 +43,22 @@ def test_resume_continues_iterations_optimizer_and_curricula(tmp_path):
     assert resumed["algorithm"]["optimizer_state_dict"]["state"]  # Adam moments carried on, not restarted
 
 
+def test_init_from_starts_a_new_run_from_another_runs_checkpoint(tmp_path, capsys):
+    source = tmp_path / "source"
+    assert train.main(["teacher", "--preset", "smoke", "--run-dir", str(source), "--no-progress"]) == 0
+    start = latest_checkpoint(source)
+    run = tmp_path / "fine_tune"
+    arguments = ["teacher", "--preset", "smoke", "--run-dir", str(run), "--iterations", "1", "--no-progress"]
+    assert train.main([*arguments, "--init-from", str(start)]) == 0
+    tuned = load_checkpoint(latest_checkpoint(run))
+    assert tuned["completed_iterations"] == load_checkpoint(start)["completed_iterations"] + 1
+    assert yaml.safe_load((run / "config.yaml").read_text())["init_from"] == str(start.resolve())
+    assert latest_checkpoint(source) == start  # the source run is left as it was
+    other = ["teacher", "--variant", "sefa", "--preset", "smoke", "--run-dir", str(tmp_path / "sefa")]
+    assert train.main([*other, "--init-from", str(start)]) == 2
+    assert "not a teacher sefa run" in capsys.readouterr().err
+
+
 def test_a_new_run_refuses_a_folder_that_holds_one_and_resume_needs_a_run(tmp_path, capsys):
     run = tmp_path / "run"
     assert train.main(["teacher", "--preset", "smoke", "--run-dir", str(run), "--no-progress"]) == 0
@@ -153,3 +169,14 @@ def test_stage_config_rejects_unknown_keys_and_wrong_types(tmp_path):
     assert cpu.teacher.networks.actor_hidden == (256, 128, 64)
     assert load_teacher_run_config("paper").teacher.networks.actor_hidden == (512, 256, 128)
     assert load_teacher_run_config("paper").env.num_envs == 4096
+
+
+def test_a_rolling_foot_does_not_slip_and_a_skidding_one_does():
+    from paloco_drake.metrics import foot_bottom_velocity
+
+    radius, rate = 0.023, 3.0
+    w_WF = np.array([0.0, rate, 0.0])  # rolling forward (+x) about +y
+    rolling = foot_bottom_velocity(np.array([rate * radius, 0.0, 0.0]), w_WF, radius)
+    np.testing.assert_allclose(rolling, 0.0, atol=1e-15)
+    skidding = foot_bottom_velocity(np.array([0.2, 0.1, 0.0]), np.zeros(3), radius)
+    np.testing.assert_allclose(skidding, [0.2, 0.1, 0.0])

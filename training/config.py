@@ -123,6 +123,9 @@ class PerturbationConfig:
     """s; each world's trunk gets an angular velocity kick this often within an episode (0: never)."""
     kick_max_angular_velocity: tuple[float, float, float] = (2.5, 2.5, 2.5)
     """rad/s; per trunk axis (x, y, z), the kick is uniform in +-this."""
+    kick_max_linear_velocity_xy: float = 0.0
+    """m/s; a kick also adds a horizontal trunk velocity change uniform in +-this per world axis (x, y), like
+    legged_gym's pushes and a short impact's impulse / mass; 0 (the paper's kicks) adds none."""
 
 
 @dataclass(frozen=True)
@@ -194,6 +197,10 @@ class RewardConfig:
     """Fraction of each joint's range inside which dof_pos_limits is zero."""
     contact_force_threshold: float = 1.0
     """N; a foot is in contact when its normal contact force exceeds this."""
+    duty_factor_floor: float = 0.4
+    """The duty_factor_floor term penalizes each foot's running duty factor below this fraction."""
+    duty_factor_time_constant: float = 1.0
+    """s; time constant of the running (exponentially weighted) duty factor, a few strides."""
     only_positive_total: bool = True
     """Clip the summed reward of a step at zero from below (the authors' code)."""
 

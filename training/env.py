@@ -4,7 +4,7 @@ How a step flows (no Python per physics step, no Python loop over worlds):
 
 1. actions (N, 12) -> q* = paloco_drake.action.joint_targets_from_action(a), written into the
    batch's ctrl rows; the perturbation force (world frame, at the trunk COM) into xfrc_applied;
-   due kicks added to the trunk's angular velocity in qvel.
+   due kicks set the trunk's angular velocity in qvel (and, if configured, change its horizontal velocity).
 2. One ``mujoco.batch.Batch.step(nstep=decimation)`` call steps every world 4 physics steps
    on the batch's thread pool. State (qpos, qvel, ctrl, xfrc_applied, warm start) lives in the
    batch's state rows and is read and written in place as numpy views.
@@ -63,6 +63,8 @@ CRITIC_OBSERVATION_SIZE = (
 HISTORY_BUFFER_FACTOR = 4
 """The history buffer holds this many histories' worth of slots, so that a returned H_t stays intact for
 (factor - 3) * 50 further steps (rsl_rl copies observations one step later, after env.step)."""
+FOOT_DUTY_AVERAGE_AT_RESET = 0.5
+"""A trot's duty factor: a world starts with no penalty history for either extreme."""
 TIMING_SECTIONS = ("actions", "physics", "state", "rewards", "resets", "observations")
 
 
@@ -80,7 +82,11 @@ class RobotQuantities:
     foot_force_W: np.ndarray
     """(N, 4, 3) N; contact force on each foot."""
     p_WF: np.ndarray
+    """(N, 4, 3) m; foot sphere centres."""
     v_WF: np.ndarray
+    """(N, 4, 3) m/s; foot sphere centre velocities."""
+    w_WF: np.ndarray
+    """(N, 4, 3) rad/s; foot (calf body) angular velocities."""
     thigh_contact: np.ndarray
     calf_contact: np.ndarray
     trunk_contact: np.ndarray
@@ -133,6 +139,7 @@ class Go1MujocoEnv(VecEnv):
             feet_air_time_target=config.rewards.feet_air_time_target,
             foot_end_sigma=config.rewards.foot_end_sigma,
             soft_dof_pos_limit=config.rewards.soft_dof_pos_limit,
+            duty_factor_floor=config.rewards.duty_factor_floor,
         )
         self._terrain_map: TerrainMap | None = None
         if config.terrain.mode != "flat":
@@ -155,6 +162,7 @@ class Go1MujocoEnv(VecEnv):
         self.applied_force_W = np.zeros((N, 3))
         self.force_history_B = np.zeros((N, privileged.FORCE_HISTORY_LENGTH, 3))
         self.feet_air_time = np.zeros((N, constants.NUM_LEGS))
+        self.foot_duty_average = np.full((N, constants.NUM_LEGS), FOOT_DUTY_AVERAGE_AT_RESET)
         self.last_foot_contact = np.zeros((N, constants.NUM_LEGS), dtype=bool)
         self.origins_W = np.zeros((N, 3))
         self.episode_tracking_sum = np.zeros(N)
@@ -184,6 +192,7 @@ class Go1MujocoEnv(VecEnv):
     def _build_batch(self) -> None:
         terrain = self._terrain_map if self.terrain_active else None
         self.training_model: TrainingModel = build_training_model(self.cfg.physics, terrain)
+        self._kinematics_data: mujoco.MjData | None = None
         model = self.training_model.model
         self.batch = mujoco.batch.Batch(model, self.num_envs, nthread=self.cfg.physics.num_threads)
         # Views into the batch's state rows (writes are the next step's state) and its outputs.
@@ -274,6 +283,7 @@ class Go1MujocoEnv(VecEnv):
             foot_force_W=-foot_contact[:, :, 1:4],
             p_WF=sensordata[:, columns.foot_position],
             v_WF=sensordata[:, columns.foot_velocity],
+            w_WF=sensordata[:, columns.foot_angular_velocity],
             thigh_contact=sensordata[:, columns.thigh_contact],
             calf_contact=sensordata[:, columns.calf_contact],
             trunk_contact=sensordata[:, columns.trunk_contact].copy(),
@@ -283,6 +293,34 @@ class Go1MujocoEnv(VecEnv):
     def robot_quantities(self) -> RobotQuantities:
         """The robot quantities of every world now (copies), e.g. for evaluation metrics."""
         return self._read_quantities()
+
+    def current_foot_velocities(self) -> tuple[np.ndarray, np.ndarray]:
+        """(v_WF, w_WF), each (N, 4, 3): foot sphere centre velocities and foot angular velocities, world frame,
+        of the state now, computed by forward kinematics world by world (slow: for evaluation only).
+
+        The sensors' foot velocities (RobotQuantities.v_WF) are those of the start of the last physics
+        substep, before that substep's contact forces acted: the first sample of a touch-down holds the
+        foot's approach velocity, not its slip. The foot kinematics do not depend on the randomized masses,
+        so one MjData of the shared model serves every world.
+        """
+        model = self.training_model.model
+        if self._kinematics_data is None:
+            self._kinematics_data = mujoco.MjData(model)
+            self._foot_geoms = [model.geom(name).id for name in constants.FOOT_GEOM_NAMES]
+        data = self._kinematics_data
+        velocity = np.zeros(6)
+        v_WF = np.zeros((self.num_envs, len(self._foot_geoms), 3))
+        w_WF = np.zeros_like(v_WF)
+        for world in range(self.num_envs):
+            data.qpos[:] = self._qpos[world]
+            data.qvel[:] = self._qvel[world]
+            mujoco.mj_kinematics(model, data)
+            mujoco.mj_comPos(model, data)
+            mujoco.mj_comVel(model, data)
+            for foot, geom in enumerate(self._foot_geoms):
+                mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_GEOM, geom, velocity, 0)
+                w_WF[world, foot], v_WF[world, foot] = velocity[:3], velocity[3:]
+        return v_WF, w_WF
 
     def _terrain_heights(self, p_WB: np.ndarray, R_WB: np.ndarray) -> np.ndarray:
         """m; (n, 187) terrain heights at the T_t samples of n worlds.
@@ -371,6 +409,7 @@ class Go1MujocoEnv(VecEnv):
         self.applied_force_W[ids] = 0.0
         self.force_history_B[ids] = 0.0
         self.feet_air_time[ids] = 0.0
+        self.foot_duty_average[ids] = FOOT_DUTY_AVERAGE_AT_RESET
         self.last_foot_contact[ids] = False
         self.episode_tracking_sum[ids] = 0.0
         self.episode_step_count[ids] = 0
@@ -502,6 +541,11 @@ class Go1MujocoEnv(VecEnv):
             self._qvel[kicked, 3:6] = perturbation.sample_kicks(
                 self._rng, kicked.size, config.perturbation.kick_max_angular_velocity
             )
+            if config.perturbation.kick_max_linear_velocity_xy > 0.0:
+                # An impulse: the horizontal trunk velocity (world frame) changes by a random amount.
+                self._qvel[kicked, 0:2] += perturbation.sample_linear_kicks(
+                    self._rng, kicked.size, config.perturbation.kick_max_linear_velocity_xy
+                )
         self._global_step += 1
         active = perturbation.force_window_active(episode_steps, self.max_episode_length, config.perturbation.window)
         self.applied_force_W = self.episode_forces_W * active[:, None]
@@ -537,6 +581,8 @@ class Go1MujocoEnv(VecEnv):
         air_time_at_touchdown = self.feet_air_time * first_contact
         self.feet_air_time *= ~contact_filtered
         self.last_foot_contact = foot_contact
+        duty_rate = min(self.dt / config.rewards.duty_factor_time_constant, 1.0)
+        self.foot_duty_average += duty_rate * (foot_contact - self.foot_duty_average)
         clock = self._tick("state", clock)
 
         yaw = np.arctan2(R_WB[:, 1, 0], R_WB[:, 0, 0])
@@ -572,6 +618,7 @@ class Go1MujocoEnv(VecEnv):
             first_contact=first_contact.astype(float),
             p_HipFoot_H_xy=p_HipFoot_H_xy,
             v_foot_W_xy=quantities.v_WF[..., :2],
+            foot_duty_average=self.foot_duty_average,
         )
         rewards, weighted_terms = compute_rewards(
             inputs, self._reward_parameters, config.rewards.weights, config.rewards.only_positive_total

@@ -11,7 +11,7 @@ Additions to ``paloco_drake.models.go1.mujoco_spec.go1_spec()`` (never edits of 
   contact's friction.
 - Sensors, read from the batch's sensordata (they describe the state before the last
   physics substep of a policy step, as MuJoCo computes sensors inside mj_step): per foot the
-  net contact force (found, force in the world frame), position and linear velocity; per
+  net contact force (found, force in the world frame), position, linear and angular velocity; per
   thigh, per calf and for the trunk a contact flag; the 12 actuator forces (N m). The trunk's
   pose and velocities and the joint state are read from qpos / qvel instead of IMU and joint
   sensors: those are current (sensordata lags one substep), noise-free and exactly what the
@@ -67,6 +67,8 @@ class SensorSlices:
     """(4, 3) columns per foot: foot sphere centre, world frame."""
     foot_velocity: np.ndarray
     """(4, 3) columns per foot: foot sphere centre velocity, world frame."""
+    foot_angular_velocity: np.ndarray
+    """(4, 3) columns per foot: angular velocity of the foot (its calf body), world frame."""
     thigh_contact: np.ndarray
     """(4,) columns: number of thigh-terrain contacts, leg order."""
     calf_contact: np.ndarray
@@ -155,6 +157,7 @@ def _add_sensors(spec: mujoco.MjSpec) -> None:
         _add_contact_sensor(spec, f"{leg}_foot_contact", foot, with_force=True)
         _add_frame_sensor(spec, f"{leg}_foot_position", mujoco.mjtSensor.mjSENS_FRAMEPOS, foot)
         _add_frame_sensor(spec, f"{leg}_foot_velocity", mujoco.mjtSensor.mjSENS_FRAMELINVEL, foot)
+        _add_frame_sensor(spec, f"{leg}_foot_angular_velocity", mujoco.mjtSensor.mjSENS_FRAMEANGVEL, foot)
     for leg, thigh in zip(constants.LEG_NAMES, constants.THIGH_GEOM_NAMES):
         _add_contact_sensor(spec, f"{leg}_thigh_contact", thigh, with_force=False)
     for leg, calf in zip(constants.LEG_NAMES, constants.CALF_GEOM_NAMES):
@@ -179,6 +182,7 @@ def _sensor_slices(model: mujoco.MjModel) -> SensorSlices:
         foot_contact=np.stack([_sensor_columns(model, f"{leg}_foot_contact") for leg in legs]),
         foot_position=np.stack([_sensor_columns(model, f"{leg}_foot_position") for leg in legs]),
         foot_velocity=np.stack([_sensor_columns(model, f"{leg}_foot_velocity") for leg in legs]),
+        foot_angular_velocity=np.stack([_sensor_columns(model, f"{leg}_foot_angular_velocity") for leg in legs]),
         thigh_contact=np.array([_sensor_columns(model, f"{leg}_thigh_contact")[0] for leg in legs]),
         calf_contact=np.array([_sensor_columns(model, f"{leg}_calf_contact")[0] for leg in legs]),
         trunk_contact=int(_sensor_columns(model, "trunk_contact")[0]),

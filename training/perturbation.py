@@ -41,3 +41,8 @@ def sample_kicks(
     """rad/s; (num_worlds, 3) trunk-frame angular velocity changes, uniform in +-max per axis."""
     limit = np.asarray(max_angular_velocity)
     return rng.uniform(-1.0, 1.0, size=(num_worlds, 3)) * limit
+
+
+def sample_linear_kicks(rng: np.random.Generator, num_worlds: int, max_velocity_xy: float) -> np.ndarray:
+    """m/s; (num_worlds, 2) horizontal trunk velocity changes (world x, y), uniform in +-max per axis."""
+    return rng.uniform(-1.0, 1.0, size=(num_worlds, 2)) * max_velocity_xy

@@ -104,6 +104,12 @@ def foot_slip(foot_contact: np.ndarray, v_foot_W_xy: np.ndarray) -> np.ndarray:
     return np.sum(foot_contact * np.sum(v_foot_W_xy**2, axis=-1), axis=-1)
 
 
+def duty_factor_floor(foot_duty_average: np.ndarray, floor: float) -> np.ndarray:
+    """sum over feet of max(0, floor - d_foot), d_foot the foot's running duty factor: every foot must carry
+    the robot part of the time (a foot that only dabs makes a three-legged shuffle)."""
+    return np.sum(np.clip(floor - foot_duty_average, 0.0, None), axis=-1)
+
+
 @dataclass(frozen=True)
 class RewardInputs:
     """Everything the terms read, per world (leading axis N), for one policy step."""
@@ -144,6 +150,8 @@ class RewardInputs:
     """(N, 4, 2) m; foot relative to its hip joint, heading frame."""
     v_foot_W_xy: np.ndarray
     """(N, 4, 2) m/s."""
+    foot_duty_average: np.ndarray
+    """(N, 4) running duty factor of each foot (exponential average of its contact, 0..1)."""
 
 
 @dataclass(frozen=True)
@@ -154,6 +162,7 @@ class RewardParameters:
     feet_air_time_target: float
     foot_end_sigma: float
     soft_dof_pos_limit: float
+    duty_factor_floor: float
 
 
 RewardFunction = Callable[[RewardInputs, RewardParameters], np.ndarray]
@@ -177,6 +186,7 @@ REWARD_TERMS: dict[str, RewardFunction] = {
         x.joint_positions, constants.JOINT_LOWER_LIMITS, constants.JOINT_UPPER_LIMITS, p.soft_dof_pos_limit
     ),
     "foot_slip": lambda x, p: foot_slip(x.foot_contact, x.v_foot_W_xy),
+    "duty_factor_floor": lambda x, p: duty_factor_floor(x.foot_duty_average, p.duty_factor_floor),
 }
 """Name -> term; the names are the keys of the config's reward weights."""
 

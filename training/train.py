@@ -13,7 +13,9 @@ Each run lives in a folder (default runs/<stage>/<variant>_<preset>_<time>) hold
 report), atomic checkpoints checkpoint_<iteration>.pt and, at the end, policy.pt: the deterministic
 policy (TeacherPolicy, StudentPolicy or ResidualPolicy) as a torch-only paloco_drake policy file.
 ``--resume RUN`` continues a run from its newest checkpoint with its own config.yaml (iteration count,
-optimizer, learning rate and curricula).
+optimizer, learning rate and curricula). ``teacher --init-from CHECKPOINT`` starts a new run from another
+teacher run's checkpoint (the same state as a resume) under this run's preset: a fine-tune with changed
+rewards or curricula, recorded as ``init_from`` in its config.yaml.
 """
 
 from __future__ import annotations
@@ -33,6 +35,12 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
     stages = parser.add_subparsers(dest="stage", required=True, parser_class=OneLineErrorParser)
     teacher = stages.add_parser("teacher", help="PPO teacher with privileged encoders")
     teacher.add_argument("--variant", choices=("paloco", "sefa", "robust"), default="paloco")
+    teacher.add_argument(
+        "--init-from",
+        type=Path,
+        default=None,
+        help="a teacher checkpoint to start this new run from (fine-tuning under this run's preset)",
+    )
     student = stages.add_parser("student", help="distil a teacher into the proprioceptive-history student")
     student.add_argument(
         "--variant", choices=("paloco", "sefa", "robust"), default=None, help="must match the teacher's (checked)"
@@ -65,11 +73,27 @@ def _progress_fields(log: dict[str, float]) -> dict[str, str]:
     return fields
 
 
+def _check_initial_teacher_checkpoint(path: Path, variant: str) -> None:
+    """Raises unless path is a checkpoint file of a teacher run of this variant (read from its run's config.yaml)."""
+    from training.config import ConfigError
+
+    if not path.is_file():
+        raise ConfigError(f"--init-from {str(path)!r}: no such checkpoint file")
+    config_file = path.parent / "config.yaml"
+    if config_file.is_file():
+        saved = yaml.safe_load(config_file.read_text())
+        if saved.get("stage") != "teacher" or saved.get("variant") != variant:
+            raise ConfigError(
+                f"--init-from {str(path)!r} is from a {saved.get('stage')} {saved.get('variant')} run, "
+                f"not a teacher {variant} run"
+            )
+
+
 def train_teacher(arguments: argparse.Namespace) -> int:
     import torch
 
     from paloco_drake.policies import save_policy
-    from training.config import EnvConfig, config_from_dict
+    from training.config import ConfigError, EnvConfig, config_from_dict
     from training.env import Go1MujocoEnv
     from training.runner import TrainingRunner
     from training.stage_config import (
@@ -87,7 +111,14 @@ def train_teacher(arguments: argparse.Namespace) -> int:
 
             config = TeacherRunConfig(env=replace(config.env, seed=arguments.seed), teacher=config.teacher)
         document = {"variant": arguments.variant, **config.to_dict()}
+        if arguments.init_from is not None:
+            _check_initial_teacher_checkpoint(arguments.init_from, arguments.variant)
+            document = {"variant": arguments.variant, "init_from": str(arguments.init_from.resolve()), **document}
+    elif arguments.init_from is not None:
+        raise ConfigError("--init-from starts a new run; a resumed run continues from its own checkpoint")
     run_dir, saved, checkpoint = _open_run("teacher", arguments.variant, arguments, document)
+    if checkpoint is None and arguments.init_from is not None:
+        checkpoint = arguments.init_from
     variant = saved["variant"]
     config = TeacherRunConfig(
         env=config_from_dict(EnvConfig, saved["env"], "env"),
@@ -134,6 +165,8 @@ def _open_run(stage: str, label: str, arguments: argparse.Namespace, document: d
         if saved.get("stage") != stage:
             raise ConfigError(f"--resume {str(run_dir)!r} is a {saved.get('stage')!r} run, not a {stage} run")
         checkpoint = latest_checkpoint(run_dir)
+        if checkpoint is None and saved.get("init_from"):
+            checkpoint = Path(saved["init_from"])  # a fine-tune stopped before its first checkpoint
         if checkpoint is None:
             raise CheckpointError(f"--resume {str(run_dir)!r}: no checkpoint_*.pt in it yet")
         return run_dir, saved, checkpoint

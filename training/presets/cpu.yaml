@@ -9,8 +9,21 @@
 # - foot_end_position 0.1 (paper 0.3): summed over four feet, the paper's weight pays up to 1.2 per second
 #   for feet under the hips, more than linear tracking's 1.0; a first cpu run (1024 worlds, 250
 #   iterations) settled into standing still with tracking stuck at its standing value.
+# - duty_factor_floor -5 below a running duty factor of 0.4 (not in the paper): the first cpu teachers
+#   (trained without it) trotted with one front foot down only 32-34 % of the time.
+# - force curriculum: threshold 0.6 (paper 85 %), decided every 10 s: cpu-budget teachers track at
+#   0.6-0.7 on terrain with falls counted, so at 0.85 Fmax never left 5 N in the first cpu runs, and a
+#   20 s interval is one decision per ~40 iterations.
 env:
   num_envs: 1024
+  perturbation:
+    tracking_threshold: 0.6
+    curriculum_interval: 10.0
+    # Kicks every 10 s (paper 15 s) that also change the trunk's horizontal velocity by up to +-1.5 m/s per
+    # axis (not in the paper's kicks, which are angular only): the impact protocol's 16.6 and 25.5 N s hits
+    # are lateral velocity jumps of 1.3 and 2 m/s, which constant curriculum forces do not teach.
+    kick_interval: 10.0
+    kick_max_linear_velocity_xy: 1.5
   terrain:
     num_levels: 6
     num_columns: 12
@@ -32,6 +45,7 @@ env:
       foot_end_position: 0.1
       dof_pos_limits: -1.0
       foot_slip: -0.25
+      duty_factor_floor: -5.0
 teacher:
   # About 30-40 minutes on 2 cores for the flat-walking criterion; the terrain and force curricula keep
   # going after it (iterations can be raised, or a run resumed with more).
@@ -56,6 +70,9 @@ student:
   # a student update on 2 cores; [512, 256, 128] keeps three layers at half the width (1.2 M weights in the
   # first). Expect a somewhat larger latent imitation error than with the paper's E^H.
   history_hidden: [512, 256, 128]
+  # One gradient step per time step of the rollout (the authors' code sums 4): 24 instead of 6 Adam steps per
+  # iteration for about the same compute, since the cpu budget is ~300 iterations, not the paper's 6000.
+  gradient_length: 1
 residual:
   iterations: 1000
   # The critic is the teacher's (its shape too) when the student run names a teacher run; this is only
