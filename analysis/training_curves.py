@@ -1,7 +1,9 @@
 """Training curves of runs from their TensorBoard event files: ``python -m analysis.training_curves RUN [RUN ...]``.
 
 Writes, per run, <out>/<run name>_curves.png (mean reward, linear-velocity tracking, episode length,
-terrain level and force curriculum Fmax against iteration) and the numbers beside it as a CSV.
+terrain level and force curriculum Fmax against iteration; for a student run also the action and latent
+imitation losses) and the numbers beside it as a CSV. A run started with ``--init-from`` another run's
+checkpoint is drawn with that run's history before it, and a dashed line where the fine-tune began.
 """
 
 from __future__ import annotations
@@ -23,6 +25,10 @@ CURVES = (
     ("curriculum/terrain_level", "mean terrain level"),
     ("curriculum/max_force_xy", "force curriculum Fmax (N)"),
 )
+STUDENT_CURVES = (
+    ("Loss/behavior", "action MSE (student vs teacher)"),
+    ("Loss/latent", "latent MSE (student vs teacher)"),
+)
 
 
 def read_scalars(run_dir: Path) -> dict[str, list[tuple[int, float]]]:
@@ -34,20 +40,54 @@ def read_scalars(run_dir: Path) -> dict[str, list[tuple[int, float]]]:
     return {tag: [(event.step, event.value) for event in accumulator.Scalars(tag)] for tag in tags}
 
 
-def plot_run(run_dir: Path, out_dir: Path) -> Path:
+def _init_from_run(run_dir: Path) -> tuple[Path, int] | None:
+    """(source run folder, first iteration of this run) of a run made with --init-from, else None."""
+    import yaml
+
+    config_file = run_dir / "config.yaml"
+    if not config_file.is_file():
+        return None
+    init_from = yaml.safe_load(config_file.read_text()).get("init_from")
+    if not init_from:
+        return None
+    from training.checkpoints import load_checkpoint
+
+    return Path(init_from).parent, int(load_checkpoint(Path(init_from))["completed_iterations"])
+
+
+def run_scalars(run_dir: Path) -> tuple[dict[str, list[tuple[int, float]]], int | None]:
+    """The run's scalars, with a --init-from source run's before the fine-tune's first iteration (returned too)."""
     scalars = read_scalars(run_dir)
+    source = _init_from_run(run_dir)
+    if source is None or not (source[0] / "config.yaml").is_file():
+        return scalars, None
+    source_dir, start = source
+    earlier = read_scalars(source_dir)
+    merged = {
+        tag: [point for point in earlier.get(tag, []) if point[0] < start] + scalars.get(tag, [])
+        for tag in set(earlier) | set(scalars)
+    }
+    return merged, start
+
+
+def plot_run(run_dir: Path, out_dir: Path) -> Path:
+    scalars, fine_tune_start = run_scalars(run_dir)
     if not scalars:
         raise ValueError(f"{str(run_dir)!r} holds no TensorBoard scalars")
     out_dir.mkdir(parents=True, exist_ok=True)
-    figure, axes = plt.subplots(len(CURVES), 1, figsize=(8, 2.2 * len(CURVES)), sharex=True)
-    for ax, (tag, label) in zip(axes, CURVES):
+    curves = CURVES + (STUDENT_CURVES if "Loss/latent" in scalars else ())
+    figure, axes = plt.subplots(len(curves), 1, figsize=(8, 2.2 * len(curves)), sharex=True)
+    for ax, (tag, label) in zip(axes, curves):
         points = scalars.get(tag, [])
         if points:
             ax.plot([step for step, _ in points], [value for _, value in points])
+        if fine_tune_start is not None:
+            ax.axvline(fine_tune_start, color="k", linestyle="--", linewidth=0.8)
         ax.set_ylabel(label, fontsize=8)
         ax.grid(True, alpha=0.3)
-    axes[-1].set_xlabel("PPO iteration")
-    figure.suptitle(run_dir.name)
+    axes[-1].set_xlabel("iteration")
+    title = run_dir.name if fine_tune_start is None else f"{run_dir.name} (fine-tune from iteration {fine_tune_start})"
+    figure.suptitle(title)
     figure.tight_layout()
     png = out_dir / f"{run_dir.name}_curves.png"
     figure.savefig(png, dpi=100)
@@ -55,7 +95,7 @@ def plot_run(run_dir: Path, out_dir: Path) -> Path:
     with (out_dir / f"{run_dir.name}_curves.csv").open("w", newline="") as file:
         writer = csv.writer(file)
         writer.writerow(["tag", "iteration", "value"])
-        for tag, _ in CURVES:
+        for tag, _ in curves:
             for step, value in scalars.get(tag, []):
                 writer.writerow([tag, step, value])
     return png

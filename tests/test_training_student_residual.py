@@ -251,3 +251,34 @@ def test_stages_start_from_the_teacher_and_the_student(runs, tmp_path, monkeypat
     student = load_policy_file(tmp_path / "s" / "policy.pt")
     for name, tensor in student.state_dict().items():
         torch.testing.assert_close(residual_start["actor_state_dict"][f"student.{name}"], tensor, rtol=0, atol=0)
+
+
+@pytest.mark.parametrize("stage", ["student", "residual"])
+def test_export_from_a_checkpoint_of_each_stage_gives_the_saved_policy(runs, stage, tmp_path):
+    from training import export
+
+    out = tmp_path / f"{stage}.pt"
+    assert export.main(["--run", str(runs / stage), "--out", str(out)]) == 0
+    exported, saved = load_policy_file(out), load_policy_file(runs / stage / "policy.pt")
+    assert type(exported) is type(saved)
+    history = torch.randn(3, 50, 45, generator=torch.Generator().manual_seed(2))
+    torch.testing.assert_close(exported(history), saved(history), rtol=0, atol=0)
+
+
+def test_evaluate_reports_imitation_errors_against_the_teacher(runs, capsys):
+    import json
+
+    from training import evaluate
+
+    student, teacher = str(runs / "student" / "policy.pt"), str(runs / "teacher" / "policy.pt")
+    common = ["--preset", "smoke", "--num-envs", "4", "--duration", "1.0", "--settle", "0.2", "--json"]
+    assert evaluate.main(["--policy", student, "--teacher", teacher, *common]) == 0
+    figures = json.loads(capsys.readouterr().out)
+    assert figures["imitation_latent_mse"] > 0.0 and figures["imitation_action_mse"] > 0.0
+    residual = str(runs / "residual" / "policy.pt")
+    assert evaluate.main(["--policy", residual, "--teacher", teacher, *common]) == 0
+    # The residual run's student is the student run's (frozen), so its imitation errors are the student's own
+    # on the residual's rollout: finite, and positive.
+    assert json.loads(capsys.readouterr().out)["imitation_latent_mse"] > 0.0
+    assert evaluate.main(["--policy", teacher, "--teacher", teacher, *common]) == 2
+    assert "needs a student or residual --policy" in capsys.readouterr().err

@@ -41,6 +41,11 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--constant-force", type=float, nargs=3, metavar=("FX", "FY", "FZ"), default=None)
     parser.add_argument("--force-window", type=float, nargs=2, metavar=("T0", "T1"), default=None)
     parser.add_argument("--json", action="store_true", help="print one JSON line instead of a table")
+    parser.add_argument(
+        "--teacher",
+        default=None,
+        help="with a student or residual --policy: also its latent and action imitation errors against this teacher",
+    )
     parser.add_argument("--lateral-impulse", type=float, default=None, metavar="NS", help="N s; the impact protocol")
     parser.add_argument("--trials", type=int, default=50, help="with --lateral-impulse: trials (one world each)")
     return parser.parse_args(argv)
@@ -95,24 +100,69 @@ def policy_runner(policy):
     return groups, run
 
 
-def evaluate(policy, env_config, settle: float, constant_force=None) -> dict:
-    """Runs one episode in every world and returns the figures (see the module docstring)."""
-    from paloco_drake.metrics import duty_factors, foot_slip_speed, masked_mean
+def _imitation_probe(policy, teacher):
+    """obs -> (student latent, teacher latent, teacher action) on a student's rollout, for imitation errors."""
+    import torch
+
+    from paloco_drake.policy.student import ResidualPolicy, StudentPolicy
+    from paloco_drake.policy.teacher import TeacherPolicy
+
+    student = policy.student if isinstance(policy, ResidualPolicy) else policy
+    if not isinstance(student, StudentPolicy) or not isinstance(teacher, TeacherPolicy):
+        raise ValueError("--teacher needs a student or residual --policy and a teacher policy")
+    if student.latent_dim != teacher.encoder.latent_dim:
+        raise ValueError(
+            f"the student's latent has {student.latent_dim} entries, the teacher's {teacher.encoder.latent_dim}"
+        )
+
+    def probe(obs):
+        with torch.inference_mode():
+            force, terrain, state = obs["force"], obs["terrain"], obs["state"]
+            return (
+                student.latent(obs["history"]).numpy(),
+                teacher.latent(force, terrain, state).numpy(),
+                teacher(obs["policy"], force, terrain, state).numpy(),
+            )
+
+    return probe
+
+
+def evaluate(policy, env_config, settle: float, constant_force=None, teacher=None) -> dict:
+    """Runs one episode in every world and returns the figures (see the module docstring).
+
+    teacher: with a student or residual policy, also the student's imitation errors on its own rollout: the
+    mean squared error of its latent against the teacher's latent and of its action (a residual policy's
+    student action) against the teacher's action, per entry, over the valid samples.
+    """
+    import torch
+
+    from paloco_drake.metrics import duty_factors, foot_bottom_velocity, foot_slip_speed, masked_mean
+    from paloco_drake.models.go1.constants import FOOT_RADIUS
     from training.env import Go1MujocoEnv
 
     groups, act = policy_runner(policy)
+    probe = _imitation_probe(policy, teacher) if teacher is not None else None
+    student_act = (policy.student if hasattr(policy, "student") else policy) if teacher is not None else None
     env = Go1MujocoEnv(env_config, observation_groups=groups)
     if constant_force is not None:
         env.episode_forces_W[:] = np.asarray(constant_force, dtype=float)
+    latent_errors, action_errors = [], []
     obs = env.get_observations()
     steps = env.max_episode_length
     N = env.num_envs
     alive = np.ones(N, dtype=bool)
-    records = {name: [] for name in ("valid", "v_WB_B", "w_WB_B", "height", "contact", "v_foot")}
+    records = {name: [] for name in ("valid", "v_WB_B", "w_WB_B", "height", "contact", "v_foot", "v_foot_sensor")}
     settle_steps = int(round(settle / env.dt))
     threshold = env_config.rewards.contact_force_threshold
     for step in range(steps):
-        obs, _, dones, extras = env.step(act(obs))
+        actions = act(obs)
+        if probe is not None and alive.any() and step >= settle_steps:
+            student_latent, teacher_latent, teacher_action = probe(obs)
+            with torch.inference_mode():
+                student_action = student_act(obs["history"]).numpy()
+            latent_errors.append(((student_latent - teacher_latent) ** 2)[alive].ravel())
+            action_errors.append(((student_action - teacher_action) ** 2)[alive].ravel())
+        obs, _, dones, extras = env.step(actions)
         done = dones.numpy()
         timed_out = extras["time_outs"].numpy()
         alive &= ~(done & ~timed_out)
@@ -126,14 +176,18 @@ def evaluate(policy, env_config, settle: float, constant_force=None) -> dict:
         records["w_WB_B"].append(q.w_WB_B)
         records["height"].append(q.p_WB[:, 2] - env.origins_W[:, 2])
         records["contact"].append(np.linalg.norm(q.foot_force_W, axis=-1) > threshold)
-        records["v_foot"].append(q.v_WF[..., :2])
+        # Slip is the motion of the foot where it touches (not of the sphere's centre, which rolls), after
+        # the contact forces of the step acted (the sensors' velocity is from before them).
+        v_WF, w_WF = env.current_foot_velocities()
+        records["v_foot"].append(foot_bottom_velocity(v_WF, w_WF, FOOT_RADIUS)[..., :2])
+        records["v_foot_sensor"].append(q.v_WF[..., :2])
     env.close()
     data = {name: np.stack(values) for name, values in records.items()}
     valid = data["valid"]
     command = np.array(
         [env_config.commands.lin_vel_x[0], env_config.commands.lin_vel_y[0], env_config.commands.ang_vel_z[0]]
     )
-    return {
+    figures = {
         "num_envs": N,
         "duration_s": env_config.episode_length,
         "command": command.tolist(),
@@ -146,8 +200,14 @@ def evaluate(policy, env_config, settle: float, constant_force=None) -> dict:
         "tracking_error_wz": masked_mean(np.abs(data["w_WB_B"][..., 2] - command[2]), valid),
         "mean_trunk_height": masked_mean(data["height"], valid),
         "mean_foot_slip_speed": foot_slip_speed(data["v_foot"], data["contact"], valid),
+        # The same average over the sensors' foot-centre velocities (what the foot_slip reward penalizes).
+        "mean_foot_sensor_speed_in_contact": foot_slip_speed(data["v_foot_sensor"], data["contact"], valid),
         "duty_factor": [float(value) for value in duty_factors(data["contact"], valid)],
     }
+    if probe is not None:
+        figures["imitation_latent_mse"] = float(np.concatenate(latent_errors).mean())
+        figures["imitation_action_mse"] = float(np.concatenate(action_errors).mean())
+    return figures
 
 
 IMPACT_SETTLE_S = 3.0
@@ -297,8 +357,17 @@ def main(argv: list[str] | None = None) -> int:
     env_config = evaluation_env_config(
         base, arguments.num_envs, arguments.duration, arguments.command, arguments.seed, arguments.force_window
     )
-    figures = evaluate(policy, env_config, arguments.settle, arguments.constant_force)
+    teacher = None
+    if arguments.teacher is not None:
+        try:
+            teacher = load_policy(arguments.teacher)
+            _imitation_probe(policy, teacher)
+        except (PolicyLoadError, ValueError) as error:
+            return fail(str(error))
+    figures = evaluate(policy, env_config, arguments.settle, arguments.constant_force, teacher)
     figures["policy"] = arguments.policy
+    if teacher is not None:
+        figures["teacher"] = arguments.teacher
     if arguments.constant_force is not None:
         figures["constant_force"] = list(arguments.constant_force)
         figures["force_window"] = list(arguments.force_window)

@@ -58,6 +58,28 @@ def teacher_actor_from_checkpoint(run_dir: Path, checkpoint: Path | None = None)
     return actor.eval(), payload
 
 
+def policy_from_checkpoint(run_dir: Path, checkpoint: Path | None = None):
+    """(policy module, architecture, policy kwargs, checkpoint payload) of any stage's run at a checkpoint
+    (default: the newest): the deterministic TeacherPolicy, StudentPolicy or ResidualPolicy."""
+    from training.config import ConfigError
+    from training.stage_sources import residual_from_checkpoint, student_from_checkpoint
+
+    config_file = run_dir / "config.yaml"
+    if not config_file.is_file():
+        raise ConfigError(f"{str(run_dir)!r} has no config.yaml; give the folder of a training run")
+    stage = yaml.safe_load(config_file.read_text()).get("stage")
+    if stage == "teacher":
+        actor, payload = teacher_actor_from_checkpoint(run_dir, checkpoint)
+        return actor.to_teacher_policy(), "teacher", actor.teacher_policy_kwargs(), payload
+    if stage == "student":
+        policy, payload = student_from_checkpoint(run_dir, checkpoint)
+    elif stage == "residual":
+        policy, payload = residual_from_checkpoint(run_dir, checkpoint)
+    else:
+        raise ConfigError(f"{str(run_dir)!r} is a {stage!r} run; expected a teacher, student or residual run")
+    return policy, stage, policy.policy_kwargs(), payload
+
+
 def export_inputs(policy) -> tuple[tuple, list[str]]:
     """Example inputs (batch 2) and their names for a policy module."""
     import torch
@@ -129,8 +151,8 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         if arguments.run is not None:
-            actor, payload = teacher_actor_from_checkpoint(arguments.run, arguments.checkpoint)
-            save_policy(actor.to_teacher_policy(), "teacher", actor.teacher_policy_kwargs(), arguments.out)
+            policy, architecture, kwargs, payload = policy_from_checkpoint(arguments.run, arguments.checkpoint)
+            save_policy(policy, architecture, kwargs, arguments.out)
             print(f"wrote {arguments.out} (iteration {payload['completed_iterations']})")
             return 0
         torchscript_path, onnx_path = export_policy(arguments.policy, arguments.out)

@@ -16,11 +16,11 @@ import torch
 import yaml
 
 from paloco_drake.policies import SHIPPED_POLICIES, PolicyLoadError, load_policy
-from paloco_drake.policy.student import StudentPolicy
+from paloco_drake.policy.student import ResidualPolicy, StudentPolicy
 from paloco_drake.policy.teacher import TeacherPolicy
 from training.checkpoints import CheckpointError, latest_checkpoint, load_checkpoint
 from training.config import ConfigError, config_from_dict
-from training.stage_config import TeacherStageConfig
+from training.stage_config import ResidualStageConfig, TeacherStageConfig
 
 
 @dataclass
@@ -126,6 +126,25 @@ def student_from_checkpoint(run_dir: Path, checkpoint: Path | None = None) -> tu
     weights = {
         (f"actor.{name.removeprefix('mlp.')}" if name.startswith("mlp.") else name): tensor
         for name, tensor in payload["algorithm"]["student_state_dict"].items()
+    }
+    policy.load_state_dict(weights)
+    return policy.eval(), payload
+
+
+def residual_from_checkpoint(run_dir: Path, checkpoint: Path | None = None) -> tuple[ResidualPolicy, dict[str, Any]]:
+    """The deployable PA-LOCO policy (frozen student + R) of a residual run's checkpoint (default: the newest)."""
+    saved = _run_config(run_dir, "residual")
+    stage = config_from_dict(ResidualStageConfig, saved["residual"], "residual")
+    checkpoint = checkpoint if checkpoint is not None else latest_checkpoint(run_dir)
+    if checkpoint is None:
+        raise CheckpointError(f"{str(run_dir)!r} holds no checkpoint yet")
+    payload = load_checkpoint(checkpoint)
+    policy = ResidualPolicy(saved["student_policy_kwargs"], stage.residual_hidden)
+    # ResidualActorModel names R "mlp" (rsl_rl's), ResidualPolicy "residual"; its std is not part of the policy.
+    weights = {
+        (f"residual.{name.removeprefix('mlp.')}" if name.startswith("mlp.") else name): tensor
+        for name, tensor in payload["algorithm"]["actor_state_dict"].items()
+        if name.startswith(("mlp.", "student."))
     }
     policy.load_state_dict(weights)
     return policy.eval(), payload
