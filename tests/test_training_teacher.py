@@ -59,6 +59,53 @@ def test_init_from_starts_a_new_run_from_another_runs_checkpoint(tmp_path, capsy
     assert "not a teacher sefa run" in capsys.readouterr().err
 
 
+def _actor_weights(checkpoint: dict) -> dict[str, torch.Tensor]:
+    return {
+        name: tensor
+        for name, tensor in checkpoint["algorithm"]["actor_state_dict"].items()
+        if name.startswith(("encoder.", "mlp."))
+    }
+
+
+def test_init_from_a_policy_takes_its_actor_and_warms_up_the_critic_alone(tmp_path, capsys):
+    source = tmp_path / "source"
+    assert train.main(["teacher", "--preset", "smoke", "--run-dir", str(source), "--no-progress"]) == 0
+    policy_file = source / "policy.pt"
+    run = tmp_path / "fine_tune"
+    arguments = [
+        "teacher",
+        "--preset",
+        "smoke",
+        "--run-dir",
+        str(run),
+        "--no-progress",
+        "--init-from",
+        str(policy_file),
+    ]
+    assert train.main([*arguments, "--iterations", "1", "--critic-warmup", "1", "--init-noise-std", "0.2"]) == 0
+    config = yaml.safe_load((run / "config.yaml").read_text())
+    assert config["init_from"] == str(policy_file)
+    assert config["critic_warmup_iterations"] == 1
+    assert config["teacher"]["ppo"]["init_noise_std"] == 0.2
+    warmed = load_checkpoint(latest_checkpoint(run))
+    assert warmed["completed_iterations"] == 1  # a new run: the policy file carries no iteration count
+    policy = load_policy_file(policy_file)
+    expected = {f"encoder.{k}": v for k, v in policy.encoder.state_dict().items()}
+    expected |= {f"mlp.{k}": v for k, v in policy.actor.state_dict().items()}
+    actor = _actor_weights(warmed)
+    assert actor.keys() == expected.keys()
+    for name, tensor in expected.items():
+        torch.testing.assert_close(actor[name], tensor, rtol=0, atol=0)  # frozen through the warm-up
+    assert train.main(["teacher", "--resume", str(run), "--iterations", "1", "--no-progress"]) == 0
+    moved = _actor_weights(load_checkpoint(latest_checkpoint(run)))
+    assert any(not torch.equal(moved[name], tensor) for name, tensor in expected.items())  # PPO after the warm-up
+    other = ["teacher", "--variant", "robust", "--preset", "smoke", "--run-dir", str(tmp_path / "robust")]
+    assert train.main([*other, "--init-from", str(policy_file)]) == 2
+    assert "is a paloco teacher, not robust" in capsys.readouterr().err
+    assert train.main([*other, "--critic-warmup", "3"]) == 2
+    assert "apply to --init-from a teacher policy only" in capsys.readouterr().err
+
+
 def test_a_new_run_refuses_a_folder_that_holds_one_and_resume_needs_a_run(tmp_path, capsys):
     run = tmp_path / "run"
     assert train.main(["teacher", "--preset", "smoke", "--run-dir", str(run), "--no-progress"]) == 0

@@ -47,6 +47,9 @@ class TrainingRunner(OnPolicyRunner):
         super().__init__(env, train_cfg, log_dir=str(self.run_dir), device=device)
         self.completed_iterations = 0
         self.last_env_log: dict[str, float] = {}
+        self.actor_frozen_iterations = 0
+        """Iterations (counted from 0) whose update trains only the critic: a critic warm-up for an actor
+        taken from a trained policy, whose advantages would otherwise come from an untrained value function."""
 
     # Checkpoints --------------------------------------------------------------------------------
 
@@ -89,6 +92,24 @@ class TrainingRunner(OnPolicyRunner):
             self.env.load_curriculum_state(payload["env_curriculum"])
 
     # The loop -----------------------------------------------------------------------------------
+
+    def _update(self) -> dict:
+        if self.completed_iterations >= self.actor_frozen_iterations:
+            return self.alg.update()
+        actor_parameters = [parameter for parameter in self.alg.actor.parameters() if parameter.requires_grad]
+        learning_rate = self.alg.learning_rate
+        for parameter in actor_parameters:
+            parameter.requires_grad_(False)
+        try:
+            return self.alg.update()
+        finally:
+            for parameter in actor_parameters:
+                parameter.requires_grad_(True)
+            # The adaptive schedule sees zero KL while the actor is frozen and would raise the learning rate
+            # to its cap before the actor's first step.
+            self.alg.learning_rate = learning_rate
+            for group in self.alg.optimizer.param_groups:
+                group["lr"] = learning_rate
 
     def learn(
         self,
@@ -135,7 +156,7 @@ class TrainingRunner(OnPolicyRunner):
                     collect_time = time.time() - start
                     start = time.time()
                     self.alg.compute_returns(obs)
-                loss_dict = self.alg.update()
+                loss_dict = self._update()
                 learn_time = time.time() - start
                 self.current_learning_iteration = iteration
                 self.completed_iterations = iteration + 1

@@ -13,9 +13,12 @@ Each run lives in a folder (default runs/<stage>/<variant>_<preset>_<time>) hold
 report), atomic checkpoints checkpoint_<iteration>.pt and, at the end, policy.pt: the deterministic
 policy (TeacherPolicy, StudentPolicy or ResidualPolicy) as a torch-only paloco_drake policy file.
 ``--resume RUN`` continues a run from its newest checkpoint with its own config.yaml (iteration count,
-optimizer, learning rate and curricula). ``teacher --init-from CHECKPOINT`` starts a new run from another
-teacher run's checkpoint (the same state as a resume) under this run's preset: a fine-tune with changed
-rewards or curricula, recorded as ``init_from`` in its config.yaml.
+optimizer, learning rate and curricula). ``teacher --init-from SOURCE`` starts a new run under this run's
+preset, a fine-tune with changed rewards or curricula, recorded as ``init_from`` in its config.yaml. SOURCE is
+a teacher checkpoint file or run folder (its newest checkpoint: the same state as a resume), or a teacher
+policy, shipped name or file: then only E and pi^T are taken, the action noise starts at
+``--init-noise-std`` and the new critic learns alone for ``--critic-warmup`` iterations (actor frozen) before
+PPO moves the actor on its advantages.
 """
 
 from __future__ import annotations
@@ -37,9 +40,21 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
     teacher.add_argument("--variant", choices=("paloco", "sefa", "robust"), default="paloco")
     teacher.add_argument(
         "--init-from",
-        type=Path,
         default=None,
-        help="a teacher checkpoint to start this new run from (fine-tuning under this run's preset)",
+        help="start this new run (a fine-tune under this run's preset) from a teacher checkpoint file or run "
+        "folder, or from a teacher policy (shipped name or file: encoders and pi^T only)",
+    )
+    teacher.add_argument(
+        "--critic-warmup",
+        type=int,
+        default=None,
+        help="with --init-from a policy: iterations that train only the new critic (default 20)",
+    )
+    teacher.add_argument(
+        "--init-noise-std",
+        type=float,
+        default=None,
+        help="with --init-from a policy: initial action noise std (default 0.3; the preset's is for a new actor)",
     )
     student = stages.add_parser("student", help="distil a teacher into the proprioceptive-history student")
     student.add_argument(
@@ -73,23 +88,50 @@ def _progress_fields(log: dict[str, float]) -> dict[str, str]:
     return fields
 
 
-def _check_initial_teacher_checkpoint(path: Path, variant: str) -> None:
-    """Raises unless path is a checkpoint file of a teacher run of this variant (read from its run's config.yaml)."""
-    from training.config import ConfigError
+DEFAULT_CRITIC_WARMUP_ITERATIONS = 20
+DEFAULT_FINETUNE_NOISE_STD = 0.3
 
-    if not path.is_file():
-        raise ConfigError(f"--init-from {str(path)!r}: no such checkpoint file")
-    config_file = path.parent / "config.yaml"
-    if config_file.is_file():
-        saved = yaml.safe_load(config_file.read_text())
-        if saved.get("stage") != "teacher" or saved.get("variant") != variant:
-            raise ConfigError(
-                f"--init-from {str(path)!r} is from a {saved.get('stage')} {saved.get('variant')} run, "
-                f"not a teacher {variant} run"
-            )
+
+def _initial_teacher_state(reference: str, variant: str) -> tuple[Path | None, object | None]:
+    """(checkpoint file, None) or (None, TeacherPolicy) that a teacher --init-from run starts from.
+
+    A checkpoint file or a run folder (its newest checkpoint) carries the whole training state; anything else
+    is resolved as a teacher policy (shipped name or policy file). The variant is checked either way.
+    """
+    from training.checkpoints import CheckpointError, latest_checkpoint, load_checkpoint
+    from training.config import ConfigError
+    from training.stage_sources import resolve_teacher
+
+    path = Path(reference)
+    if path.is_dir():
+        checkpoint = latest_checkpoint(path)
+        if checkpoint is None:
+            raise ConfigError(f"--init-from {reference!r}: a folder without checkpoint_*.pt; give a teacher run")
+        path = checkpoint
+    if path.is_file():
+        try:
+            load_checkpoint(path)
+        except CheckpointError:
+            path = None  # not a checkpoint: a policy file, resolved below
+    if path is not None and path.is_file():
+        config_file = path.parent / "config.yaml"
+        if config_file.is_file():
+            saved = yaml.safe_load(config_file.read_text())
+            if saved.get("stage") != "teacher" or saved.get("variant") != variant:
+                raise ConfigError(
+                    f"--init-from {reference!r} is from a {saved.get('stage')} {saved.get('variant')} run, "
+                    f"not a teacher {variant} run"
+                )
+        return path, None
+    source = resolve_teacher(reference)
+    if source.actor_kwargs["variant"] != variant:
+        raise ConfigError(f"--init-from {reference!r} is a {source.actor_kwargs['variant']} teacher, not {variant}")
+    return None, source.policy
 
 
 def train_teacher(arguments: argparse.Namespace) -> int:
+    from dataclasses import replace
+
     import torch
 
     from paloco_drake.policies import save_policy
@@ -104,21 +146,37 @@ def train_teacher(arguments: argparse.Namespace) -> int:
     )
 
     document = None
+    initial_checkpoint = initial_policy = None
     if arguments.resume is None:
         config = load_teacher_run_config(arguments.preset)
         if arguments.seed is not None:
-            from dataclasses import replace
-
             config = TeacherRunConfig(env=replace(config.env, seed=arguments.seed), teacher=config.teacher)
-        document = {"variant": arguments.variant, **config.to_dict()}
+        init_record: dict = {}
         if arguments.init_from is not None:
-            _check_initial_teacher_checkpoint(arguments.init_from, arguments.variant)
-            document = {"variant": arguments.variant, "init_from": str(arguments.init_from.resolve()), **document}
+            initial_checkpoint, initial_policy = _initial_teacher_state(arguments.init_from, arguments.variant)
+            init_record["init_from"] = str(initial_checkpoint.resolve()) if initial_checkpoint else arguments.init_from
+        if initial_policy is not None:
+            noise_std = arguments.init_noise_std
+            noise_std = DEFAULT_FINETUNE_NOISE_STD if noise_std is None else noise_std
+            warmup = DEFAULT_CRITIC_WARMUP_ITERATIONS if arguments.critic_warmup is None else arguments.critic_warmup
+            if noise_std <= 0.0 or warmup < 0:
+                raise ConfigError("--init-noise-std must be positive and --critic-warmup at least 0")
+            teacher_stage = replace(config.teacher, ppo=replace(config.teacher.ppo, init_noise_std=noise_std))
+            config = TeacherRunConfig(env=config.env, teacher=teacher_stage)
+            init_record["critic_warmup_iterations"] = warmup
+        elif arguments.critic_warmup is not None or arguments.init_noise_std is not None:
+            raise ConfigError("--critic-warmup and --init-noise-std apply to --init-from a teacher policy only")
+        document = {"variant": arguments.variant, **init_record, **config.to_dict()}
     elif arguments.init_from is not None:
         raise ConfigError("--init-from starts a new run; a resumed run continues from its own checkpoint")
     run_dir, saved, checkpoint = _open_run("teacher", arguments.variant, arguments, document)
-    if checkpoint is None and arguments.init_from is not None:
-        checkpoint = arguments.init_from
+    if checkpoint is None and initial_checkpoint is not None:
+        checkpoint = initial_checkpoint
+    from_policy = "critic_warmup_iterations" in saved
+    if arguments.resume is not None and from_policy and checkpoint is not None and checkpoint.parent != run_dir:
+        # A fine-tune from a policy that stopped before its first checkpoint starts again from the policy.
+        checkpoint = None
+        initial_policy = _initial_teacher_state(saved["init_from"], saved["variant"])[1]
     variant = saved["variant"]
     config = TeacherRunConfig(
         env=config_from_dict(EnvConfig, saved["env"], "env"),
@@ -128,6 +186,16 @@ def train_teacher(arguments: argparse.Namespace) -> int:
     torch.manual_seed(config.env.seed)
     env = Go1MujocoEnv(config.env, observation_groups=("policy", "force", "terrain", "state", "critic"))
     runner = TrainingRunner(env, rsl_rl_teacher_config(variant, config.teacher), run_dir)
+    runner.actor_frozen_iterations = int(saved.get("critic_warmup_iterations", 0))
+    if initial_policy is not None:
+        try:
+            runner.alg.actor.encoder.load_state_dict(initial_policy.encoder.state_dict())
+            runner.alg.actor.mlp.load_state_dict(initial_policy.actor.state_dict())
+        except RuntimeError as error:
+            raise ConfigError(
+                f"--init-from {saved['init_from']!r} does not fit this preset's teacher networks ({error}); "
+                "use the preset it was trained with"
+            ) from None
     status, elapsed = _run_stage(
         runner, env, checkpoint, config.teacher.iterations, arguments, run_dir, f"teacher {variant}"
     )
@@ -197,7 +265,8 @@ def _run_stage(
     """Resume if asked, then the loop; (130 when interrupted else 0, wall-clock seconds)."""
     if checkpoint is not None:
         runner.load_checkpoint(checkpoint)
-        print(f"resuming {run_dir} from {checkpoint.name} (iteration {runner.completed_iterations})")
+        source = checkpoint.name if checkpoint.parent == run_dir else str(checkpoint)
+        print(f"continuing {run_dir} from {source} (iteration {runner.completed_iterations})")
     remaining = total_iterations - runner.completed_iterations
     iterations = arguments.iterations if arguments.iterations is not None else max(remaining, 0)
     print(f"{name}: {env.num_envs} worlds, {iterations} iterations, run folder {run_dir}")
