@@ -47,9 +47,10 @@ def _init_from_run(run_dir: Path) -> tuple[Path, int] | None:
     config_file = run_dir / "config.yaml"
     if not config_file.is_file():
         return None
-    init_from = yaml.safe_load(config_file.read_text()).get("init_from")
-    if not init_from:
-        return None
+    saved = yaml.safe_load(config_file.read_text())
+    init_from = saved.get("init_from")
+    if not init_from or "critic_warmup_iterations" in saved:
+        return None  # a new run, or a fine-tune from a policy file: no earlier training history to join
     from training.checkpoints import load_checkpoint
 
     return Path(init_from).parent, int(load_checkpoint(Path(init_from))["completed_iterations"])

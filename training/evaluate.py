@@ -220,6 +220,13 @@ IMPACT_OUTCOME_S = 5.0
 """s after the hit within which a fall counts as a failure."""
 
 
+def impact_env_config(base, trials: int, command, seed: int):
+    """The evaluation env of the impact protocol: one world a trial, long enough for the latest hit's outcome."""
+    duration = IMPACT_SETTLE_S + IMPACT_HIT_SPREAD_S + IMPACT_OUTCOME_S + 0.5
+    # The whole episode is the force window: the protocol sets each world's force at every step.
+    return evaluation_env_config(base, trials, duration, command, seed, force_window=(0.0, duration))
+
+
 def evaluate_impacts(policy, env_config, impulse: float, seed: int, show_progress: bool = True) -> dict:
     """The impact protocol (module docstring) in every world of env_config; figures per trial and overall."""
     from tqdm import tqdm
@@ -334,11 +341,7 @@ def main(argv: list[str] | None = None) -> int:
             return fail(
                 f"need --trials >= 1 and --lateral-impulse >= 0, got {arguments.trials}, {arguments.lateral_impulse}"
             )
-        duration = IMPACT_SETTLE_S + IMPACT_HIT_SPREAD_S + IMPACT_OUTCOME_S + 0.5
-        # The whole episode is the force window: the protocol sets each world's force at every step.
-        env_config = evaluation_env_config(
-            base, arguments.trials, duration, arguments.command, arguments.seed, force_window=(0.0, duration)
-        )
+        env_config = impact_env_config(base, arguments.trials, arguments.command, arguments.seed)
         figures = evaluate_impacts(policy, env_config, arguments.lateral_impulse, arguments.seed)
         figures["policy"] = arguments.policy
         if arguments.json:

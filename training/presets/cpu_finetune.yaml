@@ -1,0 +1,86 @@
+# The cpu preset for fine-tuning a trained cpu teacher policy (train teacher --init-from NAME_OR_FILE):
+# everything as in cpu.yaml except that nothing pushes the robot. A first fine-tune of the shipped
+# PA-LOCO teacher under cpu.yaml's pushes (force curriculum 5 -> 26 N, linear kicks) lost speed steadily,
+# 1.06 m/s before, 0.96 / 0.84 / 0.73 m/s after 50 / 100 / 150 iterations, and 30 N lateral survival
+# fell from 99 % to 48 % after 50: with a new critic and under new pushes the policy was relearning
+# its robustness at the cost of its gait. The fine-tune is for the duty-factor term only.
+# Sized for 2 CPU cores: 1024 worlds, a smaller terrain map, and reward weights that earlier CPU training
+# runs on this machine found to help a Go1 learn a gait at this scale. Departures from the paper's table (training/config.py):
+# - base_height -30 with a 0.30 m target (paper -5, 0.28 m in its authors' code): the Kp 20 PD lets the
+#   trunk sink to ~0.27 m at rest, and a weak term lets policies crouch;
+# - feet_air_time target 0.25 s (paper 0.5 s): the Go1's natural trot at <= 1 m/s swings ~0.25 s;
+# - collision -1 on thigh and calf contacts (paper "self collision" -0.001; -1 in its authors' code);
+# - dof_acc -2.5e-7 and action_rate -0.01 (the authors' code; paper -1e-7 and -0.005);
+# - foot_slip -0.25 (not in the paper): penalizes feet that slide while loaded.
+# - foot_end_position 0.1 (paper 0.3): summed over four feet, the paper's weight pays up to 1.2 per second
+#   for feet under the hips, more than linear tracking's 1.0; a first cpu run (1024 worlds, 250
+#   iterations) settled into standing still with tracking stuck at its standing value.
+# - duty_factor_floor -5 below a running duty factor of 0.4 (not in the paper): the first cpu teachers
+#   (trained without it) trotted with one front foot down only 32-34 % of the time.
+# - force curriculum: threshold 0.6 (paper 85 %), decided every 10 s: cpu-budget teachers track at
+#   0.6-0.7 on terrain with falls counted, so at 0.85 Fmax never left 5 N in the first cpu runs, and a
+#   20 s interval is one decision per ~40 iterations.
+env:
+  num_envs: 1024
+  perturbation:
+    # Fine-tuning: no curriculum forces and no kicks (one every 10^6 s).
+    max_force_xy_start: 0.0
+    max_force_xy_increment: 0.0
+    force_z: 0.0
+    kick_interval: 1000000.0
+  terrain:
+    num_levels: 6
+    num_columns: 12
+  rewards:
+    base_height_target: 0.30
+    feet_air_time_target: 0.25
+    weights:
+      tracking_lin_vel: 1.0
+      tracking_ang_vel: 0.5
+      lin_vel_z: -2.0
+      ang_vel_xy: -0.05
+      orientation: -1.0
+      base_height: -30.0
+      dof_acc: -2.5e-7
+      torques: -2.0e-4
+      action_rate: -0.01
+      collision: -1.0
+      feet_air_time: 1.0
+      foot_end_position: 0.1
+      dof_pos_limits: -1.0
+      foot_slip: -0.25
+      duty_factor_floor: -5.0
+teacher:
+  # About 30-40 minutes on 2 cores for the flat-walking criterion; the terrain and force curricula keep
+  # going after it (iterations can be raised, or a run resumed with more).
+  iterations: 1500
+  checkpoint_interval: 50
+  networks:
+    # Leaner than the paper's [512, 256, 128]: on 2 cores the update step is a large share of an
+    # iteration, and [256, 128, 64] learned a clean trot on this machine within the flat budget.
+    actor_hidden: [256, 128, 64]
+    critic_hidden: [256, 128, 64]
+    # The terrain encoder is the largest network after the critic; [128, 64] halves its cost.
+    terrain_encoder_hidden: [128, 64]
+  ppo:
+    # On 2 cores the PPO update is half of an iteration; 3 epochs instead of 5 buy ~40 % more samples
+    # per second, which wins on wall-clock here.
+    num_learning_epochs: 3
+student:
+  # Distillation is supervised and cheap per sample next to the 1024-world rollout with H_t; 1000
+  # iterations is ~24 M samples. pi^S takes the teacher's shape (the cpu teacher's [256, 128, 64]).
+  iterations: 1000
+  # Leaner than the paper's E^H [1024, 512, 256]: its first layer (2250 x 1024 = 2.3 M weights) would be most of
+  # a student update on 2 cores; [512, 256, 128] keeps three layers at half the width (1.2 M weights in the
+  # first). Expect a somewhat larger latent imitation error than with the paper's E^H.
+  history_hidden: [512, 256, 128]
+  # One gradient step per time step of the rollout (the authors' code sums 4): 24 instead of 6 Adam steps per
+  # iteration for about the same compute, since the cpu budget is ~300 iterations, not the paper's 6000.
+  gradient_length: 1
+residual:
+  iterations: 1000
+  # The critic is the teacher's (its shape too) when the student run names a teacher run; this is only
+  # the fallback shape, the cpu teacher's.
+  critic_hidden: [256, 128, 64]
+  ppo:
+    num_learning_epochs: 3
