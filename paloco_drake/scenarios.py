@@ -32,10 +32,11 @@ class Scenario:
             raise ValueError(f"scenario {self.name!r}: the duration must be positive, got {self.duration}")
 
 
-KICK_IMPULSE = 10.0
-"""N s; the default lateral impulse of the kick scenario (a 0.1 s pulse of 100 N)."""
-KICK_TIME = 2.0
-"""s."""
+KICK_IMPULSE = 16.6
+"""N s; the lateral impulse of the kick scenario (a 0.1 s pulse of 166 N): the smaller of the impact
+protocol's two hits, a lateral velocity jump of about 1.3 m/s of the 12.7 kg Go1."""
+KICK_TIME = 4.0
+"""s: 3 s into the walk, when the gait has settled."""
 KICK_DURATION = 0.1
 """s."""
 
@@ -54,14 +55,14 @@ def walk(duration: float = 10.0, command: Command | None = None) -> Scenario:
     )
 
 
-def kick(duration: float = 5.0, command: Command | None = None) -> Scenario:
-    vx, vy, wz = command if command is not None else (0.0, 0.0, 0.0)
+def kick(duration: float = 8.0, command: Command | None = None) -> Scenario:
+    vx, vy, wz = command if command is not None else (1.0, 0.0, 0.0)
     return Scenario(
         "kick",
-        f"a {KICK_IMPULSE} N s lateral kick from the robot's right (pushing it left) at t = {KICK_TIME} s, "
-        f"with the command (vx {vx} m/s, vy {vy} m/s, wz {wz} rad/s)",
+        f"stand for 1 s, walk with the command (vx {vx} m/s, vy {vy} m/s, wz {wz} rad/s), and take a "
+        f"{KICK_IMPULSE} N s lateral kick from the robot's right (pushing it left) at t = {KICK_TIME} s",
         duration,
-        command_schedule=((0.0, vx, vy, wz),),
+        command_schedule=((0.0, 0.0, 0.0, 0.0), (1.0, vx, vy, wz)),
         force_windows=(ForceWindow.from_impulse(KICK_TIME, KICK_DURATION, (0.0, KICK_IMPULSE, 0.0), frame="body"),),
     )
 

@@ -5,7 +5,7 @@ import onnxruntime  # in the test extra: the parity test must run, never skip
 import pytest
 import torch
 
-from paloco_drake.policies import load_policy_file, save_policy
+from paloco_drake.policies import load_policy, load_policy_file, save_policy
 from paloco_drake.policy.student import ResidualPolicy, StudentPolicy
 from training import export
 
@@ -48,11 +48,19 @@ def test_the_shipped_teacher_exports_with_its_encoders(tmp_path):
 
 
 def load_policy_file_teacher():
-    from paloco_drake.policies import load_policy
-
     return load_policy("paloco_teacher")
 
 
-def test_reserved_names_say_they_are_not_shipped_yet(capsys):
-    assert export.main(["--policy", "mefa", "--out", "unused"]) == 2
-    assert "not shipped yet" in capsys.readouterr().err
+def test_the_shipped_paloco_policy_exports_by_name(tmp_path):
+    assert export.main(["--policy", "paloco", "--out", str(tmp_path)]) == 0
+    session = onnxruntime.InferenceSession(str(tmp_path / "paloco.onnx"))
+    history = torch.randn(3, 50, 45, generator=torch.Generator().manual_seed(2))
+    (onnx_actions,) = session.run(["action"], {"observation_history": history.numpy()})
+    with torch.no_grad():
+        expected = load_policy("paloco")(history).numpy()
+    np.testing.assert_allclose(onnx_actions, expected, rtol=0, atol=1e-5)
+
+
+def test_an_unknown_policy_name_says_what_to_give(capsys):
+    assert export.main(["--policy", "nonesuch", "--out", "unused"]) == 2
+    assert "give a shipped policy name" in capsys.readouterr().err

@@ -35,20 +35,24 @@ ARCHITECTURES: dict[str, type[torch.nn.Module]] = {
 """``student`` and ``residual`` files store ``policy_kwargs()`` of the module (plain values; a residual's
 ``student`` entry is the student's kwargs)."""
 
-RESERVED_POLICY_NAMES = ("robust", "sefa", "mefa", "paloco")
-"""Names kept for the four deployable policies of the paper's comparison (students of the Robust, SEFA and
-PA-LOCO teachers, and PA-LOCO = MEFA + residual); they are shipped once trained, and until then loading one
-says so instead of looking for a file of that name."""
+DEPLOYABLE_POLICIES = ("robust", "sefa", "mefa", "paloco")
+"""The four policies of the paper's comparison, run from the proprioceptive history H_t alone: students of
+the Robust, SEFA and PA-LOCO teachers (architecture ``student``), and PA-LOCO = MEFA + residual
+(architecture ``residual``)."""
 
 SHIPPED_POLICIES: dict[str, str | None] = {
     # name: file in this package, or None for a policy built in code. README.md beside the files says
     # how each was made (command, config, training figures).
     "default_pose": None,
+    "paloco": "paloco.pt",
+    "mefa": "mefa.pt",
+    "sefa": "sefa.pt",
+    "robust": "robust.pt",
     "paloco_teacher": "paloco_teacher.pt",
     "sefa_teacher": "sefa_teacher.pt",
     "robust_teacher": "robust_teacher.pt",
 }
-DEFAULT_POLICY = "default_pose"
+DEFAULT_POLICY = "paloco"
 
 
 class PolicyLoadError(ValueError):
@@ -108,11 +112,6 @@ def load_policy_file(path: str | Path) -> torch.nn.Module:
 
 def load_policy(name_or_path: str) -> torch.nn.Module:
     """A shipped policy by name, or a policy file by path."""
-    if name_or_path in RESERVED_POLICY_NAMES and name_or_path not in SHIPPED_POLICIES:
-        raise PolicyLoadError(
-            f"policy {name_or_path!r} is not shipped yet (no trained file); train it with python -m training.train "
-            "student / residual, or give the path of a policy .pt file"
-        )
     if name_or_path in SHIPPED_POLICIES:
         file_name = SHIPPED_POLICIES[name_or_path]
         if file_name is None:
