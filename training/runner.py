@@ -105,8 +105,8 @@ class TrainingRunner(OnPolicyRunner):
         finally:
             for parameter in actor_parameters:
                 parameter.requires_grad_(True)
-            # The adaptive schedule sees zero KL while the actor is frozen and would raise the learning rate
-            # to its cap before the actor's first step.
+            # The actor's first step after the warm-up starts from the configured learning rate, whatever the
+            # adaptive schedule made of the frozen-actor updates.
             self.alg.learning_rate = learning_rate
             for group in self.alg.optimizer.param_groups:
                 group["lr"] = learning_rate
