@@ -1,6 +1,11 @@
 """The teacher stage end to end with the smoke preset: train, checkpoint, resume, export, evaluate."""
 
 import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,6 +16,8 @@ from paloco_drake.metrics import duty_factors, foot_slip_speed, masked_mean
 from paloco_drake.policies import load_policy_file
 from training import evaluate, export, train
 from training.checkpoints import CheckpointError, latest_checkpoint, load_checkpoint, save_checkpoint
+
+REPOSITORY_ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.mark.parametrize("variant", ["paloco", "sefa", "robust"])
@@ -227,3 +234,38 @@ def test_a_rolling_foot_does_not_slip_and_a_skidding_one_does():
     np.testing.assert_allclose(rolling, 0.0, atol=1e-15)
     skidding = foot_bottom_velocity(np.array([0.2, 0.1, 0.0]), np.zeros(3), radius)
     np.testing.assert_allclose(skidding, [0.2, 0.1, 0.0])
+
+
+def _ignore_sigint_as_a_background_shell_does() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+@pytest.mark.parametrize("stop_signal", [signal.SIGTERM, signal.SIGINT])
+def test_a_background_run_stops_on_a_signal_with_a_checkpoint_it_can_resume(stop_signal, tmp_path):
+    """`kill` (SIGTERM), or SIGINT in a `nohup ... &` job that ignores it, ends training like Ctrl-C."""
+    run = tmp_path / "run"
+    command = [sys.executable, "-m", "training.train", "teacher", "--preset", "smoke", "--run-dir", str(run)]
+    command += ["--iterations", "100000", "--no-progress"]
+    process = subprocess.Popen(
+        command,
+        cwd=REPOSITORY_ROOT,
+        preexec_fn=_ignore_sigint_as_a_background_shell_does,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+    )
+    try:
+        deadline = time.time() + 120.0
+        while latest_checkpoint(run) is None or latest_checkpoint(run).name < "checkpoint_000002.pt":
+            assert process.poll() is None, process.stdout.read().decode()
+            assert time.time() < deadline, "no checkpoint within 120 s"
+            time.sleep(0.2)
+        process.send_signal(stop_signal)
+        output, _ = process.communicate(timeout=60.0)
+    finally:
+        process.kill()
+    assert process.returncode == 130, output.decode()
+    assert "interrupted; the last checkpoint" in output.decode()
+    stopped = load_checkpoint(latest_checkpoint(run))
+    assert stopped["completed_iterations"] >= 2
+    assert train.main(["teacher", "--resume", str(run), "--iterations", "1", "--no-progress"]) == 0
+    assert load_checkpoint(latest_checkpoint(run))["completed_iterations"] == stopped["completed_iterations"] + 1

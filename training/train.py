@@ -24,8 +24,11 @@ PPO moves the actor on its advantages.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import signal
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import yaml
@@ -259,6 +262,29 @@ def _stage_configs(stage: str, arguments: argparse.Namespace):
     return env_config, stage_config
 
 
+@contextlib.contextmanager
+def _stop_signals_raise_keyboard_interrupt() -> Iterator[None]:
+    """SIGTERM, and SIGINT, stop training the way Ctrl-C does: the runner checkpoints the last iteration.
+
+    Without this a `kill` ends the process before the runner's checkpoint, and a job started in the
+    background (`nohup ... &`) ignores SIGINT altogether (the shell sets it to SIG_IGN), so it could only
+    be killed, losing up to checkpoint_interval iterations.
+    """
+
+    def raise_keyboard_interrupt(signal_number: int, frame: object) -> None:
+        raise KeyboardInterrupt(signal.Signals(signal_number).name)
+
+    previous = {
+        signal_number: signal.signal(signal_number, raise_keyboard_interrupt)
+        for signal_number in (signal.SIGTERM, signal.SIGINT)
+    }
+    try:
+        yield
+    finally:
+        for signal_number, handler in previous.items():
+            signal.signal(signal_number, handler)
+
+
 def _run_stage(
     runner, env, checkpoint, total_iterations: int, arguments: argparse.Namespace, run_dir: Path, name: str
 ) -> tuple[int, float]:
@@ -272,13 +298,14 @@ def _run_stage(
     print(f"{name}: {env.num_envs} worlds, {iterations} iterations, run folder {run_dir}")
     started = time.time()
     try:
-        runner.learn(
-            iterations,
-            init_at_random_ep_len=True,
-            checkpoint_interval=runner.cfg["save_interval"],
-            progress_fields=_progress_fields,
-            show_progress=not arguments.no_progress,
-        )
+        with _stop_signals_raise_keyboard_interrupt():
+            runner.learn(
+                iterations,
+                init_at_random_ep_len=True,
+                checkpoint_interval=runner.cfg["save_interval"],
+                progress_fields=_progress_fields,
+                show_progress=not arguments.no_progress,
+            )
     except KeyboardInterrupt:
         print(f"interrupted; the last checkpoint in {run_dir} holds iteration {runner.completed_iterations}")
         return 130, time.time() - started
