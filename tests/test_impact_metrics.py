@@ -73,3 +73,13 @@ def test_lateral_impulse_cli_reports_the_protocol_figures(capsys):
     assert all(3.0 <= trial["hit_time"] < 4.0 for trial in figures["per_trial"])
     # A pulse along +y of a robot facing +x moves it to +y: the offset is measured along the push.
     assert all(trial["lateral_offset"] > 0.05 for trial in figures["per_trial"] if trial["success"])
+
+
+def test_json_output_is_strict_json_with_undefined_figures_as_null():
+    figures = {"recovery_time": float("nan"), "per_trial": [{"recovery_time": float("inf"), "success": False}], "n": 2}
+
+    def reject(constant: str) -> None:
+        raise ValueError(f"{constant} is not JSON")
+
+    parsed = json.loads(evaluate.json_line(figures), parse_constant=reject)
+    assert parsed == {"recovery_time": None, "per_trial": [{"recovery_time": None, "success": False}], "n": 2}

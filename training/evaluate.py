@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from dataclasses import replace
 
@@ -310,6 +311,22 @@ def evaluate_impacts(policy, env_config, impulse: float, seed: int, show_progres
     }
 
 
+def json_line(figures: dict) -> str:
+    """figures as one line of strict JSON: an undefined figure (NaN, e.g. the recovery time when no trial
+    recovered) is null, since NaN is not JSON and strict parsers (jq, JavaScript) reject it."""
+
+    def strict(value):
+        if isinstance(value, float) and not math.isfinite(value):
+            return None
+        if isinstance(value, dict):
+            return {key: strict(item) for key, item in value.items()}
+        if isinstance(value, list | tuple):
+            return [strict(item) for item in value]
+        return value
+
+    return json.dumps(strict(figures), allow_nan=False)
+
+
 def main(argv: list[str] | None = None) -> int:
     arguments = _arguments(argv)
 
@@ -345,7 +362,7 @@ def main(argv: list[str] | None = None) -> int:
         figures = evaluate_impacts(policy, env_config, arguments.lateral_impulse, arguments.seed)
         figures["policy"] = arguments.policy
         if arguments.json:
-            print(json.dumps(figures))
+            print(json_line(figures))
             return 0
         per_trial = figures.pop("per_trial")
         for name, value in figures.items():
@@ -375,7 +392,7 @@ def main(argv: list[str] | None = None) -> int:
         figures["constant_force"] = list(arguments.constant_force)
         figures["force_window"] = list(arguments.force_window)
     if arguments.json:
-        print(json.dumps(figures))
+        print(json_line(figures))
     else:
         width = max(len(name) for name in figures)
         for name, value in figures.items():
