@@ -1,6 +1,6 @@
 stage: student
 variant: paloco
-teacher: /work/main/runs/teacher/paloco_cpu_critic
+teacher: /work/main/runs/teacher/paloco_cpu
 teacher_actor_kwargs:
   variant: paloco
   hidden_dims:

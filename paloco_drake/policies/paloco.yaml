@@ -1,6 +1,6 @@
 stage: residual
 student: /work/main/runs/student/paloco_cpu
-critic_from: /work/main/runs/teacher/paloco_cpu_critic
+critic_from: /work/main/runs/teacher/paloco_cpu
 student_policy_kwargs:
   latent_dim: 22
   history_hidden:

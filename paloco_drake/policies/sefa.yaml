@@ -1,6 +1,6 @@
 stage: student
 variant: sefa
-teacher: /work/main/runs/teacher/sefa_cpu_critic
+teacher: /work/main/runs/teacher/sefa_cpu
 teacher_actor_kwargs:
   variant: sefa
   hidden_dims:
