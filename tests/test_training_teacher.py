@@ -246,25 +246,29 @@ def test_a_background_run_stops_on_a_signal_with_a_checkpoint_it_can_resume(stop
     run = tmp_path / "run"
     command = [sys.executable, "-m", "training.train", "teacher", "--preset", "smoke", "--run-dir", str(run)]
     command += ["--iterations", "100000", "--no-progress"]
-    process = subprocess.Popen(
-        command,
-        cwd=REPOSITORY_ROOT,
-        preexec_fn=_ignore_sigint_as_a_background_shell_does,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-    )
-    try:
-        deadline = time.time() + 120.0
-        while latest_checkpoint(run) is None or latest_checkpoint(run).name < "checkpoint_000002.pt":
-            assert process.poll() is None, process.stdout.read().decode()
-            assert time.time() < deadline, "no checkpoint within 120 s"
-            time.sleep(0.2)
-        process.send_signal(stop_signal)
-        output, _ = process.communicate(timeout=60.0)
-    finally:
-        process.kill()
-    assert process.returncode == 130, output.decode()
-    assert "interrupted; the last checkpoint" in output.decode()
+    # The child's output goes to a file, not a pipe: a pipe nobody reads while polling could fill and stall it.
+    console = tmp_path / "console.log"
+    with console.open("w") as console_file:
+        process = subprocess.Popen(
+            command,
+            cwd=REPOSITORY_ROOT,
+            preexec_fn=_ignore_sigint_as_a_background_shell_does,
+            stdout=console_file,
+            stderr=subprocess.STDOUT,
+        )
+        try:
+            deadline = time.time() + 120.0
+            while latest_checkpoint(run) is None or latest_checkpoint(run).name < "checkpoint_000002.pt":
+                assert process.poll() is None, console.read_text()
+                assert time.time() < deadline, "no checkpoint within 120 s"
+                time.sleep(0.2)
+            process.send_signal(stop_signal)
+            process.wait(timeout=60.0)
+        finally:
+            process.kill()
+    output = console.read_text()
+    assert process.returncode == 130, output
+    assert "interrupted; the last checkpoint" in output
     stopped = load_checkpoint(latest_checkpoint(run))
     assert stopped["completed_iterations"] >= 2
     assert train.main(["teacher", "--resume", str(run), "--iterations", "1", "--no-progress"]) == 0
