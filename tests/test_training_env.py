@@ -244,6 +244,35 @@ def test_flat_then_curriculum_switches_to_the_tiles():
     assert torch.isfinite(observations["terrain"]).all()
 
 
+def _good_curriculum_check(env: Go1MujocoEnv) -> None:
+    """One step at which every world times out having tracked well, at a curriculum check."""
+    env.episode_length_buf[:] = env.max_episode_length - 1
+    env.episode_step_count[:] = env.max_episode_length - 1
+    env.episode_tracking_sum[:] = 0.95 * env.max_episode_length
+    env._steps_since_curriculum_check = env._curriculum_interval_steps
+    env.step(torch.zeros(env.num_envs, 12))
+
+
+@pytest.mark.parametrize("hold_until_terrain", [False, True])
+def test_hold_until_terrain_orders_the_curricula(hold_until_terrain: bool):
+    env = _smoke(
+        num_envs=4,
+        terrain={"mode": "flat_then_curriculum"},
+        perturbation={"hold_until_terrain": hold_until_terrain},
+    )
+    _good_curriculum_check(env)  # ends flat pre-training
+    assert env.terrain_active
+    assert env.max_force_xy == pytest.approx(5.0 if hold_until_terrain else 8.0)
+    _good_curriculum_check(env)  # on the tiles the force curriculum runs either way
+    assert env.max_force_xy == pytest.approx(8.0 if hold_until_terrain else 11.0)
+
+
+def test_hold_until_terrain_does_not_hold_without_a_flat_stage():
+    env = _smoke(num_envs=4, terrain={"mode": "flat"}, perturbation={"hold_until_terrain": True})
+    _good_curriculum_check(env)
+    assert env.max_force_xy == pytest.approx(8.0)
+
+
 def _standing_robot(impratio: float, settle_s: float = 1.0):
     from paloco_drake.scene import standing_trunk_height
 

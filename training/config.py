@@ -119,6 +119,10 @@ class PerturbationConfig:
     which Fmax grows."""
     curriculum_interval: float = 20.0
     """s of simulated time between two checks of the force curriculum."""
+    hold_until_terrain: bool = False
+    """With terrain mode 'flat_then_curriculum': Fmax stays at max_force_xy_start until flat pre-training has
+    ended, so that the curricula come in order (flat walking, then tiles and forces) and growing forces cannot
+    keep the tracking that ends flat pre-training out of reach. No effect in the other terrain modes."""
     kick_interval: float = 15.0
     """s; each world's trunk gets an angular velocity kick this often within an episode (0: never)."""
     kick_max_angular_velocity: tuple[float, float, float] = (2.5, 2.5, 2.5)

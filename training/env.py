@@ -663,7 +663,10 @@ class Go1MujocoEnv(VecEnv):
                 mean_tracking = self._interval_tracking_sum / self._interval_episodes
                 self._interval_tracking_sum, self._interval_episodes = 0.0, 0
                 log["curriculum/interval_tracking_lin_vel"] = mean_tracking
-                self.max_force_xy = perturbation.next_max_force(self.max_force_xy, mean_tracking, config.perturbation)
+                if self._force_curriculum_running():
+                    self.max_force_xy = perturbation.next_max_force(
+                        self.max_force_xy, mean_tracking, config.perturbation
+                    )
                 stage_change = (
                     config.terrain.mode == "flat_then_curriculum"
                     and not self.terrain_active
@@ -699,6 +702,11 @@ class Go1MujocoEnv(VecEnv):
 
     # ----------------------------------------------------------------------------------------------
     # Curricula in checkpoints (training.runner saves and restores them beside the networks)
+
+    def _force_curriculum_running(self) -> bool:
+        """Whether a curriculum check may raise Fmax (perturbation.hold_until_terrain holds it in flat pre-training)."""
+        in_flat_pretraining = self.cfg.terrain.mode == "flat_then_curriculum" and not self.terrain_active
+        return not (self.cfg.perturbation.hold_until_terrain and in_flat_pretraining)
 
     def curriculum_state(self) -> dict:
         """The curricula and the env's random generator, as plain values and tensors."""

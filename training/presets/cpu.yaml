@@ -19,6 +19,10 @@ env:
   perturbation:
     tracking_threshold: 0.6
     curriculum_interval: 10.0
+    # Fmax grows only once flat pre-training has ended (not in the paper): the Robust teacher, which cannot
+    # sense the forces, tracked at 0.62-0.82 under forces that grew from iteration ~510, never reached the 0.8
+    # that ends flat pre-training, and so trained 1000 iterations without the terrain curriculum.
+    hold_until_terrain: true
     # Kicks every 10 s (paper 15 s) that also change the trunk's horizontal velocity by up to +-1.5 m/s per
     # axis (not in the paper's kicks, which are angular only): the impact protocol's 16.6 and 25.5 N s hits
     # are lateral velocity jumps of 1.3 and 2 m/s, which constant curriculum forces do not teach.
