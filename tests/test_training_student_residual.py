@@ -282,3 +282,50 @@ def test_evaluate_reports_imitation_errors_against_the_teacher(runs, capsys):
     assert json.loads(capsys.readouterr().out)["imitation_latent_mse"] > 0.0
     assert evaluate.main(["--policy", teacher, "--teacher", teacher, *common]) == 2
     assert "needs a student or residual --policy" in capsys.readouterr().err
+
+
+def test_stages_from_a_chosen_teacher_checkpoint(runs, tmp_path, monkeypatch):
+    """--teacher RUN/checkpoint_<i>.pt: the student distils that checkpoint's actor, under its curricula, and
+    the residual on that student takes the same checkpoint's critic."""
+    import shutil
+
+    from training.runner import TrainingRunner
+
+    teacher_run = tmp_path / "teacher"
+    shutil.copytree(runs / "teacher", teacher_run)  # the module's run stays as it is
+    chosen, newest = teacher_run / "checkpoint_000001.pt", latest_checkpoint(teacher_run)
+    assert chosen != newest
+    chosen_payload = load_checkpoint(chosen)
+    chosen_payload["env_curriculum"]["max_force_xy"] = 17.0  # a mark that only this checkpoint carries
+    torch.save(chosen_payload, chosen)
+    chosen_algorithm = chosen_payload["algorithm"]
+    newest_actor = load_checkpoint(newest)["algorithm"]["actor_state_dict"]
+    assert any(not torch.equal(chosen_algorithm["actor_state_dict"][name], t) for name, t in newest_actor.items())
+
+    starts = []
+    original_learn = TrainingRunner.learn
+
+    def recording_learn(self, *args, **kwargs):
+        saved = self.alg.save()
+        models = ("teacher_state_dict", "critic_state_dict")
+        starts.append(
+            {
+                "models": {key: {n: t.clone() for n, t in saved[key].items()} for key in models if key in saved},
+                "max_force_xy": self.env.max_force_xy,
+            }
+        )
+        return original_learn(self, *args, **kwargs)
+
+    monkeypatch.setattr(TrainingRunner, "learn", recording_learn)
+    arguments = ["--preset", "smoke", "--iterations", "1"]
+    assert _train("student", "--teacher", str(chosen), "--run-dir", str(tmp_path / "s"), *arguments) == 0
+    assert yaml.safe_load((tmp_path / "s" / "config.yaml").read_text())["teacher"] == str(chosen.resolve())
+    assert _train("residual", "--student", str(tmp_path / "s"), "--run-dir", str(tmp_path / "r"), *arguments) == 0
+    assert yaml.safe_load((tmp_path / "r" / "config.yaml").read_text())["critic_from"] == str(chosen.resolve())
+    student_start, residual_start = starts
+
+    assert student_start["max_force_xy"] == 17.0 and residual_start["max_force_xy"] == 17.0
+    for name, tensor in student_start["models"]["teacher_state_dict"].items():
+        torch.testing.assert_close(tensor, chosen_algorithm["actor_state_dict"][name], rtol=0, atol=0, msg=name)
+    for name, tensor in residual_start["models"]["critic_state_dict"].items():
+        torch.testing.assert_close(tensor, chosen_algorithm["critic_state_dict"][name], rtol=0, atol=0, msg=name)

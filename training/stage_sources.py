@@ -1,6 +1,7 @@
 """Where a stage's inputs come from: the teacher of a student run, the student (and teacher critic) of a residual run.
 
-A reference is either a run folder (config.yaml and checkpoint_*.pt, newest checkpoint used) or a policy:
+A reference is either a run folder (config.yaml and checkpoint_*.pt, newest checkpoint used), one checkpoint
+file of a teacher run (that checkpoint) or a policy:
 a shipped name or a policy file. A run folder gives more than a policy file: the teacher's critic and its
 curriculum state, which the residual stage starts from.
 """
@@ -33,7 +34,7 @@ class TeacherSource:
     """What it was loaded from (a resolved run folder, a name or a file), recorded in the student run."""
     run_dir: Path | None = None
     checkpoint: dict[str, Any] | None = None
-    """The teacher run's newest checkpoint (critic, curricula), when loaded from a run folder."""
+    """The teacher run's checkpoint (critic, curricula), when loaded from a run folder or a checkpoint file."""
 
 
 @dataclass
@@ -53,6 +54,19 @@ def _run_config(run_dir: Path, stage: str) -> dict[str, Any]:
     if saved.get("stage") != stage:
         raise ConfigError(f"{str(run_dir)!r} is a {saved.get('stage')!r} run, not a {stage} run")
     return saved
+
+
+def teacher_run_reference(reference: str | Path) -> tuple[Path, Path | None] | None:
+    """(run folder, checkpoint file) when reference is a teacher run folder (checkpoint None: the newest) or
+    one of its checkpoint files (``RUN/checkpoint_<iteration>.pt``); None when it is neither (a policy)."""
+    path = Path(reference)
+    if path.is_dir():
+        return path, None
+    stem = path.stem
+    if path.is_file() and stem.startswith("checkpoint_") and stem.removeprefix("checkpoint_").isdigit():
+        if (path.parent / "config.yaml").is_file():
+            return path.parent, path
+    return None
 
 
 def _policy_file_payload(name_or_path: str) -> dict[str, Any]:
@@ -80,14 +94,15 @@ def resolve_teacher(reference: str) -> TeacherSource:
 
     if not reference:
         raise ConfigError("no teacher given: pass --teacher RUN_DIR_OR_POLICY (or set student.teacher_policy)")
-    path = Path(reference)
-    if path.is_dir():
-        actor, payload = teacher_actor_from_checkpoint(path)
+    run = teacher_run_reference(reference)
+    if run is not None:
+        run_dir, checkpoint = run
+        actor, payload = teacher_actor_from_checkpoint(run_dir, checkpoint)
         return TeacherSource(
             policy=actor.to_teacher_policy(),
             actor_kwargs=teacher_actor_kwargs(actor.teacher_policy_kwargs()),
-            reference=str(path.resolve()),
-            run_dir=path.resolve(),
+            reference=str(Path(reference).resolve()),
+            run_dir=run_dir.resolve(),
             checkpoint=payload,
         )
     policy = load_policy(reference)
@@ -97,12 +112,14 @@ def resolve_teacher(reference: str) -> TeacherSource:
     return TeacherSource(policy=policy, actor_kwargs=teacher_actor_kwargs(kwargs), reference=reference)
 
 
-def teacher_critic(teacher_run_dir: Path) -> tuple[dict[str, torch.Tensor], tuple[int, ...], bool, dict | None]:
-    """(critic weights, critic hidden layers, exclude_force, env curriculum state) of a teacher run's newest
-    checkpoint."""
+def teacher_critic(
+    teacher_run_dir: Path, checkpoint: Path | None = None
+) -> tuple[dict[str, torch.Tensor], tuple[int, ...], bool, dict | None]:
+    """(critic weights, critic hidden layers, exclude_force, env curriculum state) of a teacher run's
+    checkpoint (default: the newest)."""
     saved = _run_config(teacher_run_dir, "teacher")
     stage = config_from_dict(TeacherStageConfig, saved["teacher"], "teacher")
-    checkpoint = latest_checkpoint(teacher_run_dir)
+    checkpoint = checkpoint if checkpoint is not None else latest_checkpoint(teacher_run_dir)
     if checkpoint is None:
         raise CheckpointError(f"{str(teacher_run_dir)!r} holds no checkpoint yet")
     payload = load_checkpoint(checkpoint)

@@ -63,11 +63,18 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
     student.add_argument(
         "--variant", choices=("paloco", "sefa", "robust"), default=None, help="must match the teacher's (checked)"
     )
-    student.add_argument("--teacher", default=None, help="a teacher run folder, shipped policy name or policy file")
+    student.add_argument(
+        "--teacher",
+        default=None,
+        help="a teacher run folder (newest checkpoint), one of its checkpoint files, a shipped name or a policy file",
+    )
     residual = stages.add_parser("residual", help="PPO on the residual over a frozen student")
     residual.add_argument("--student", default=None, help="a student run folder, shipped policy name or policy file")
     residual.add_argument(
-        "--teacher", type=Path, default=None, help="teacher run whose critic starts the stage (default: the student's)"
+        "--teacher",
+        type=Path,
+        default=None,
+        help="teacher run folder or checkpoint file whose critic starts the stage (default: the student's teacher)",
     )
     for stage in (teacher, student, residual):
         stage.add_argument("--preset", default="cpu", help="paper, cpu, smoke, or a YAML file")
@@ -392,27 +399,30 @@ def train_residual(arguments: argparse.Namespace) -> int:
     import torch
 
     from paloco_drake.policies import save_policy
-    from training.config import EnvConfig, config_from_dict, config_to_dict
+    from training.config import ConfigError, EnvConfig, config_from_dict, config_to_dict
     from training.env import Go1MujocoEnv
     from training.runner import TrainingRunner
     from training.stage_config import ResidualStageConfig, rsl_rl_residual_config
-    from training.stage_sources import resolve_student, teacher_critic
+    from training.stage_sources import resolve_student, teacher_critic, teacher_run_reference
 
     student = critic = curriculum = None
     if arguments.resume is None:
         env_config, stage = _stage_configs("residual", arguments)
         student = resolve_student(arguments.student or stage.student_policy)
-        teacher_run = arguments.teacher
-        if teacher_run is None and student.teacher_reference and Path(student.teacher_reference).is_dir():
-            teacher_run = Path(student.teacher_reference)
+        teacher_reference = arguments.teacher if arguments.teacher is not None else student.teacher_reference
+        teacher_run = teacher_run_reference(teacher_reference) if teacher_reference else None
+        if arguments.teacher is not None and teacher_run is None:
+            raise ConfigError(
+                f"--teacher {str(arguments.teacher)!r} is not a teacher run folder or one of its checkpoint files"
+            )
         critic_hidden, exclude_force = tuple(stage.critic_hidden), False
         if teacher_run is not None:
-            critic, critic_hidden, exclude_force, curriculum = teacher_critic(teacher_run)
+            critic, critic_hidden, exclude_force, curriculum = teacher_critic(*teacher_run)
         else:
             print("note: no teacher run to take the critic from; the critic starts untrained")
         document = {
             "student": student.reference,
-            "critic_from": str(Path(teacher_run).resolve()) if teacher_run is not None else None,
+            "critic_from": str(Path(teacher_reference).resolve()) if teacher_run is not None else None,
             "student_policy_kwargs": student.policy.policy_kwargs(),
             "critic_hidden": list(critic_hidden),
             "critic_exclude_force": exclude_force,
