@@ -1,6 +1,6 @@
 stage: student
 variant: robust
-teacher: /work/main/runs/teacher/robust_cpu_critic
+teacher: /work/main/runs/teacher/robust_cpu/checkpoint_000800.pt
 teacher_actor_kwargs:
   variant: robust
   hidden_dims:
@@ -87,6 +87,7 @@ env:
     force_z: 10.0
     tracking_threshold: 0.6
     curriculum_interval: 10.0
+    hold_until_terrain: true
     kick_interval: 10.0
     kick_max_angular_velocity:
     - 2.5

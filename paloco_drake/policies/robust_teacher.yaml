@@ -50,13 +50,15 @@ env:
     max_force_xy_limit: 60.0
     max_force_xy_increment: 3.0
     force_z: 10.0
-    tracking_threshold: 0.85
-    curriculum_interval: 20.0
-    kick_interval: 15.0
+    tracking_threshold: 0.6
+    curriculum_interval: 10.0
+    hold_until_terrain: true
+    kick_interval: 10.0
     kick_max_angular_velocity:
     - 2.5
     - 2.5
     - 2.5
+    kick_max_linear_velocity_xy: 1.5
   terrain:
     mode: flat_then_curriculum
     num_levels: 6
@@ -106,12 +108,15 @@ env:
       foot_end_position: 0.1
       dof_pos_limits: -1.0
       foot_slip: -0.25
+      duty_factor_floor: -5.0
     tracking_sigma: 0.25
     base_height_target: 0.3
     feet_air_time_target: 0.25
     foot_end_sigma: 0.02
     soft_dof_pos_limit: 0.95
     contact_force_threshold: 1.0
+    duty_factor_floor: 0.4
+    duty_factor_time_constant: 1.0
     only_positive_total: true
 teacher:
   iterations: 1500
