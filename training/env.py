@@ -700,13 +700,13 @@ class Go1MujocoEnv(VecEnv):
             extras,
         )
 
-    # ----------------------------------------------------------------------------------------------
-    # Curricula in checkpoints (training.runner saves and restores them beside the networks)
-
     def _force_curriculum_running(self) -> bool:
         """Whether a curriculum check may raise Fmax (perturbation.hold_until_terrain holds it in flat pre-training)."""
         in_flat_pretraining = self.cfg.terrain.mode == "flat_then_curriculum" and not self.terrain_active
         return not (self.cfg.perturbation.hold_until_terrain and in_flat_pretraining)
+
+    # ----------------------------------------------------------------------------------------------
+    # Curricula in checkpoints (training.runner saves and restores them beside the networks)
 
     def curriculum_state(self) -> dict:
         """The curricula and the env's random generator, as plain values and tensors."""
