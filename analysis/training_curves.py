@@ -51,7 +51,7 @@ def _init_from_run(run_dir: Path) -> tuple[Path, int] | None:
     init_from = saved.get("init_from")
     if not init_from or "critic_warmup_iterations" in saved:
         return None  # a new run, or a fine-tune from a policy file: no earlier training history to join
-    from training.checkpoints import load_checkpoint
+    from training.stages.checkpoints import load_checkpoint
 
     return Path(init_from).parent, int(load_checkpoint(Path(init_from))["completed_iterations"])
 

@@ -6,9 +6,9 @@ from tensordict import TensorDict
 
 from paloco_drake.action import joint_targets_from_action
 from paloco_drake.policy.student import ResidualPolicy, StudentPolicy
-from training.distillation import LatentDistillation, latent_distillation_loss
-from training.student_models import StudentActorModel
-from training.teacher_models import TeacherActorModel
+from training.algorithms.distillation import LatentDistillation, latent_distillation_loss
+from training.modules.student import StudentActorModel
+from training.modules.teacher import TeacherActorModel
 
 
 def test_latent_distillation_loss_by_hand():

@@ -8,6 +8,7 @@ import torch
 from paloco_drake.policies import load_policy, load_policy_file, save_policy
 from paloco_drake.policy.student import ResidualPolicy, StudentPolicy
 from training import export
+from training.stages.export import export_inputs
 
 pytestmark = pytest.mark.filterwarnings("ignore:`torch.jit.load` is deprecated:DeprecationWarning")
 
@@ -41,7 +42,7 @@ def test_the_shipped_teacher_exports_with_its_encoders(tmp_path):
     assert export.main(["--policy", "paloco_teacher", "--out", str(tmp_path)]) == 0
     session = onnxruntime.InferenceSession(str(tmp_path / "paloco_teacher.onnx"))
     assert [i.name for i in session.get_inputs()] == ["observation", "force", "terrain", "state"]
-    inputs, names = export.export_inputs(load_policy_file_teacher())
+    inputs, names = export_inputs(load_policy_file_teacher())
     (actions,) = session.run(["action"], {name: value.numpy() for name, value in zip(names, inputs)})
     with torch.no_grad():
         np.testing.assert_allclose(actions, load_policy_file_teacher()(*inputs).numpy(), rtol=0, atol=1e-5)

@@ -7,6 +7,7 @@ import pytest
 
 from paloco_drake.metrics import RecoveryTolerances, centred_moving_average, impact_summary, impact_trial_metrics
 from training import evaluate
+from training.evaluation import protocols
 
 DT = 0.02
 HIT = 150  # sample of the hit: t = 3.0 s
@@ -81,5 +82,5 @@ def test_json_output_is_strict_json_with_undefined_figures_as_null():
     def reject(constant: str) -> None:
         raise ValueError(f"{constant} is not JSON")
 
-    parsed = json.loads(evaluate.json_line(figures), parse_constant=reject)
+    parsed = json.loads(protocols.json_line(figures), parse_constant=reject)
     assert parsed == {"recovery_time": None, "per_trial": [{"recovery_time": None, "success": False}], "n": 2}

@@ -9,8 +9,8 @@ import torch
 
 from paloco_drake.policies import DEFAULT_POLICY, DEPLOYABLE_POLICIES, SHIPPED_POLICIES, load_policy
 from paloco_drake.policy.student import ResidualPolicy, StudentPolicy
-from training.config import load_env_config
-from training.evaluate import evaluate, evaluate_impacts, evaluation_env_config, impact_env_config
+from training.env.config import load_env_config
+from training.evaluation.protocols import evaluate, evaluate_impacts, evaluation_env_config, impact_env_config
 
 SHIPPED_TEACHERS = ("paloco_teacher", "sefa_teacher", "robust_teacher")
 

@@ -5,7 +5,7 @@ import torch
 from tensordict import TensorDict
 
 from paloco_drake.policy.teacher import FORCE_SIZE, STATE_SIZE, TERRAIN_SIZE, EncoderSizes, make_encoder
-from training.teacher_models import TeacherActorModel
+from training.modules.teacher import TeacherActorModel
 
 BATCH = 6
 OBS_GROUPS = {"actor": ["policy", "force", "terrain", "state"]}

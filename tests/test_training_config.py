@@ -4,7 +4,8 @@ from pathlib import Path
 
 import pytest
 
-from training.config import ConfigError, EnvConfig, config_from_dict, config_to_dict, load_env_config
+from training.env.config import EnvConfig, load_env_config
+from training.typed_config import ConfigError, config_from_dict, config_to_dict
 
 
 @pytest.mark.parametrize("preset", ["paper", "cpu", "smoke"])
@@ -35,7 +36,7 @@ def test_wrong_type_is_named():
 
 
 def test_unknown_reward_weight_fails_at_env_start():
-    from training.env import Go1MujocoEnv
+    from training.env.go1_env import Go1MujocoEnv
 
     config = load_env_config("smoke", {"rewards": {"weights": {"not_a_term": 1.0}}})
     with pytest.raises(ValueError, match="not_a_term"):

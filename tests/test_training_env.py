@@ -6,11 +6,11 @@ import pytest
 import torch
 
 from paloco_drake.models.go1 import constants
-from training import perturbation
-from training.config import PerturbationConfig, PhysicsConfig, TerrainConfig, load_env_config
-from training.env import Go1MujocoEnv
-from training.mujoco_model import build_training_model
-from training.terrain import TerrainMap, generate_terrain, sample_heights, update_terrain_levels
+from training.env import perturbation
+from training.env.config import PerturbationConfig, PhysicsConfig, TerrainConfig, load_env_config
+from training.env.go1_env import Go1MujocoEnv
+from training.env.model import build_training_model
+from training.env.terrain import TerrainMap, generate_terrain, sample_heights, update_terrain_levels
 
 
 def _smoke(**overrides) -> Go1MujocoEnv:

@@ -15,8 +15,8 @@ from paloco_drake.observation import (
     push_history,
 )
 from paloco_drake.rotations import express_in_world
-from training.config import load_env_config
-from training.env import CRITIC_OBSERVATION_SIZE, OBSERVATION_GROUPS, Go1MujocoEnv
+from training.env.config import load_env_config
+from training.env.go1_env import CRITIC_OBSERVATION_SIZE, OBSERVATION_GROUPS, Go1MujocoEnv
 
 
 @pytest.fixture(scope="module")

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from training import rewards
-from training.config import PAPER_REWARD_WEIGHTS
+from training.env import rewards
+from training.env.config import PAPER_REWARD_WEIGHTS
 
 
 def test_tracking_terms_match_exp_of_squared_error():

@@ -9,9 +9,9 @@ from paloco_drake.action import joint_targets_from_action
 from paloco_drake.policies import load_policy_file
 from paloco_drake.policy.student import ResidualPolicy, StudentPolicy
 from training import train
-from training.checkpoints import latest_checkpoint, load_checkpoint
-from training.stage_sources import student_from_checkpoint
-from training.student_models import ResidualActorModel
+from training.modules.student import ResidualActorModel
+from training.stages.checkpoints import load_checkpoint
+from training.stages.run_folder import newest_checkpoint, open_run, policy_from_checkpoint
 
 
 def _train(*arguments: str) -> int:
@@ -39,13 +39,13 @@ def test_student_smoke_run_writes_checkpoints_tensorboard_and_a_student_policy(r
     saved = yaml.safe_load((run / "config.yaml").read_text())
     assert saved["stage"] == "student" and saved["variant"] == "paloco"
     assert saved["teacher"] == str((runs / "teacher").resolve())
-    assert latest_checkpoint(run).name == "checkpoint_000002.pt"
+    assert newest_checkpoint(run).name == "checkpoint_000002.pt"
     assert list(run.glob("events.out.tfevents.*"))
     policy = load_policy_file(run / "policy.pt")
     assert type(policy) is StudentPolicy
     assert policy.history_hidden == (32, 16)  # the smoke preset's E^H
     # The checkpoint's student is the saved policy.
-    from_checkpoint, _ = student_from_checkpoint(run)
+    from_checkpoint, *_ = policy_from_checkpoint(open_run(run, "student"))
     history = torch.randn(3, 50, 45)
     torch.testing.assert_close(from_checkpoint(history), policy(history), rtol=0, atol=0)
 
@@ -55,9 +55,9 @@ def test_student_resume_continues_and_the_learning_rate_keeps_decaying(runs, tmp
 
     run = tmp_path / "student"
     shutil.copytree(runs / "student", run)
-    before = load_checkpoint(latest_checkpoint(run))
+    before = load_checkpoint(newest_checkpoint(run))
     assert _train("student", "--resume", str(run), "--iterations", "1") == 0
-    after = load_checkpoint(latest_checkpoint(run))
+    after = load_checkpoint(newest_checkpoint(run))
     assert after["completed_iterations"] == 3
     assert after["learning_rate"] < before["learning_rate"]  # lr0 * 0.995^(updates / 10)
     assert after["algorithm"]["optimizer_state_dict"]["state"]
@@ -124,14 +124,14 @@ def test_residual_smoke_run_keeps_the_student_frozen_and_starts_from_the_teacher
     saved = yaml.safe_load((run / "config.yaml").read_text())
     assert saved["critic_from"] == str((runs / "teacher").resolve())
     assert saved["critic_hidden"] == [32, 16]  # the teacher's critic shape, not the residual section's fallback
-    assert latest_checkpoint(run).name == "checkpoint_000002.pt"
+    assert newest_checkpoint(run).name == "checkpoint_000002.pt"
     residual = load_policy_file(run / "policy.pt")
     student = load_policy_file(runs / "student" / "policy.pt")
     assert isinstance(residual, ResidualPolicy)
     # Two PPO iterations later the student inside is bit for bit the student run's.
     for name, tensor in student.state_dict().items():
         torch.testing.assert_close(residual.student.state_dict()[name], tensor, rtol=0, atol=0, msg=name)
-    actor = load_checkpoint(latest_checkpoint(run))["algorithm"]["actor_state_dict"]
+    actor = load_checkpoint(newest_checkpoint(run))["algorithm"]["actor_state_dict"]
     for name, tensor in student.state_dict().items():
         torch.testing.assert_close(actor[f"student.{name}"], tensor, rtol=0, atol=0, msg=name)
     # ... while R did learn something (its last layer started at zero).
@@ -144,7 +144,7 @@ def test_residual_resume(runs, tmp_path):
     run = tmp_path / "residual"
     shutil.copytree(runs / "residual", run)
     assert _train("residual", "--resume", str(run), "--iterations", "1") == 0
-    assert load_checkpoint(latest_checkpoint(run))["completed_iterations"] == 3
+    assert load_checkpoint(newest_checkpoint(run))["completed_iterations"] == 3
 
 
 def _residual_actor() -> tuple[ResidualActorModel, TensorDict]:
@@ -207,7 +207,7 @@ def test_residual_actor_optimizer_steps_leave_the_student_unchanged():
 
 @pytest.mark.parametrize("preset", ["paper", "cpu", "smoke"])
 def test_every_preset_has_student_and_residual_sections(preset):
-    from training.stage_config import load_stage_config
+    from training.stages.config import load_stage_config
 
     _, student = load_stage_config("student", preset)
     _, residual = load_stage_config("residual", preset)
@@ -220,7 +220,7 @@ def test_every_preset_has_student_and_residual_sections(preset):
 
 def test_stages_start_from_the_teacher_and_the_student(runs, tmp_path, monkeypatch):
     """What each stage holds when its first iteration starts: the teacher's weights, the warm start, the critic."""
-    from training.runner import TrainingRunner
+    from training.stages.runner import TrainingRunner
 
     starts = []
     original_learn = TrainingRunner.learn
@@ -238,7 +238,7 @@ def test_stages_start_from_the_teacher_and_the_student(runs, tmp_path, monkeypat
     assert _train("residual", "--student", str(tmp_path / "s"), "--run-dir", str(tmp_path / "r"), *arguments) == 0
     student_start, residual_start = starts
 
-    teacher_checkpoint = load_checkpoint(latest_checkpoint(teacher_run))["algorithm"]
+    teacher_checkpoint = load_checkpoint(newest_checkpoint(teacher_run))["algorithm"]
     teacher_actor = teacher_checkpoint["actor_state_dict"]
     for name, tensor in student_start["teacher_state_dict"].items():
         torch.testing.assert_close(tensor, teacher_actor[name], rtol=0, atol=0, msg=name)  # the teacher's weights
@@ -289,11 +289,11 @@ def test_stages_from_a_chosen_teacher_checkpoint(runs, tmp_path, monkeypatch):
     the residual on that student takes the same checkpoint's critic."""
     import shutil
 
-    from training.runner import TrainingRunner
+    from training.stages.runner import TrainingRunner
 
     teacher_run = tmp_path / "teacher"
     shutil.copytree(runs / "teacher", teacher_run)  # the module's run stays as it is
-    chosen, newest = teacher_run / "checkpoint_000001.pt", latest_checkpoint(teacher_run)
+    chosen, newest = teacher_run / "checkpoint_000001.pt", newest_checkpoint(teacher_run)
     assert chosen != newest
     chosen_payload = load_checkpoint(chosen)
     chosen_payload["env_curriculum"]["max_force_xy"] = 17.0  # a mark that only this checkpoint carries

@@ -15,7 +15,8 @@ import yaml
 from paloco_drake.metrics import duty_factors, foot_slip_speed, masked_mean
 from paloco_drake.policies import load_policy_file
 from training import evaluate, export, train
-from training.checkpoints import CheckpointError, latest_checkpoint, load_checkpoint, save_checkpoint
+from training.stages.checkpoints import CheckpointError, load_checkpoint, save_checkpoint
+from training.stages.run_folder import newest_checkpoint
 
 REPOSITORY_ROOT = Path(__file__).resolve().parents[1]
 
@@ -28,7 +29,7 @@ def test_smoke_run_of_each_variant_writes_checkpoints_and_a_policy(variant, tmp_
     )
     assert (run / "config.yaml").is_file()
     assert yaml.safe_load((run / "config.yaml").read_text())["variant"] == variant
-    assert latest_checkpoint(run).name == "checkpoint_000002.pt"
+    assert newest_checkpoint(run).name == "checkpoint_000002.pt"
     assert list(run.glob("events.out.tfevents.*"))
     policy = load_policy_file(run / "policy.pt")
     assert policy.variant == variant
@@ -37,13 +38,13 @@ def test_smoke_run_of_each_variant_writes_checkpoints_and_a_policy(variant, tmp_
 def test_resume_continues_iterations_optimizer_and_curricula(tmp_path):
     run = tmp_path / "run"
     assert train.main(["teacher", "--preset", "smoke", "--run-dir", str(run), "--no-progress"]) == 0
-    first = load_checkpoint(latest_checkpoint(run))
+    first = load_checkpoint(newest_checkpoint(run))
     # Pretend the force curriculum had advanced, to see it carried over.
     first["env_curriculum"]["max_force_xy"] = 23.0
-    save_checkpoint({k: v for k, v in first.items() if k not in ("format", "version")}, latest_checkpoint(run))
+    save_checkpoint({k: v for k, v in first.items() if k not in ("format", "version")}, newest_checkpoint(run))
     assert train.main(["teacher", "--resume", str(run), "--iterations", "1", "--no-progress"]) == 0
-    resumed = load_checkpoint(latest_checkpoint(run))
-    assert latest_checkpoint(run).name == "checkpoint_000003.pt"
+    resumed = load_checkpoint(newest_checkpoint(run))
+    assert newest_checkpoint(run).name == "checkpoint_000003.pt"
     assert resumed["completed_iterations"] == 3
     assert resumed["env_curriculum"]["max_force_xy"] >= 23.0
     assert resumed["total_timesteps"] > first["total_timesteps"]
@@ -53,14 +54,14 @@ def test_resume_continues_iterations_optimizer_and_curricula(tmp_path):
 def test_init_from_starts_a_new_run_from_another_runs_checkpoint(tmp_path, capsys):
     source = tmp_path / "source"
     assert train.main(["teacher", "--preset", "smoke", "--run-dir", str(source), "--no-progress"]) == 0
-    start = latest_checkpoint(source)
+    start = newest_checkpoint(source)
     run = tmp_path / "fine_tune"
     arguments = ["teacher", "--preset", "smoke", "--run-dir", str(run), "--iterations", "1", "--no-progress"]
     assert train.main([*arguments, "--init-from", str(start)]) == 0
-    tuned = load_checkpoint(latest_checkpoint(run))
+    tuned = load_checkpoint(newest_checkpoint(run))
     assert tuned["completed_iterations"] == load_checkpoint(start)["completed_iterations"] + 1
     assert yaml.safe_load((run / "config.yaml").read_text())["init_from"] == str(start.resolve())
-    assert latest_checkpoint(source) == start  # the source run is left as it was
+    assert newest_checkpoint(source) == start  # the source run is left as it was
     other = ["teacher", "--variant", "sefa", "--preset", "smoke", "--run-dir", str(tmp_path / "sefa")]
     assert train.main([*other, "--init-from", str(start)]) == 2
     assert "not a teacher sefa run" in capsys.readouterr().err
@@ -94,7 +95,7 @@ def test_init_from_a_policy_takes_its_actor_and_warms_up_the_critic_alone(tmp_pa
     assert config["init_from"] == str(policy_file)
     assert config["critic_warmup_iterations"] == 1
     assert config["teacher"]["ppo"]["init_noise_std"] == 0.2
-    warmed = load_checkpoint(latest_checkpoint(run))
+    warmed = load_checkpoint(newest_checkpoint(run))
     assert warmed["completed_iterations"] == 1  # a new run: the policy file carries no iteration count
     policy = load_policy_file(policy_file)
     expected = {f"encoder.{k}": v for k, v in policy.encoder.state_dict().items()}
@@ -104,7 +105,7 @@ def test_init_from_a_policy_takes_its_actor_and_warms_up_the_critic_alone(tmp_pa
     for name, tensor in expected.items():
         torch.testing.assert_close(actor[name], tensor, rtol=0, atol=0)  # frozen through the warm-up
     assert train.main(["teacher", "--resume", str(run), "--iterations", "1", "--no-progress"]) == 0
-    moved = _actor_weights(load_checkpoint(latest_checkpoint(run)))
+    moved = _actor_weights(load_checkpoint(newest_checkpoint(run)))
     assert any(not torch.equal(moved[name], tensor) for name, tensor in expected.items())  # PPO after the warm-up
     other = ["teacher", "--variant", "robust", "--preset", "smoke", "--run-dir", str(tmp_path / "robust")]
     assert train.main([*other, "--init-from", str(policy_file)]) == 2
@@ -119,6 +120,9 @@ def test_a_new_run_refuses_a_folder_that_holds_one_and_resume_needs_a_run(tmp_pa
     assert train.main(["teacher", "--preset", "smoke", "--run-dir", str(run), "--no-progress"]) == 2
     assert "--resume" in capsys.readouterr().err
     assert train.main(["teacher", "--resume", str(tmp_path / "nothing")]) == 2
+    assert "no such folder" in capsys.readouterr().err
+    (tmp_path / "empty").mkdir()
+    assert train.main(["teacher", "--resume", str(tmp_path / "empty")]) == 2
     assert "no config.yaml" in capsys.readouterr().err
     assert train.main(["teacher", "--preset", "nonesuch"]) == 2
     assert "no preset named 'nonesuch'" in capsys.readouterr().err
@@ -204,25 +208,26 @@ def test_evaluate_runs_a_teacher_and_prints_json(tmp_path, capsys):
 
 
 def test_stage_config_rejects_unknown_keys_and_wrong_types(tmp_path):
-    from training.config import ConfigError
-    from training.stage_config import load_teacher_run_config
+    from training.stages.config import load_stage_config
+    from training.typed_config import ConfigError
 
     bad_key = tmp_path / "bad_key.yaml"
     bad_key.write_text("env:\n  num_envs: 8\nteacher:\n  ppo:\n    epochs: 3\n")
     with pytest.raises(ConfigError, match=r"teacher\.ppo\.epochs"):
-        load_teacher_run_config(bad_key)
+        load_stage_config("teacher", bad_key)
     bad_type = tmp_path / "bad_type.yaml"
     bad_type.write_text("teacher:\n  iterations: many\n")
     with pytest.raises(ConfigError, match=r"teacher\.iterations: expected an integer"):
-        load_teacher_run_config(bad_type)
+        load_stage_config("teacher", bad_type)
     bad_section = tmp_path / "bad_section.yaml"
     bad_section.write_text("trainer:\n  iterations: 3\n")
     with pytest.raises(ConfigError, match="unknown top-level key trainer"):
-        load_teacher_run_config(bad_section)
-    cpu = load_teacher_run_config("cpu")
-    assert cpu.teacher.networks.actor_hidden == (256, 128, 64)
-    assert load_teacher_run_config("paper").teacher.networks.actor_hidden == (512, 256, 128)
-    assert load_teacher_run_config("paper").env.num_envs == 4096
+        load_stage_config("teacher", bad_section)
+    _, cpu = load_stage_config("teacher", "cpu")
+    assert cpu.networks.actor_hidden == (256, 128, 64)
+    paper_env, paper = load_stage_config("teacher", "paper")
+    assert paper.networks.actor_hidden == (512, 256, 128)
+    assert paper_env.num_envs == 4096
 
 
 def test_a_rolling_foot_does_not_slip_and_a_skidding_one_does():
@@ -258,7 +263,7 @@ def test_a_background_run_stops_on_a_signal_with_a_checkpoint_it_can_resume(stop
         )
         try:
             deadline = time.time() + 120.0
-            while latest_checkpoint(run) is None or latest_checkpoint(run).name < "checkpoint_000002.pt":
+            while newest_checkpoint(run) is None or newest_checkpoint(run).name < "checkpoint_000002.pt":
                 assert process.poll() is None, console.read_text()
                 assert time.time() < deadline, "no checkpoint within 120 s"
                 time.sleep(0.2)
@@ -269,7 +274,7 @@ def test_a_background_run_stops_on_a_signal_with_a_checkpoint_it_can_resume(stop
     output = console.read_text()
     assert process.returncode == 130, output
     assert "interrupted; the last checkpoint" in output
-    stopped = load_checkpoint(latest_checkpoint(run))
+    stopped = load_checkpoint(newest_checkpoint(run))
     assert stopped["completed_iterations"] >= 2
     assert train.main(["teacher", "--resume", str(run), "--iterations", "1", "--no-progress"]) == 0
-    assert load_checkpoint(latest_checkpoint(run))["completed_iterations"] == stopped["completed_iterations"] + 1
+    assert load_checkpoint(newest_checkpoint(run))["completed_iterations"] == stopped["completed_iterations"] + 1

@@ -29,8 +29,8 @@ import torch
 
 from paloco_drake.action import joint_targets_from_action
 from paloco_drake.models.go1 import constants
-from training.config import load_env_config
-from training.env import TIMING_SECTIONS, Go1MujocoEnv
+from training.env.config import load_env_config
+from training.env.go1_env import TIMING_SECTIONS, Go1MujocoEnv
 
 SETTLE_POLICY_STEPS = 75
 """1.5 s: the spawned robots land and come to rest before the standing-limit timings."""

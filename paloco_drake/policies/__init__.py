@@ -77,9 +77,23 @@ def save_policy(module: torch.nn.Module, architecture: str, kwargs: dict[str, An
     temporary.replace(path)
 
 
-def load_policy_file(path: str | Path) -> torch.nn.Module:
-    """Builds the module stored in a policy file."""
-    path = Path(path)
+def shipped_policy_path(name: str) -> Path | None:
+    """The file of a shipped policy name (None for one built in code); PolicyLoadError for an unknown name."""
+    if name not in SHIPPED_POLICIES:
+        raise PolicyLoadError(f"no shipped policy named {name!r}; shipped: {', '.join(SHIPPED_POLICIES)}")
+    file_name = SHIPPED_POLICIES[name]
+    return None if file_name is None else Path(str(resources.files(__name__).joinpath(file_name)))
+
+
+def read_policy_payload(name_or_path: str | Path) -> dict[str, Any]:
+    """The checked payload of a policy file (format, version, architecture, kwargs, state_dict), given by a
+    shipped name or a path, without building the module."""
+    if str(name_or_path) in SHIPPED_POLICIES:
+        path = shipped_policy_path(str(name_or_path))
+        if path is None:
+            raise PolicyLoadError(f"{name_or_path!r} is built in code and has no policy file")
+    else:
+        path = Path(name_or_path)
     if not path.is_file():
         raise PolicyLoadError(
             f"policy file {str(path)!r} not found; give a shipped policy name ({', '.join(SHIPPED_POLICIES)}) "
@@ -97,10 +111,24 @@ def load_policy_file(path: str | Path) -> torch.nn.Module:
         raise PolicyLoadError(
             f"{str(path)!r} has policy file version {payload.get('version')}, expected {POLICY_FILE_VERSION}"
         )
-    architecture = payload.get("architecture")
-    if architecture not in ARCHITECTURES:
-        raise PolicyLoadError(f"{str(path)!r} names architecture {architecture!r}; known: {sorted(ARCHITECTURES)}")
-    module = ARCHITECTURES[architecture](**payload.get("kwargs", {}))
+    if payload.get("architecture") not in ARCHITECTURES:
+        raise PolicyLoadError(
+            f"{str(path)!r} names architecture {payload.get('architecture')!r}; known: {sorted(ARCHITECTURES)}"
+        )
+    return payload
+
+
+def load_policy_file(path: str | Path) -> torch.nn.Module:
+    """Builds the module stored in a policy file."""
+    payload = read_policy_payload(Path(path))
+    architecture = payload["architecture"]
+    kwargs = payload.get("kwargs", {})
+    try:
+        module = ARCHITECTURES[architecture](**kwargs)
+    except (TypeError, ValueError, KeyError) as error:
+        raise PolicyLoadError(
+            f"{str(path)!r}: its kwargs do not build architecture {architecture!r} ({type(error).__name__}: {error})"
+        ) from None
     try:
         module.load_state_dict(payload["state_dict"])
     except (KeyError, RuntimeError) as error:
@@ -113,8 +141,6 @@ def load_policy_file(path: str | Path) -> torch.nn.Module:
 def load_policy(name_or_path: str) -> torch.nn.Module:
     """A shipped policy by name, or a policy file by path."""
     if name_or_path in SHIPPED_POLICIES:
-        file_name = SHIPPED_POLICIES[name_or_path]
-        if file_name is None:
-            return ARCHITECTURES[name_or_path]().eval()
-        return load_policy_file(Path(str(resources.files(__name__).joinpath(file_name))))
+        path = shipped_policy_path(name_or_path)
+        return ARCHITECTURES[name_or_path]().eval() if path is None else load_policy_file(path)
     return load_policy_file(name_or_path)

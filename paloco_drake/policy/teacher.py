@@ -21,6 +21,7 @@ from paloco_drake.policy.networks import mlp
 from paloco_drake.privileged import FORCE_OBSERVATION_SIZE as FORCE_SIZE
 from paloco_drake.privileged import STATE_OBSERVATION_SIZE as STATE_SIZE
 from paloco_drake.privileged import TERRAIN_OBSERVATION_SIZE as TERRAIN_SIZE
+from paloco_drake.variants import TEACHER_VARIANTS
 
 
 @dataclass(frozen=True)
@@ -89,12 +90,10 @@ class RobustEncoder(torch.nn.Module):
         return torch.cat([self.terrain_encoder(terrain), self.state_encoder(state)], dim=-1)
 
 
-ENCODERS: dict[str, type[torch.nn.Module]] = {
-    "paloco": MultiEncoder,
-    "sefa": SingleEncoder,
-    "robust": RobustEncoder,
-}
-"""Teacher variant -> its encoder module."""
+ENCODERS: dict[str, type[torch.nn.Module]] = dict(
+    zip(TEACHER_VARIANTS, (MultiEncoder, SingleEncoder, RobustEncoder), strict=True)
+)
+"""Teacher variant (paloco_drake.variants) -> its encoder module."""
 
 
 def make_encoder(variant: str, sizes: EncoderSizes = EncoderSizes(), activation: str = "elu") -> torch.nn.Module:

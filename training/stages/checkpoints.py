@@ -43,13 +43,3 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
             f"{str(path)!r} has checkpoint version {payload.get('version')}, expected {CHECKPOINT_VERSION}"
         )
     return payload
-
-
-def latest_checkpoint(run_dir: str | Path) -> Path | None:
-    """The newest checkpoint_<iteration>.pt in run_dir, if any."""
-    candidates = []
-    for path in Path(run_dir).glob("checkpoint_*.pt"):
-        stem = path.stem.removeprefix("checkpoint_")
-        if stem.isdigit():
-            candidates.append((int(stem), path))
-    return max(candidates)[1] if candidates else None

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from training.config import DomainRandomizationConfig
+from training.env.config import DomainRandomizationConfig
 
 
 @dataclass(frozen=True)

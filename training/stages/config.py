@@ -1,6 +1,6 @@
 """Configuration of the training stages (teacher PPO, student distillation, residual PPO), apart from the env's.
 
-A preset file (training/presets/<name>.yaml) holds an ``env:`` section (training.config) and one
+A preset file (training/presets/<name>.yaml) holds an ``env:`` section (training.env.config) and one
 section per stage; each section only names what differs from the defaults below, which are the
 paper's (PPO table, network table). Unknown keys and wrong types are errors that name them.
 """
@@ -11,9 +11,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from training.config import ConfigError, EnvConfig, config_from_dict, config_to_dict, load_env_config, read_preset
-
-TEACHER_VARIANTS = ("paloco", "sefa", "robust")
+from paloco_drake.variants import TEACHER_VARIANTS
+from training.env.config import EnvConfig, load_env_config
+from training.typed_config import ConfigError, config_from_dict, read_preset
 
 
 @dataclass(frozen=True)
@@ -72,19 +72,8 @@ class TeacherStageConfig:
 
 
 @dataclass(frozen=True)
-class TeacherRunConfig:
-    """Everything a teacher run is made from; written beside its checkpoints as config.yaml."""
-
-    env: EnvConfig
-    teacher: TeacherStageConfig
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"env": config_to_dict(self.env), "teacher": config_to_dict(self.teacher)}
-
-
-@dataclass(frozen=True)
 class StudentStageConfig:
-    """Latent distillation (training.distillation.LatentDistillation); the authors' values by default."""
+    """Latent distillation (training.algorithms.distillation.LatentDistillation); the authors' values by default."""
 
     iterations: int = 6000
     """Distillation iterations (rollout + update) of a run."""
@@ -152,13 +141,9 @@ def load_stage_config(stage: str, preset_or_path: str | Path) -> tuple[EnvConfig
     return load_env_config(path), stage_config
 
 
-def load_teacher_run_config(preset_or_path: str | Path) -> TeacherRunConfig:
-    path, document = read_preset(preset_or_path)
-    try:
-        teacher = config_from_dict(TeacherStageConfig, document.get("teacher") or {}, "teacher")
-    except ConfigError as error:
-        raise ConfigError(f"{path}: {error}") from None
-    return TeacherRunConfig(env=load_env_config(path), teacher=teacher)
+def check_teacher_variant(variant: str, where: str = "variant") -> None:
+    if variant not in TEACHER_VARIANTS:
+        raise ConfigError(f"{where}: unknown teacher variant {variant!r}; one of {', '.join(TEACHER_VARIANTS)}")
 
 
 def ppo_algorithm_config(ppo: PpoConfig) -> dict[str, Any]:
@@ -182,8 +167,7 @@ def ppo_algorithm_config(ppo: PpoConfig) -> dict[str, Any]:
 
 def rsl_rl_teacher_config(variant: str, stage: TeacherStageConfig) -> dict[str, Any]:
     """The train_cfg dict of rsl_rl's OnPolicyRunner for a teacher variant."""
-    if variant not in TEACHER_VARIANTS:
-        raise ConfigError(f"unknown teacher variant {variant!r}; choose one of {', '.join(TEACHER_VARIANTS)}")
+    check_teacher_variant(variant)
     ppo, networks = stage.ppo, stage.networks
     return {
         "num_steps_per_env": ppo.num_steps_per_env,
@@ -193,7 +177,7 @@ def rsl_rl_teacher_config(variant: str, stage: TeacherStageConfig) -> dict[str, 
         "check_for_nan": True,
         "algorithm": ppo_algorithm_config(ppo),
         "actor": {
-            "class_name": "training.teacher_models:TeacherActorModel",
+            "class_name": "training.modules.teacher:TeacherActorModel",
             "variant": variant,
             "hidden_dims": list(networks.actor_hidden),
             "activation": "elu",
@@ -201,7 +185,7 @@ def rsl_rl_teacher_config(variant: str, stage: TeacherStageConfig) -> dict[str, 
             "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": ppo.init_noise_std},
         },
         "critic": {
-            "class_name": "training.teacher_models:PrivilegedCriticModel",
+            "class_name": "training.modules.teacher:PrivilegedCriticModel",
             "hidden_dims": list(networks.critic_hidden),
             "activation": "elu",
             "exclude_force": variant == "robust",
@@ -224,7 +208,7 @@ def rsl_rl_student_config(
         "logger": "tensorboard",
         "check_for_nan": True,
         "algorithm": {
-            "class_name": "training.distillation:LatentDistillation",
+            "class_name": "training.algorithms.distillation:LatentDistillation",
             "num_learning_epochs": stage.num_learning_epochs,
             "gradient_length": stage.gradient_length,
             "learning_rate": stage.learning_rate,
@@ -234,13 +218,13 @@ def rsl_rl_student_config(
             "max_grad_norm": stage.max_grad_norm or None,
         },
         "student": {
-            "class_name": "training.student_models:StudentActorModel",
+            "class_name": "training.modules.student:StudentActorModel",
             "latent_dim": latent_dim,
             "history_hidden": list(stage.history_hidden),
             "hidden_dims": list(teacher_actor_kwargs["hidden_dims"]),
             "activation": teacher_actor_kwargs["activation"],
         },
-        "teacher": {"class_name": "training.teacher_models:TeacherActorModel", **teacher_actor_kwargs},
+        "teacher": {"class_name": "training.modules.teacher:TeacherActorModel", **teacher_actor_kwargs},
     }
 
 
@@ -260,14 +244,14 @@ def rsl_rl_residual_config(
         "check_for_nan": True,
         "algorithm": ppo_algorithm_config(ppo),
         "actor": {
-            "class_name": "training.student_models:ResidualActorModel",
+            "class_name": "training.modules.student:ResidualActorModel",
             "student_kwargs": dict(student_kwargs),
             "hidden_dims": list(stage.residual_hidden),
             "activation": "elu",
             "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": ppo.init_noise_std},
         },
         "critic": {
-            "class_name": "training.teacher_models:PrivilegedCriticModel",
+            "class_name": "training.modules.teacher:PrivilegedCriticModel",
             "hidden_dims": list(critic_hidden),
             "activation": "elu",
             "exclude_force": bool(critic_exclude_force),

@@ -7,7 +7,7 @@ Additions to ``paloco_drake.models.go1.mujoco_spec.go1_spec()`` (never edits of 
   Euler integrator the force is evaluated at the start of each 5 ms step and held, as
   Drake's sampled PD does, so it is ``paloco_drake.action.pd_torque`` at 200 Hz.
 - The ground: a plane (flat stage) or one height field holding the whole terrain map
-  (training.terrain), with priority so that its friction, randomized per world, is the
+  (training.env.terrain), with priority so that its friction, randomized per world, is the
   contact's friction.
 - Sensors, read from the batch's sensordata (they describe the state before the last
   physics substep of a policy step, as MuJoCo computes sensors inside mj_step): per foot the
@@ -44,8 +44,8 @@ from paloco_drake.models.go1.mujoco_spec import (
     joint_dof_indices,
     joint_qpos_indices,
 )
-from training.config import PhysicsConfig
-from training.terrain import TerrainMap
+from training.env.config import PhysicsConfig
+from training.env.terrain import TerrainMap
 
 TERRAIN_GEOM_NAME = "terrain"
 TERRAIN_HFIELD_NAME = "terrain"

@@ -21,7 +21,7 @@ import torch
 from rsl_rl.runners import OnPolicyRunner
 from tqdm import tqdm
 
-from training.checkpoints import CheckpointError, load_checkpoint, save_checkpoint
+from training.stages.checkpoints import CheckpointError, load_checkpoint, save_checkpoint
 
 ProgressFields = Callable[[dict[str, float]], dict[str, str]]
 

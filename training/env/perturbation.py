@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from training.config import PerturbationConfig
+from training.env.config import PerturbationConfig
 
 
 def sample_episode_forces(rng: np.random.Generator, num_worlds: int, max_force_xy: float, force_z: float) -> np.ndarray:

@@ -10,7 +10,7 @@ How a step flows (no Python per physics step, no Python loop over worlds):
    batch's state rows and is read and written in place as numpy views.
 3. Observations, rewards, terminations and resets are numpy over (N, ...) arrays: o_t via
    paloco_drake.observation, F_t / T_t / S_t via paloco_drake.privileged, rewards via
-   training.rewards; float32 torch tensors are made once at the end, in a TensorDict.
+   training.env.rewards; float32 torch tensors are made once at the end, in a TensorDict.
 
 Memory per world: one state row (170 doubles), a sensordata row (61), the model fields it
 randomizes, expanded per world (whole fields: trunk mass, COM and the ground's friction, plus
@@ -46,12 +46,12 @@ from paloco_drake.observation import (
     proprioceptive_observation,
 )
 from paloco_drake.rotations import rotation_matrix_from_quaternion
-from training import perturbation
-from training.config import EnvConfig
-from training.mujoco_model import TrainingModel, build_training_model
-from training.randomization import NominalParameters, WorldParameters, randomize, replace_rows
-from training.rewards import RewardInputs, RewardParameters, check_reward_weights, compute_rewards
-from training.terrain import TerrainMap, generate_terrain, sample_heights, update_terrain_levels
+from training.env import perturbation
+from training.env.config import EnvConfig
+from training.env.model import TrainingModel, build_training_model
+from training.env.randomization import NominalParameters, WorldParameters, randomize, replace_rows
+from training.env.rewards import RewardInputs, RewardParameters, check_reward_weights, compute_rewards
+from training.env.terrain import TerrainMap, generate_terrain, sample_heights, update_terrain_levels
 
 OBSERVATION_GROUPS = ("policy", "history", "force", "terrain", "state", "critic")
 CRITIC_OBSERVATION_SIZE = (
@@ -326,7 +326,7 @@ class Go1MujocoEnv(VecEnv):
         """m; (n, 187) terrain heights at the T_t samples of n worlds.
 
         The same points as paloco_drake.privileged.terrain_sample_points_W and the same bilinear
-        interpolation as training.terrain.sample_heights (a test holds them equal), in float32 torch:
+        interpolation as training.env.terrain.sample_heights (a test holds them equal), in float32 torch:
         ``grid_sample`` is 5x faster here than numpy's gathers from the large map.
         """
         terrain = self.terrain_map
@@ -706,7 +706,7 @@ class Go1MujocoEnv(VecEnv):
         return not (self.cfg.perturbation.hold_until_terrain and in_flat_pretraining)
 
     # ----------------------------------------------------------------------------------------------
-    # Curricula in checkpoints (training.runner saves and restores them beside the networks)
+    # Curricula in checkpoints (training.stages.runner saves and restores them beside the networks)
 
     def curriculum_state(self) -> dict:
         """The curricula and the env's random generator, as plain values and tensors."""

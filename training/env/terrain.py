@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from training.config import TerrainConfig
+from training.env.config import TerrainConfig
 
 TERRAIN_TYPES: tuple[str, ...] = (
     "rough_flat",

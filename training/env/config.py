@@ -11,21 +11,13 @@ rsl_rl keeps ``env.cfg`` apart from the runner's).
 
 from __future__ import annotations
 
-import dataclasses
-import types
-import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from paloco_drake import privileged
 from paloco_drake.models.go1 import constants
-
-PRESET_DIRECTORY = Path(__file__).resolve().parent / "presets"
-PRESET_SECTIONS = ("env", "teacher", "student", "residual")
-"""Top-level keys of a preset: the env config here, the stages' configs in training.stage_config."""
+from training.typed_config import ConfigError, config_from_dict, merge_overrides, read_preset
 
 PAPER_REWARD_WEIGHTS: dict[str, float] = {
     "tracking_lin_vel": 1.0,
@@ -186,7 +178,7 @@ class TerrainConfig:
 @dataclass(frozen=True)
 class RewardConfig:
     weights: dict[str, float] = field(default_factory=lambda: dict(PAPER_REWARD_WEIGHTS))
-    """Per term (names of training.rewards.REWARD_TERMS), multiplied by the policy time step. A term that is
+    """Per term (names of training.env.rewards.REWARD_TERMS), multiplied by the policy time step. A term that is
     not named has weight 0 and is not computed; a name that is not a term is an error. Departures from the
     paper's table are in the presets."""
     tracking_sigma: float = 0.25
@@ -241,130 +233,6 @@ class EnvConfig:
         return int(round(self.episode_length / self.policy_time_step))
 
 
-class ConfigError(ValueError):
-    """A config file or dict that does not match the dataclasses: names the offending key."""
-
-
-def _check_value(value: Any, expected: Any, where: str) -> Any:
-    origin = typing.get_origin(expected)
-    if dataclasses.is_dataclass(expected):
-        if not isinstance(value, dict):
-            raise ConfigError(f"{where}: expected a mapping for {expected.__name__}, got {type(value).__name__}")
-        return config_from_dict(expected, value, where)
-    if origin in (typing.Union, types.UnionType):
-        errors = []
-        for option in typing.get_args(expected):
-            if option is type(None) and value is None:
-                return None
-            try:
-                return _check_value(value, option, where)
-            except ConfigError as error:
-                errors.append(str(error))
-        raise ConfigError(f"{where}: {value!r} matches none of {expected}")
-    if origin is tuple:
-        arguments = typing.get_args(expected)
-        if not isinstance(value, (list, tuple)):
-            raise ConfigError(f"{where}: expected a list, got {type(value).__name__} {value!r}")
-        if len(arguments) == 2 and arguments[1] is Ellipsis:
-            return tuple(_check_value(item, arguments[0], f"{where}[{k}]") for k, item in enumerate(value))
-        if len(value) != len(arguments):
-            raise ConfigError(f"{where}: expected {len(arguments)} values, got {len(value)}")
-        return tuple(_check_value(item, kind, f"{where}[{k}]") for k, (item, kind) in enumerate(zip(value, arguments)))
-    if origin is dict:
-        key_type, value_type = typing.get_args(expected)
-        if not isinstance(value, dict):
-            raise ConfigError(f"{where}: expected a mapping, got {type(value).__name__}")
-        return {
-            _check_value(key, key_type, f"{where} key"): _check_value(item, value_type, f"{where}.{key}")
-            for key, item in value.items()
-        }
-    # bool is an int in Python: never let true/false stand in for a number, nor a number for a flag.
-    if expected is bool:
-        if not isinstance(value, bool):
-            raise ConfigError(f"{where}: expected true or false, got {type(value).__name__} {value!r}")
-        return value
-    if expected is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{where}: expected a number, got {type(value).__name__} {value!r}")
-        return float(value)
-    if expected is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{where}: expected an integer, got {type(value).__name__} {value!r}")
-        return value
-    if expected is str:
-        if not isinstance(value, str):
-            raise ConfigError(f"{where}: expected a string, got {type(value).__name__} {value!r}")
-        return value
-    raise ConfigError(f"{where}: unsupported field type {expected}")
-
-
-def config_from_dict(cls: type, data: dict[str, Any], where: str = "") -> Any:
-    """An instance of the dataclass cls from a (nested) dict; unknown keys and wrong types raise ConfigError."""
-    hints = typing.get_type_hints(cls)
-    names = {f.name for f in dataclasses.fields(cls)}
-    unknown = sorted(set(data) - names)
-    if unknown:
-        prefix = f"{where}." if where else ""
-        raise ConfigError(f"unknown key {prefix}{unknown[0]} in {cls.__name__} (known: {', '.join(sorted(names))})")
-    values = {}
-    for name, value in data.items():
-        values[name] = _check_value(value, hints[name], f"{where}.{name}" if where else name)
-    instance = cls(**values)
-    return instance
-
-
-def config_to_dict(config: Any) -> dict[str, Any]:
-    """Plain nested dict of a config (tuples as lists), e.g. to log or to write back as YAML."""
-
-    def convert(value: Any) -> Any:
-        if dataclasses.is_dataclass(value):
-            return {f.name: convert(getattr(value, f.name)) for f in dataclasses.fields(value)}
-        if isinstance(value, tuple):
-            return [convert(item) for item in value]
-        if isinstance(value, dict):
-            return {key: convert(item) for key, item in value.items()}
-        return value
-
-    return convert(config)
-
-
-def _merge(base: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
-    merged = dict(base)
-    for key, value in overrides.items():
-        if isinstance(value, dict) and isinstance(merged.get(key), dict) and key != "weights":
-            merged[key] = _merge(merged[key], value)
-        else:
-            merged[key] = value
-    return merged
-
-
-def preset_path(name: str) -> Path:
-    path = PRESET_DIRECTORY / f"{name}.yaml"
-    if not path.is_file():
-        available = sorted(p.stem for p in PRESET_DIRECTORY.glob("*.yaml"))
-        raise ConfigError(f"no preset named {name!r}; available: {', '.join(available)}")
-    return path
-
-
-def read_preset(preset_or_path: str | Path) -> tuple[Path, dict[str, Any]]:
-    """(path, document) of a preset name or a YAML file; the document's top-level keys are checked."""
-    path = Path(preset_or_path)
-    if path.suffix not in (".yaml", ".yml"):
-        path = preset_path(str(preset_or_path))
-    if not path.is_file():
-        raise ConfigError(f"config file {str(path)!r} not found")
-    try:
-        document = yaml.safe_load(path.read_text()) or {}
-    except yaml.YAMLError as error:
-        raise ConfigError(f"{path}: not valid YAML ({error})") from None
-    if not isinstance(document, dict):
-        raise ConfigError(f"{path}: expected a mapping at the top level")
-    unknown = sorted(set(document) - set(PRESET_SECTIONS))
-    if unknown:
-        raise ConfigError(f"{path}: unknown top-level key {unknown[0]} (expected one of {', '.join(PRESET_SECTIONS)})")
-    return path, document
-
-
 def load_env_config(preset_or_path: str | Path = "paper", overrides: dict[str, Any] | None = None) -> EnvConfig:
     """The env config of a preset name ('paper', 'cpu', 'smoke') or a YAML file, with optional overrides.
 
@@ -374,7 +242,7 @@ def load_env_config(preset_or_path: str | Path = "paper", overrides: dict[str, A
     path, document = read_preset(preset_or_path)
     data = document.get("env") or {}
     if overrides:
-        data = _merge(data, overrides)
+        data = merge_overrides(data, overrides)
     try:
         return config_from_dict(EnvConfig, data)
     except ConfigError as error:

@@ -10,7 +10,7 @@ from tensordict import TensorDict
 from paloco_drake.action import ACTION_SCALE, RESIDUAL_ACTION_SCALE
 from paloco_drake.observation import HISTORY_LENGTH, OBSERVATION_SIZE
 from paloco_drake.policy.student import ResidualPolicy, StudentPolicy
-from training.teacher_models import TeacherActorModel
+from training.modules.teacher import TeacherActorModel
 
 HISTORY_GROUP = "history"
 

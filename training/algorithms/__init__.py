@@ -1,0 +1,1 @@
+"""What rsl_rl's algorithms lack for PA-LOCO: latent distillation (distillation)."""

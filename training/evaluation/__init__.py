@@ -1,0 +1,1 @@
+"""Evaluation of policies in the MuJoCo env: the protocols (protocols) that training.evaluate runs."""
