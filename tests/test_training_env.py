@@ -44,10 +44,11 @@ def test_randomization_within_ranges_and_in_the_model():
     assert np.all(np.abs(parameters.com_displacement_B) <= config.com_displacement[1])
     assert np.all((parameters.friction >= config.friction[0]) & (parameters.friction <= config.friction[1]))
     assert parameters.added_mass.std() > 0.3  # drawn, not constant
-    trunk, ground = env.training_model.trunk_body, env.training_model.ground_geom
-    np.testing.assert_allclose(env._body_mass[:, trunk], env.nominal.trunk_mass + parameters.added_mass)
-    np.testing.assert_allclose(env._body_ipos[:, trunk], env.nominal.trunk_com_B + parameters.com_displacement_B)
-    np.testing.assert_allclose(env._geom_friction[:, ground, 0], parameters.friction)
+    trunk = env.training_model.trunk_body
+    values = env.world_model_values()
+    np.testing.assert_allclose(values["trunk_mass"], env.nominal.trunk_mass + parameters.added_mass)
+    np.testing.assert_allclose(values["trunk_com_B"], env.nominal.trunk_com_B + parameters.com_displacement_B)
+    np.testing.assert_allclose(values["ground_friction"], parameters.friction)
     np.testing.assert_allclose(env.batch.get_model(5).body_mass[trunk], parameters.trunk_mass[5])
 
 
@@ -62,9 +63,8 @@ def test_perturbation_window_and_force_in_body_frame():
     env.step(torch.zeros(4, 12))
     np.testing.assert_allclose(env.force_history_B[:, -1], 0.0)
     env.step(torch.zeros(4, 12))  # the step that starts at episode step 60 has the force
-    trunk = env.training_model.trunk_body
-    np.testing.assert_allclose(env._xfrc_applied[:, trunk, :3], [[10.0, -5.0, 2.0]] * 4)
-    R_WB = env._read_quantities().R_WB
+    np.testing.assert_allclose(env.world_model_values()["trunk_external_force_W"], [[10.0, -5.0, 2.0]] * 4)
+    R_WB = env.robot_quantities().R_WB
     np.testing.assert_allclose(np.einsum("nij,nj->ni", R_WB, env.force_history_B[:, -1]), [[10.0, -5.0, 2.0]] * 4)
 
 
@@ -86,12 +86,15 @@ def test_force_curriculum_steps_and_caps():
     assert force == config.max_force_xy_limit
 
 
+EVERY_STEP = {"curriculum_interval": 0.02}
+"""A curriculum check at every policy step (the smoke preset's is every second)."""
+
+
 def test_force_curriculum_in_the_env_after_good_tracking():
-    env = _smoke(num_envs=4)
+    env = _smoke(num_envs=4, perturbation=EVERY_STEP)
     env.episode_length_buf[:] = env.max_episode_length - 1
     env.episode_step_count[:] = env.max_episode_length - 1
     env.episode_tracking_sum[:] = 0.95 * env.max_episode_length  # as if tracked well all episode
-    env._steps_since_curriculum_check = env._curriculum_interval_steps
     _, _, dones, extras = env.step(torch.zeros(4, 12))
     assert dones.all() and extras["time_outs"].all()
     assert env.max_force_xy == pytest.approx(5.0 + 3.0)
@@ -164,10 +167,10 @@ def test_env_terrain_sampler_equals_the_reference_sampler():
     assert env.terrain_map is not None
     from paloco_drake import privileged
 
-    quantities = env._read_quantities()
+    quantities = env.robot_quantities()
     yaw = np.arctan2(quantities.R_WB[:, 1, 0], quantities.R_WB[:, 0, 0])
     reference = sample_heights(env.terrain_map, privileged.terrain_sample_points_W(quantities.p_WB[:, :2], yaw))
-    np.testing.assert_allclose(env._terrain_heights(quantities.p_WB, quantities.R_WB), reference, atol=1e-5)
+    np.testing.assert_allclose(env.terrain_heights(quantities.p_WB, quantities.R_WB), reference, atol=1e-5)
 
 
 def test_terrain_levels_promote_and_demote():
@@ -183,25 +186,25 @@ def test_terrain_levels_promote_and_demote():
 
 def test_spawn_in_the_air_at_the_default_pose_on_its_tile():
     env = _smoke(num_envs=6)
-    quantities = env._read_quantities()
+    quantities = env.robot_quantities()
     np.testing.assert_allclose(quantities.joint_positions, np.tile(constants.DEFAULT_JOINT_ANGLES, (6, 1)))
     ground = sample_heights(env.terrain_map, quantities.p_WB[:, :2])
     np.testing.assert_allclose(quantities.p_WB[:, 2] - ground, constants.INITIAL_TRUNK_HEIGHT, atol=1e-9)
-    centers = env.terrain_map.tile_centers_W[env.terrain_levels, env.terrain_columns]
+    centers = env.terrain_map.tile_centers_W[env.terrain_levels, env.curricula.terrain_columns]
     assert np.all(np.abs(quantities.p_WB[:, :2] - centers) <= env.cfg.terrain.spawn_jitter + 1e-9)
 
 
 def test_reset_when_the_trunk_touches_the_ground():
     env = _smoke(num_envs=3, terrain={"mode": "flat"})
     # Upside down on the ground: the trunk box touches it.
-    env._qpos[1, 2] = 0.05
-    env._qpos[1, 3:7] = [0.0, 1.0, 0.0, 0.0]
+    env.qpos[1, 2] = 0.05
+    env.qpos[1, 3:7] = [0.0, 1.0, 0.0, 0.0]
     env.episode_length_buf[1] = 40
     _, _, dones, extras = env.step(torch.zeros(3, 12))
     np.testing.assert_array_equal(dones.numpy(), [False, True, False])
     assert not extras["time_outs"][1]
     assert env.episode_length_buf[1] == 0
-    np.testing.assert_allclose(env._qpos[1, 2], constants.INITIAL_TRUNK_HEIGHT)
+    np.testing.assert_allclose(env.qpos[1, 2], constants.INITIAL_TRUNK_HEIGHT)
 
 
 def test_time_out_is_flagged_for_bootstrapping():
@@ -217,8 +220,8 @@ def test_non_finite_state_resets_the_world_and_never_crashes(tmp_path, monkeypat
     env = _smoke(num_envs=4, terrain={"mode": "flat"})
     for _ in range(3):
         env.step(torch.zeros(4, 12))
-    others = np.array(env._qpos[[0, 1, 3]])
-    env._qvel[2, 8] = np.nan
+    others = np.array(env.qpos[[0, 1, 3]])
+    env.qvel[2, 8] = np.nan
     observations, rewards, dones, extras = env.step(torch.zeros(4, 12))
     np.testing.assert_array_equal(dones.numpy(), [False, False, True, False])
     assert not extras["time_outs"][2]
@@ -227,16 +230,15 @@ def test_non_finite_state_resets_the_world_and_never_crashes(tmp_path, monkeypat
     assert torch.isfinite(rewards).all()
     assert env.episode_length_buf[2] == 0
     assert np.all(np.isfinite(env.batch.state))
-    assert not np.allclose(env._qpos[[0, 1, 3]], others)  # the other worlds kept simulating
+    assert not np.allclose(env.qpos[[0, 1, 3]], others)  # the other worlds kept simulating
     env.step(torch.full((4, 12), float("nan")).nan_to_num(1e3))  # absurd actions are clipped, not fatal
 
 
 def test_flat_then_curriculum_switches_to_the_tiles():
-    env = _smoke(num_envs=4, terrain={"mode": "flat_then_curriculum"})
+    env = _smoke(num_envs=4, terrain={"mode": "flat_then_curriculum"}, perturbation=EVERY_STEP)
     assert not env.terrain_active and env.terrain_map is None
     env.episode_length_buf[:] = env.max_episode_length - 1
     env.episode_tracking_sum[:] = 0.9 * env.max_episode_length
-    env._steps_since_curriculum_check = env._curriculum_interval_steps
     observations, _, dones, extras = env.step(torch.zeros(4, 12))
     assert env.terrain_active and dones.all()
     assert extras["log"]["curriculum/terrain_active"] == 1.0
@@ -245,11 +247,10 @@ def test_flat_then_curriculum_switches_to_the_tiles():
 
 
 def _good_curriculum_check(env: Go1MujocoEnv) -> None:
-    """One step at which every world times out having tracked well, at a curriculum check."""
+    """One step at which every world times out having tracked well (a check at every step: EVERY_STEP)."""
     env.episode_length_buf[:] = env.max_episode_length - 1
     env.episode_step_count[:] = env.max_episode_length - 1
     env.episode_tracking_sum[:] = 0.95 * env.max_episode_length
-    env._steps_since_curriculum_check = env._curriculum_interval_steps
     env.step(torch.zeros(env.num_envs, 12))
 
 
@@ -258,7 +259,7 @@ def test_hold_until_terrain_orders_the_curricula(hold_until_terrain: bool):
     env = _smoke(
         num_envs=4,
         terrain={"mode": "flat_then_curriculum"},
-        perturbation={"hold_until_terrain": hold_until_terrain},
+        perturbation={**EVERY_STEP, "hold_until_terrain": hold_until_terrain},
     )
     _good_curriculum_check(env)  # ends flat pre-training
     assert env.terrain_active
@@ -268,7 +269,7 @@ def test_hold_until_terrain_orders_the_curricula(hold_until_terrain: bool):
 
 
 def test_hold_until_terrain_does_not_hold_without_a_flat_stage():
-    env = _smoke(num_envs=4, terrain={"mode": "flat"}, perturbation={"hold_until_terrain": True})
+    env = _smoke(num_envs=4, terrain={"mode": "flat"}, perturbation={**EVERY_STEP, "hold_until_terrain": True})
     _good_curriculum_check(env)
     assert env.max_force_xy == pytest.approx(8.0)
 
@@ -321,7 +322,7 @@ def test_feet_creep_little_at_rest_and_less_than_with_mujocos_default_impratio()
 
 def test_curriculum_state_round_trip():
     env = _smoke(num_envs=4, terrain={"mode": "flat_then_curriculum"})
-    env.max_force_xy = 23.0
+    env.curricula.max_force_xy = 23.0
     env.enable_terrain()
     env.terrain_levels[:] = [0, 1, 1, 0]
     state = env.curriculum_state()
@@ -330,7 +331,7 @@ def test_curriculum_state_round_trip():
     assert restored.max_force_xy == 23.0 and restored.terrain_active
     np.testing.assert_array_equal(restored.terrain_levels, [0, 1, 1, 0])
     # The restored worlds start on the tiles of their restored levels.
-    centers = restored.terrain_map.tile_centers_W[[0, 1, 1, 0], restored.terrain_columns]
+    centers = restored.terrain_map.tile_centers_W[[0, 1, 1, 0], restored.curricula.terrain_columns]
     assert np.all(np.abs(restored.origins_W[:, :2] - centers) <= restored.cfg.terrain.spawn_jitter + 1e-9)
 
 
@@ -339,8 +340,8 @@ def test_a_fall_counts_against_tracking_over_the_whole_time_limit():
     env.episode_step_count[:] = 50
     env.episode_length_buf[:] = 50
     env.episode_tracking_sum[:] = 50.0  # perfect tracking for 50 steps, then world 0 falls
-    env._qpos[0, 2] = 0.05
-    env._qpos[0, 3:7] = [0.0, 1.0, 0.0, 0.0]
+    env.qpos[0, 2] = 0.05
+    env.qpos[0, 3:7] = [0.0, 1.0, 0.0, 0.0]
     _, _, dones, extras = env.step(torch.zeros(2, 12))
     assert dones[0] and not extras["time_outs"][0]
     # (plus the last step's own tracking, at most 1 / max_episode_length)
@@ -348,7 +349,7 @@ def test_a_fall_counts_against_tracking_over_the_whole_time_limit():
 
 
 def test_the_force_curriculum_decides_on_every_episode_of_its_interval():
-    env = _smoke(num_envs=2, terrain={"mode": "flat"})
+    env = _smoke(num_envs=2, terrain={"mode": "flat"}, perturbation={"curriculum_interval": 0.04})  # 2 steps
     # A poor episode ends first ...
     env.episode_length_buf[0] = env.max_episode_length - 1
     env.episode_step_count[0] = env.max_episode_length - 1
@@ -358,7 +359,6 @@ def test_the_force_curriculum_decides_on_every_episode_of_its_interval():
     env.episode_length_buf[1] = env.max_episode_length - 1
     env.episode_step_count[1] = env.max_episode_length - 1
     env.episode_tracking_sum[1] = 1.0 * env.max_episode_length
-    env._steps_since_curriculum_check = env._curriculum_interval_steps
     _, _, _, extras = env.step(torch.zeros(2, 12))
     assert extras["log"]["curriculum/interval_tracking_lin_vel"] == pytest.approx(0.75, abs=0.02)
     assert env.max_force_xy == pytest.approx(5.0)
@@ -366,10 +366,10 @@ def test_the_force_curriculum_decides_on_every_episode_of_its_interval():
 
 def test_kicks_set_the_angular_velocity_with_a_phase_per_world():
     env = _smoke(num_envs=64, terrain={"mode": "flat"})
-    interval = env._kick_interval_steps
+    interval = env.kick_clock.interval_steps
     kick_steps = [set() for _ in range(env.num_envs)]
     for step in range(interval):
-        due = perturbation.kick_due(env._global_step + env._kick_phase, interval)
+        due = env.kick_clock.due()
         for world in np.flatnonzero(due):
             kick_steps[world].add(step)
         env.step(torch.zeros(env.num_envs, 12))
@@ -382,7 +382,7 @@ def test_kicks_set_the_angular_velocity_with_a_phase_per_world():
 def test_leaving_the_terrain_map_ends_the_episode():
     env = _smoke(num_envs=2)  # the smoke preset has terrain tiles from the start
     assert env.terrain_active
-    env._qpos[1, 0] = -0.5  # beyond the map's edge, where there is no ground
+    env.qpos[1, 0] = -0.5  # beyond the map's edge, where there is no ground
     _, _, dones, extras = env.step(torch.zeros(2, 12))
     assert dones[1] and not extras["time_outs"][1]
     assert not dones[0]
@@ -396,8 +396,8 @@ def test_current_foot_velocities_are_those_of_the_state_now():
     data = mujoco.MjData(model)
     columns = env.training_model.sensors
     for world in range(env.num_envs):
-        data.qpos[:] = env._qpos[world]
-        data.qvel[:] = env._qvel[world]
+        data.qpos[:] = env.qpos[world]
+        data.qvel[:] = env.qvel[world]
         mujoco.mj_forward(model, data)  # the sensors of this state, another path than mj_objectVelocity
         np.testing.assert_allclose(v_WF[world], data.sensordata[columns.foot_velocity], atol=1e-9)
         np.testing.assert_allclose(w_WF[world], data.sensordata[columns.foot_angular_velocity], atol=1e-9)
@@ -407,15 +407,15 @@ def test_current_foot_velocities_are_those_of_the_state_now():
 
 def test_running_duty_factor_follows_the_foot_contacts():
     env = _smoke(episode_length=10.0, perturbation={"kick_interval": 0.0})
-    assert np.all(env.foot_duty_average == 0.5)
+    assert np.all(env.gait.foot_duty_average == 0.5)
     zero = torch.zeros(env.num_envs, 12)
     for _ in range(int(4.0 / env.dt)):  # standing at the default pose: every foot down after landing
         env.step(zero)
     # 4 s at a 1 s time constant: within 0.5 exp(-4) of all feet down, less what the landing costs.
-    assert np.all(env.foot_duty_average > 0.95)
-    env.foot_duty_average[:] = 0.5
+    assert np.all(env.gait.foot_duty_average > 0.95)
+    env.gait.foot_duty_average[:] = 0.5
     env.step(zero)  # one more step with every foot down moves it dt / tau closer
-    np.testing.assert_allclose(env.foot_duty_average, 0.5 + 0.5 * env.dt / 1.0, atol=1e-12)
+    np.testing.assert_allclose(env.gait.foot_duty_average, 0.5 + 0.5 * env.dt / 1.0, atol=1e-12)
 
 
 def test_linear_kicks_change_the_horizontal_trunk_velocity():
@@ -425,14 +425,14 @@ def test_linear_kicks_change_the_horizontal_trunk_velocity():
     pushed = _smoke(**overrides, perturbation={"kick_max_linear_velocity_xy": 1.5})
     plain = _smoke(**overrides)
     zero = torch.zeros(32, 12)
-    for _ in range(pushed._kick_interval_steps):
-        due = perturbation.kick_due(pushed._global_step + pushed._kick_phase, pushed._kick_interval_steps)
+    for _ in range(pushed.kick_clock.interval_steps):
+        due = pushed.kick_clock.due()
         pushed.step(zero)
         plain.step(zero)
         if due.any():
             break
     assert due.any()
-    speed_change = np.linalg.norm(pushed._qvel[due, 0:2] - plain._qvel[due, 0:2], axis=1)
+    speed_change = np.linalg.norm(pushed.qvel[due, 0:2] - plain.qvel[due, 0:2], axis=1)
     # One 20 ms step after the kick: the feet have braked some of it, most of it is still there.
     assert np.median(speed_change) > 0.3
-    np.testing.assert_allclose(pushed._qvel[~due], plain._qvel[~due], atol=1e-12)
+    np.testing.assert_allclose(pushed.qvel[~due], plain.qvel[~due], atol=1e-12)

@@ -16,7 +16,8 @@ from paloco_drake.observation import (
 )
 from paloco_drake.rotations import express_in_world
 from training.env.config import load_env_config
-from training.env.go1_env import CRITIC_OBSERVATION_SIZE, OBSERVATION_GROUPS, Go1MujocoEnv
+from training.env.go1_env import Go1MujocoEnv
+from training.env.observations import CRITIC_OBSERVATION_SIZE, OBSERVATION_GROUPS
 
 
 @pytest.fixture(scope="module")
@@ -59,7 +60,7 @@ def test_proprioceptive_slices_and_scales(env):
     env.commands[0] = [0.5, -0.25, 0.8]
     env.actions[0] = np.arange(12) / 10.0
     observation = env.noise_free_observation(np.array([0]))[0]
-    w_WB_B = env._qvel[0, 3:6]
+    w_WB_B = env.qvel[0, 3:6]
     np.testing.assert_allclose(observation[OBSERVATION_SLICES["base_ang_vel"]], 0.25 * w_WB_B)
     np.testing.assert_allclose(observation[OBSERVATION_SLICES["command"]], [1.0, -0.5, 0.2])
     np.testing.assert_allclose(

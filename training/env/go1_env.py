@@ -38,33 +38,18 @@ from paloco_drake import privileged
 from paloco_drake.action import joint_targets_from_action
 from paloco_drake.go1_state import Go1State, mujoco_qpos_qvel
 from paloco_drake.models.go1 import constants
-from paloco_drake.observation import (
-    HISTORY_LENGTH,
-    OBSERVATION_SIZE,
-    OBSERVATION_SLICES,
-    add_observation_noise,
-    proprioceptive_observation,
-)
+from paloco_drake.observation import proprioceptive_observation
 from paloco_drake.rotations import rotation_matrix_from_quaternion
 from training.env import perturbation
 from training.env.config import EnvConfig
+from training.env.curricula import Curricula
+from training.env.gait import GaitStep, GaitTracker
 from training.env.model import TrainingModel, build_training_model
+from training.env.observations import OBSERVATION_GROUPS, ObservationBuilder, check_observation_groups
 from training.env.randomization import NominalParameters, WorldParameters, randomize, replace_rows
 from training.env.rewards import RewardInputs, RewardParameters, check_reward_weights, compute_rewards
-from training.env.terrain import TerrainMap, generate_terrain, sample_heights, update_terrain_levels
+from training.env.terrain import TerrainMap, generate_terrain, sample_heights
 
-OBSERVATION_GROUPS = ("policy", "history", "force", "terrain", "state", "critic")
-CRITIC_OBSERVATION_SIZE = (
-    OBSERVATION_SIZE
-    + privileged.FORCE_OBSERVATION_SIZE
-    + privileged.STATE_OBSERVATION_SIZE
-    + privileged.TERRAIN_OBSERVATION_SIZE
-)
-HISTORY_BUFFER_FACTOR = 4
-"""The history buffer holds this many histories' worth of slots, so that a returned H_t stays intact for
-(factor - 3) * 50 further steps (rsl_rl copies observations one step later, after env.step)."""
-FOOT_DUTY_AVERAGE_AT_RESET = 0.5
-"""A trot's duty factor: a world starts with no penalty history for either extreme."""
 TIMING_SECTIONS = ("actions", "physics", "state", "rewards", "resets", "observations")
 
 
@@ -101,6 +86,11 @@ class Go1MujocoEnv(VecEnv):
     and ``critic`` (o_t, F_t, S_t, T_t) without noise (290). ``extras["time_outs"]`` marks worlds reset by
     the time limit (or by a curriculum stage change), ``extras["log"]`` holds ``reward/<name>`` (the mean
     weighted term of the step) and curriculum figures.
+
+    Public state a caller may read (and, for tests or evaluation from given states, write): ``qpos`` and
+    ``qvel`` (N, nq) / (N, nv) views of the batch's state rows, MuJoCo's conventions (paloco_drake.go1_state);
+    ``curricula`` (training.env.curricula.Curricula), ``gait`` (training.env.gait.GaitTracker),
+    ``kick_clock`` (training.env.perturbation.KickClock), and the per-episode arrays below.
     """
 
     def __init__(
@@ -112,14 +102,8 @@ class Go1MujocoEnv(VecEnv):
         """observation_groups: the groups returned (rsl_rl's storage copies every returned group at every
         step, so a stage that does not read H_t should leave out ``history``, 9 kB per world and step)."""
         check_reward_weights(config.rewards.weights)
-        unknown_groups = sorted(set(observation_groups) - set(OBSERVATION_GROUPS))
-        if unknown_groups:
-            raise ValueError(f"unknown observation groups {unknown_groups}; known: {OBSERVATION_GROUPS}")
+        check_observation_groups(observation_groups)
         self.observation_groups = tuple(observation_groups)
-        if config.terrain.mode not in ("flat", "curriculum", "flat_then_curriculum"):
-            raise ValueError(
-                f"terrain.mode must be 'flat', 'curriculum' or 'flat_then_curriculum', got {config.terrain.mode!r}"
-            )
         self.cfg = config
         self.num_envs = config.num_envs
         self.num_actions = constants.NUM_JOINTS
@@ -144,12 +128,9 @@ class Go1MujocoEnv(VecEnv):
         self._terrain_map: TerrainMap | None = None
         if config.terrain.mode != "flat":
             self._terrain_map = generate_terrain(config.terrain, self._rng)
-        self.terrain_active = config.terrain.mode == "curriculum"
 
         N = self.num_envs
-        self.terrain_levels = self._rng.integers(0, config.terrain.max_initial_level + 1, size=N)
-        self.terrain_columns = np.arange(N) % config.terrain.num_columns
-        self.max_force_xy = config.perturbation.max_force_xy_start
+        self.curricula = Curricula(config, self._rng, N)
         self._build_batch()
         self.nominal = NominalParameters.from_model(self.training_model.model, self.training_model.trunk_body)
         self.world_parameters = randomize(self.nominal, self._rng, config.domain_randomization, N)
@@ -161,30 +142,59 @@ class Go1MujocoEnv(VecEnv):
         self.episode_forces_W = np.zeros((N, 3))
         self.applied_force_W = np.zeros((N, 3))
         self.force_history_B = np.zeros((N, privileged.FORCE_HISTORY_LENGTH, 3))
-        self.feet_air_time = np.zeros((N, constants.NUM_LEGS))
-        self.foot_duty_average = np.full((N, constants.NUM_LEGS), FOOT_DUTY_AVERAGE_AT_RESET)
-        self.last_foot_contact = np.zeros((N, constants.NUM_LEGS), dtype=bool)
+        self.gait = GaitTracker(
+            N, self.dt, config.rewards.contact_force_threshold, config.rewards.duty_factor_time_constant
+        )
         self.origins_W = np.zeros((N, 3))
         self.episode_tracking_sum = np.zeros(N)
         self.episode_step_count = np.zeros(N, dtype=np.int64)
         """Policy steps since each world's reset (episode_length_buf may start at a random phase)."""
-        self._steps_since_curriculum_check = 0
-        # Curricula decide on every episode that ended since their last check, not on one step's few.
-        self._interval_tracking_sum = 0.0
-        self._interval_episodes = 0
-        self._global_step = 0
-        # H_t lives in a longer buffer and is returned as a window view of it (see _push_history).
-        self._history_buffer = torch.zeros((N, HISTORY_BUFFER_FACTOR * HISTORY_LENGTH, OBSERVATION_SIZE))
-        self._history_end = HISTORY_LENGTH
-        self._kick_interval_steps = int(round(config.perturbation.kick_interval / self.dt))
+        kick_interval_steps = int(round(config.perturbation.kick_interval / self.dt))
         # Kicks run on a clock of their own with a random phase per world, so that they neither line up
         # across worlds nor fall at the same point of every episode (e.g. always inside the force window).
-        self._kick_phase = self._rng.integers(0, max(self._kick_interval_steps, 1), size=N)
+        self.kick_clock = perturbation.KickClock(
+            kick_interval_steps, self._rng.integers(0, max(kick_interval_steps, 1), size=N)
+        )
         self._command_resampling_steps = max(int(round(config.commands.resampling_time / self.dt)), 1)
-        self._curriculum_interval_steps = max(int(round(config.perturbation.curriculum_interval / self.dt)), 1)
+        self._observation_builder = ObservationBuilder(config.noise, self._rng, N, self.observation_groups, self.device)
 
         self._reset_worlds(np.arange(N))
         self._observations = self._compute_observations(np.arange(N))
+
+    @property
+    def terrain_active(self) -> bool:
+        """Whether the worlds walk on the terrain tiles (else on flat ground)."""
+        return self.curricula.terrain_active
+
+    @property
+    def terrain_levels(self) -> np.ndarray:
+        return self.curricula.terrain_levels
+
+    @property
+    def max_force_xy(self) -> float:
+        """N; the force curriculum's current Fmax."""
+        return self.curricula.max_force_xy
+
+    @property
+    def qpos(self) -> np.ndarray:
+        """(N, nq) view of the worlds' positions (free joint first; a write is the next step's state)."""
+        return self._qpos
+
+    @property
+    def qvel(self) -> np.ndarray:
+        """(N, nv) view of the worlds' velocities (a write is the next step's state)."""
+        return self._qvel
+
+    def world_model_values(self) -> dict[str, np.ndarray]:
+        """The randomized model values each world simulates with (copies): trunk mass (kg), trunk COM in
+        the trunk frame (m), ground friction coefficient, and the trunk's external force now (N, world)."""
+        trunk, ground = self.training_model.trunk_body, self.training_model.ground_geom
+        return {
+            "trunk_mass": np.array(self._body_mass[:, trunk]),
+            "trunk_com_B": np.array(self._body_ipos[:, trunk]),
+            "ground_friction": np.array(self._geom_friction[:, ground, 0]),
+            "trunk_external_force_W": np.array(self._xfrc_applied[:, trunk, 0:3]),
+        }
 
     # ----------------------------------------------------------------------------------------------
     # The batch
@@ -225,7 +235,7 @@ class Go1MujocoEnv(VecEnv):
         """Ends flat pre-training: every world moves onto the terrain tiles (all are reset)."""
         if self._terrain_map is None:
             self._terrain_map = generate_terrain(self.cfg.terrain, self._rng)
-        self.terrain_active = True
+        self.curricula.terrain_active = True
         self._build_batch()
         self._apply_world_parameters(np.arange(self.num_envs))
         all_worlds = np.arange(self.num_envs)
@@ -322,7 +332,7 @@ class Go1MujocoEnv(VecEnv):
                 w_WF[world, foot], v_WF[world, foot] = velocity[:3], velocity[3:]
         return v_WF, w_WF
 
-    def _terrain_heights(self, p_WB: np.ndarray, R_WB: np.ndarray) -> np.ndarray:
+    def terrain_heights(self, p_WB: np.ndarray, R_WB: np.ndarray) -> np.ndarray:
         """m; (n, 187) terrain heights at the T_t samples of n worlds.
 
         The same points as paloco_drake.privileged.terrain_sample_points_W and the same bilinear
@@ -383,7 +393,7 @@ class Go1MujocoEnv(VecEnv):
         if terrain is None:
             origins = np.zeros((ids.size, 2))
         else:
-            origins = terrain.tile_centers_W[self.terrain_levels[ids], self.terrain_columns[ids]]
+            origins = terrain.tile_centers_W[self.curricula.terrain_levels[ids], self.curricula.terrain_columns[ids]]
         jitter = config.terrain.spawn_jitter if terrain is not None else 0.0
         spawn_xy = origins + self._rng.uniform(-jitter, jitter, size=(ids.size, 2))
         yaw = self._rng.uniform(-np.pi, np.pi, size=ids.size) if config.spawn_random_yaw else np.zeros(ids.size)
@@ -404,13 +414,11 @@ class Go1MujocoEnv(VecEnv):
         self.actions[ids] = 0.0
         self.last_joint_velocities[ids] = 0.0
         self.episode_forces_W[ids] = perturbation.sample_episode_forces(
-            self._rng, ids.size, self.max_force_xy, config.perturbation.force_z
+            self._rng, ids.size, self.curricula.max_force_xy, config.perturbation.force_z
         )
         self.applied_force_W[ids] = 0.0
         self.force_history_B[ids] = 0.0
-        self.feet_air_time[ids] = 0.0
-        self.foot_duty_average[ids] = FOOT_DUTY_AVERAGE_AT_RESET
-        self.last_foot_contact[ids] = False
+        self.gait.reset(ids)
         self.episode_tracking_sum[ids] = 0.0
         self.episode_step_count[ids] = 0
 
@@ -447,32 +455,13 @@ class Go1MujocoEnv(VecEnv):
     ) -> TensorDict:
         """The observation groups of the current state; quantities and heights of the step are reused,
         except for the worlds just reset, whose rows are read again."""
-        config = self.cfg
-        noise_level = config.noise.noise_level
         if quantities is None or heights is None:
             quantities = self._read_quantities()
-            heights = self._terrain_heights(quantities.p_WB, quantities.R_WB)
+            heights = self.terrain_heights(quantities.p_WB, quantities.R_WB)
         elif reset_ids.size:
             quantities = self._splice_quantities(quantities, reset_ids, self._read_quantities(reset_ids))
             heights = heights.copy()
-            heights[reset_ids] = self._terrain_heights(quantities.p_WB[reset_ids], quantities.R_WB[reset_ids])
-        observation = self.noise_free_observation()
-        noisy_observation = add_observation_noise(observation, self._rng, noise_level)
-        policy = torch.from_numpy(noisy_observation.astype(np.float32))
-        history = self._push_history(policy, reset_ids)
-
-        force = privileged.force_observation(self.force_history_B)
-        force_noise = noise_level * config.noise.force_noise * privileged.FORCE_SCALE
-        noisy_force = force + self._rng.uniform(-force_noise, force_noise, size=force.shape)
-
-        # float32 from here: T_t is the largest group, and its consumers are float32 networks.
-        terrain = privileged.terrain_observation(quantities.p_WB[:, 2].astype(np.float32), heights)
-        height_noise = noise_level * config.noise.height_noise * privileged.TERRAIN_SCALE
-        # float32 draws: T_t's 187 values per world make this the largest noise draw of a step.
-        noisy_terrain = terrain + (2.0 * self._rng.random(terrain.shape, dtype=np.float32) - 1.0) * np.float32(
-            height_noise
-        )
-
+            heights[reset_ids] = self.terrain_heights(quantities.p_WB[reset_ids], quantities.R_WB[reset_ids])
         foot_force_B = np.einsum("nji,nfj->nfi", quantities.R_WB, quantities.foot_force_W)
         state = privileged.state_observation(
             v_WB_B=quantities.v_WB_B,
@@ -483,127 +472,131 @@ class Go1MujocoEnv(VecEnv):
             thigh_contact=quantities.thigh_contact > 0,
             calf_contact=quantities.calf_contact > 0,
         )
-        critic = np.concatenate(
-            [observation.astype(np.float32), force.astype(np.float32), state.astype(np.float32), terrain], axis=-1
+        return self._observation_builder.build(
+            self.noise_free_observation(), self.force_history_B, quantities.p_WB[:, 2], heights, state, reset_ids
         )
-        groups = {
-            "policy": policy,
-            "history": history,
-            "force": torch.from_numpy(noisy_force.astype(np.float32)),
-            "terrain": torch.from_numpy(noisy_terrain),
-            "state": torch.from_numpy(state.astype(np.float32)),
-            "critic": torch.from_numpy(critic),
-        }
-        groups = {name: value for name, value in groups.items() if name in self.observation_groups}
-        return TensorDict(groups, batch_size=[self.num_envs], device=self.device)
-
-    def _push_history(self, observation: torch.Tensor, reset_ids: np.ndarray) -> torch.Tensor:
-        """H_t as paloco_drake.observation.push_history / initial_history define it, without copying H.
-
-        Slots are written left to right; H_t is the window of the last HISTORY_LENGTH slots. When the
-        buffer is full, the last HISTORY_LENGTH - 1 slots move to its front (one bulk copy every
-        (factor - 1) * 50 + 1 steps). Windows returned earlier lie in slots that neither the move nor the
-        next (factor - 3) * 50 writes touch.
-        """
-        buffer = self._history_buffer
-        if self._history_end == buffer.shape[1]:
-            buffer[:, : HISTORY_LENGTH - 1] = buffer[:, -(HISTORY_LENGTH - 1) :].clone()
-            self._history_end = HISTORY_LENGTH - 1
-        buffer[:, self._history_end] = observation
-        self._history_end += 1
-        start = self._history_end - HISTORY_LENGTH
-        if reset_ids.size:
-            # A fresh history holds the episode's first observation in every slot (initial_history).
-            rows = torch.from_numpy(reset_ids)
-            buffer[rows, start : self._history_end] = observation[rows, None].expand(-1, HISTORY_LENGTH, -1)
-        return buffer[:, start : self._history_end]
 
     def get_observations(self) -> TensorDict:
         return self._observations
 
     # ----------------------------------------------------------------------------------------------
-    # Step
+    # Step: the named parts, in order
 
     def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
-        config = self.cfg
         clock = time.perf_counter()
-        N = self.num_envs
         last_actions = self.actions
-        self.actions = np.clip(
-            actions.detach().cpu().numpy().astype(np.float64), -config.action_clip, config.action_clip
-        )
-        self._ctrl[:, self.training_model.actuators] = joint_targets_from_action(self.actions)
-        episode_steps = self.episode_length_buf.numpy()
-
-        kicked = np.flatnonzero(perturbation.kick_due(self._global_step + self._kick_phase, self._kick_interval_steps))
-        if kicked.size:
-            # The kick sets the trunk's angular velocity (trunk frame), as the authors' code does.
-            self._qvel[kicked, 3:6] = perturbation.sample_kicks(
-                self._rng, kicked.size, config.perturbation.kick_max_angular_velocity
-            )
-            if config.perturbation.kick_max_linear_velocity_xy > 0.0:
-                # An impulse: the horizontal trunk velocity (world frame) changes by a random amount.
-                self._qvel[kicked, 0:2] += perturbation.sample_linear_kicks(
-                    self._rng, kicked.size, config.perturbation.kick_max_linear_velocity_xy
-                )
-        self._global_step += 1
-        active = perturbation.force_window_active(episode_steps, self.max_episode_length, config.perturbation.window)
-        self.applied_force_W = self.episode_forces_W * active[:, None]
-        self._xfrc_applied[:, self.training_model.trunk_body, 0:3] = self.applied_force_W
+        self._apply_actions(actions)
+        self._apply_perturbations()
         clock = self._tick("actions", clock)
 
-        failed = np.zeros(N, dtype=bool)
-        try:
-            self.batch.step(nstep=config.physics.decimation)
-        except mujoco.batch.SimulationError as error:
-            failed[np.asarray(error.ids)] = True
+        failed = self._step_physics()
         clock = self._tick("physics", clock)
 
         self.episode_length_buf += 1
         self.episode_step_count += 1
         quantities = self._read_quantities()
-        # MuJoCo resets a simulation whose state blew up and counts a warning; treat both as a failure.
+        failed |= self._simulation_failures()
+        self._update_force_history(quantities.R_WB)
+        gait = self.gait.update(quantities.foot_force_W)
+        clock = self._tick("state", clock)
+
+        terrain_heights = self.terrain_heights(quantities.p_WB, quantities.R_WB)
+        rewards, log = self._compute_rewards(quantities, gait, terrain_heights, last_actions, failed)
+        self.last_joint_velocities = quantities.joint_velocities
+        clock = self._tick("rewards", clock)
+
+        terminated, timed_out = self._check_terminations(quantities, failed)
+        reset_ids, done, timed_out = self._end_episodes(terminated, timed_out, log)
+        self._resample_commands(done)
+        clock = self._tick("resets", clock)
+
+        self._observations = self._compute_observations(reset_ids, quantities, terrain_heights)
+        log.update(self.curricula.log())
+        extras = {"time_outs": torch.from_numpy(timed_out), "log": log}
+        self._tick("observations", clock)
+        self.timing_steps += 1
+        return self._observations, torch.from_numpy(rewards.astype(np.float32)), torch.from_numpy(done), extras
+
+    def _apply_actions(self, actions: torch.Tensor) -> None:
+        """Clipped actions -> joint targets q* in the batch's ctrl rows (the PD runs inside MuJoCo)."""
+        clip = self.cfg.action_clip
+        self.actions = np.clip(actions.detach().cpu().numpy().astype(np.float64), -clip, clip)
+        self._ctrl[:, self.training_model.actuators] = joint_targets_from_action(self.actions)
+
+    def _apply_perturbations(self) -> None:
+        """Due kicks change the trunk velocity; the episode's constant force acts inside its window."""
+        config = self.cfg.perturbation
+        kicked = np.flatnonzero(self.kick_clock.due())
+        if kicked.size:
+            # The kick sets the trunk's angular velocity (trunk frame), as the authors' code does.
+            self._qvel[kicked, 3:6] = perturbation.sample_kicks(
+                self._rng, kicked.size, config.kick_max_angular_velocity
+            )
+            if config.kick_max_linear_velocity_xy > 0.0:
+                # An impulse: the horizontal trunk velocity (world frame) changes by a random amount.
+                self._qvel[kicked, 0:2] += perturbation.sample_linear_kicks(
+                    self._rng, kicked.size, config.kick_max_linear_velocity_xy
+                )
+        self.kick_clock.advance()
+        active = perturbation.force_window_active(
+            self.episode_length_buf.numpy(), self.max_episode_length, config.window
+        )
+        self.applied_force_W = self.episode_forces_W * active[:, None]
+        self._xfrc_applied[:, self.training_model.trunk_body, 0:3] = self.applied_force_W
+
+    def _step_physics(self) -> np.ndarray:
+        """decimation physics steps of every world; (N,) whether a world's simulation failed."""
+        failed = np.zeros(self.num_envs, dtype=bool)
+        try:
+            self.batch.step(nstep=self.cfg.physics.decimation)
+        except mujoco.batch.SimulationError as error:
+            failed[np.asarray(error.ids)] = True
+        return failed
+
+    def _simulation_failures(self) -> np.ndarray:
+        """(N,) worlds whose state blew up: MuJoCo resets such a simulation and counts a warning; or non-finite."""
         warnings = self.batch.warning[:, :, 1]
-        failed |= np.any(warnings != self._warnings_seen, axis=1)
+        failed = np.any(warnings != self._warnings_seen, axis=1)
         self._warnings_seen = np.array(warnings)
         finite = np.isfinite(self.batch.state).all(axis=1) & np.isfinite(self._sensordata).all(axis=1)
-        failed |= ~finite
+        return failed | ~finite
 
-        R_WB = quantities.R_WB
+    def _update_force_history(self, R_WB: np.ndarray) -> None:
+        """F_t's window: the applied force of the step in the trunk frame, newest last."""
         self.force_history_B[:, :-1] = self.force_history_B[:, 1:]
         self.force_history_B[:, -1] = np.einsum("nji,nj->ni", R_WB, self.applied_force_W)
 
-        foot_contact = np.linalg.norm(quantities.foot_force_W, axis=-1) > config.rewards.contact_force_threshold
-        # A touch-down is judged on this or the last step's contact: a foot can bounce for one step.
-        contact_filtered = foot_contact | self.last_foot_contact
-        first_contact = (self.feet_air_time > 0.0) & contact_filtered
-        self.feet_air_time += self.dt
-        air_time_at_touchdown = self.feet_air_time * first_contact
-        self.feet_air_time *= ~contact_filtered
-        self.last_foot_contact = foot_contact
-        duty_rate = min(self.dt / config.rewards.duty_factor_time_constant, 1.0)
-        self.foot_duty_average += duty_rate * (foot_contact - self.foot_duty_average)
-        clock = self._tick("state", clock)
-
+    def _foot_positions_in_hip_frames(self, quantities: RobotQuantities) -> np.ndarray:
+        """(N, 4, 2) m; each foot relative to its hip, in the yaw-aligned frame (foot_end_position's input)."""
+        R_WB = quantities.R_WB
         yaw = np.arctan2(R_WB[:, 1, 0], R_WB[:, 0, 0])
         cos_yaw, sin_yaw = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
         p_WH = quantities.p_WB[:, None, :] + np.einsum("nij,fj->nfi", R_WB, constants.p_TrunkHip_Trunk)
         p_HipFoot_W = quantities.p_WF - p_WH
-        p_HipFoot_H_xy = np.stack(
+        return np.stack(
             [
                 cos_yaw * p_HipFoot_W[..., 0] + sin_yaw * p_HipFoot_W[..., 1],
                 -sin_yaw * p_HipFoot_W[..., 0] + cos_yaw * p_HipFoot_W[..., 1],
             ],
             axis=-1,
         )
-        # legged_gym's trunk height: above the mean terrain height of the T_t samples.
-        terrain_heights = self._terrain_heights(quantities.p_WB, R_WB)
-        projected_gravity = -R_WB[:, 2, :]
+
+    def _compute_rewards(
+        self,
+        quantities: RobotQuantities,
+        gait: GaitStep,
+        terrain_heights: np.ndarray,
+        last_actions: np.ndarray,
+        failed: np.ndarray,
+    ) -> tuple[np.ndarray, dict[str, float]]:
+        """(N,) rewards (0 for failed worlds) and the log of each weighted term; accumulates episode tracking."""
+        config = self.cfg.rewards
         inputs = RewardInputs(
             command=self.commands,
             v_WB_B=quantities.v_WB_B,
             w_WB_B=quantities.w_WB_B,
-            projected_gravity=projected_gravity,
+            projected_gravity=-quantities.R_WB[:, 2, :],
+            # legged_gym's trunk height: above the mean terrain height of the T_t samples.
             trunk_height_above_terrain=quantities.p_WB[:, 2] - terrain_heights.mean(axis=1),
             joint_positions=quantities.joint_positions,
             joint_velocities=quantities.joint_velocities,
@@ -613,120 +606,77 @@ class Go1MujocoEnv(VecEnv):
             last_actions=last_actions,
             thigh_contact=quantities.thigh_contact,
             calf_contact=quantities.calf_contact,
-            foot_contact=foot_contact.astype(float),
-            air_time_at_touchdown=air_time_at_touchdown,
-            first_contact=first_contact.astype(float),
-            p_HipFoot_H_xy=p_HipFoot_H_xy,
+            foot_contact=gait.foot_contact.astype(float),
+            air_time_at_touchdown=gait.air_time_at_touchdown,
+            first_contact=gait.first_contact.astype(float),
+            p_HipFoot_H_xy=self._foot_positions_in_hip_frames(quantities),
             v_foot_W_xy=quantities.v_WF[..., :2],
-            foot_duty_average=self.foot_duty_average,
+            foot_duty_average=self.gait.foot_duty_average,
         )
         rewards, weighted_terms = compute_rewards(
-            inputs, self._reward_parameters, config.rewards.weights, config.rewards.only_positive_total
+            inputs, self._reward_parameters, config.weights, config.only_positive_total
         )
         tracking = np.exp(
-            -np.sum((self.commands[:, :2] - quantities.v_WB_B[:, :2]) ** 2, axis=1) / config.rewards.tracking_sigma
+            -np.sum((self.commands[:, :2] - quantities.v_WB_B[:, :2]) ** 2, axis=1) / config.tracking_sigma
         )
         rewards[failed] = 0.0
         tracking[failed] = 0.0
         self.episode_tracking_sum += tracking
-        self.last_joint_velocities = quantities.joint_velocities
-        clock = self._tick("rewards", clock)
+        log = {f"reward/{name}": float(np.mean(np.nan_to_num(values))) for name, values in weighted_terms.items()}
+        return rewards, log
 
-        episode_steps = self.episode_length_buf.numpy()
+    def _check_terminations(self, quantities: RobotQuantities, failed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(terminated, timed_out): the trunk touched the ground, the simulation failed or the trunk left the
+        map; or the time limit (a time-out bootstraps, a termination does not)."""
         terminated = (quantities.trunk_contact > 0) | failed | self._off_the_map(quantities.p_WB)
-        timed_out = (episode_steps >= self.max_episode_length) & ~terminated
+        timed_out = (self.episode_length_buf.numpy() >= self.max_episode_length) & ~terminated
+        return terminated, timed_out
+
+    def _end_episodes(
+        self, terminated: np.ndarray, timed_out: np.ndarray, log: dict[str, float]
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Scores the episodes that ended, lets the curricula decide, resets those worlds (or all of them when
+        flat pre-training ends). Returns (reset ids, done, timed_out)."""
         done = terminated | timed_out
         reset_ids = np.flatnonzero(done)
-        log = {f"reward/{name}": float(np.mean(np.nan_to_num(values))) for name, values in weighted_terms.items()}
-        self._steps_since_curriculum_check += 1
-        if reset_ids.size:
-            # A fall counts against tracking: its episode is scored over the full time limit.
-            scored_steps = np.where(timed_out[reset_ids], self.episode_step_count[reset_ids], self.max_episode_length)
-            episode_tracking = self.episode_tracking_sum[reset_ids] / np.maximum(scored_steps, 1)
-            self._interval_tracking_sum += float(episode_tracking.sum())
-            self._interval_episodes += int(reset_ids.size)
-            log["episode/tracking_lin_vel"] = float(episode_tracking.mean())
-            log["episode/length_s"] = float(episode_steps[reset_ids].mean() * self.dt)
-            log["episode/terminated"] = float(terminated[reset_ids].mean())
-            if self.terrain_active:
-                self.terrain_levels[reset_ids] = update_terrain_levels(
-                    self.terrain_levels[reset_ids],
-                    timed_out[reset_ids],
-                    terminated[reset_ids],
-                    episode_tracking,
-                    config.terrain,
-                    self._rng,
-                )
-            stage_change = False
-            if self._steps_since_curriculum_check >= self._curriculum_interval_steps:
-                self._steps_since_curriculum_check = 0
-                mean_tracking = self._interval_tracking_sum / self._interval_episodes
-                self._interval_tracking_sum, self._interval_episodes = 0.0, 0
-                log["curriculum/interval_tracking_lin_vel"] = mean_tracking
-                if self._force_curriculum_running():
-                    self.max_force_xy = perturbation.next_max_force(
-                        self.max_force_xy, mean_tracking, config.perturbation
-                    )
-                stage_change = (
-                    config.terrain.mode == "flat_then_curriculum"
-                    and not self.terrain_active
-                    and mean_tracking >= config.terrain.flat_tracking_threshold
-                )
-            if stage_change:
+        self.curricula.tick()
+        if reset_ids.size == 0:
+            return reset_ids, done, timed_out
+        episode_steps = self.episode_length_buf.numpy()
+        # A fall counts against tracking: its episode is scored over the full time limit.
+        scored_steps = np.where(timed_out[reset_ids], self.episode_step_count[reset_ids], self.max_episode_length)
+        episode_tracking = self.episode_tracking_sum[reset_ids] / np.maximum(scored_steps, 1)
+        log["episode/tracking_lin_vel"] = float(episode_tracking.mean())
+        log["episode/length_s"] = float(episode_steps[reset_ids].mean() * self.dt)
+        log["episode/terminated"] = float(terminated[reset_ids].mean())
+        self.curricula.end_episodes(reset_ids, timed_out[reset_ids], terminated[reset_ids], episode_tracking)
+        if self.curricula.check_due:
+            decision = self.curricula.decide()
+            log["curriculum/interval_tracking_lin_vel"] = decision.mean_tracking
+            if decision.start_terrain:
                 self.enable_terrain()
                 # Every world was moved; those not already ending count as time-outs (no terminal state).
-                timed_out = ~terminated
-                done = np.ones(N, dtype=bool)
-                reset_ids = np.arange(N)
-            else:
-                self._reset_worlds(reset_ids)
-        # Commands are redrawn every resampling period within an episode.
+                return np.arange(self.num_envs), np.ones(self.num_envs, dtype=bool), ~terminated
+        self._reset_worlds(reset_ids)
+        return reset_ids, done, timed_out
+
+    def _resample_commands(self, done: np.ndarray) -> None:
+        """Commands are redrawn every resampling period within an episode."""
+        episode_steps = self.episode_length_buf.numpy()
         resample = np.flatnonzero((episode_steps % self._command_resampling_steps == 0) & ~done)
         if resample.size:
             self._sample_commands(resample)
-        clock = self._tick("resets", clock)
-
-        self._observations = self._compute_observations(reset_ids, quantities, terrain_heights)
-        log["curriculum/max_force_xy"] = self.max_force_xy
-        log["curriculum/terrain_level"] = float(self.terrain_levels.mean()) if self.terrain_active else 0.0
-        log["curriculum/terrain_active"] = float(self.terrain_active)
-        extras = {"time_outs": torch.from_numpy(timed_out), "log": log}
-        self._tick("observations", clock)
-        self.timing_steps += 1
-        return (
-            self._observations,
-            torch.from_numpy(rewards.astype(np.float32)),
-            torch.from_numpy(done),
-            extras,
-        )
-
-    def _force_curriculum_running(self) -> bool:
-        """Whether a curriculum check may raise Fmax (perturbation.hold_until_terrain holds it in flat pre-training)."""
-        in_flat_pretraining = self.cfg.terrain.mode == "flat_then_curriculum" and not self.terrain_active
-        return not (self.cfg.perturbation.hold_until_terrain and in_flat_pretraining)
 
     # ----------------------------------------------------------------------------------------------
     # Curricula in checkpoints (training.stages.runner saves and restores them beside the networks)
 
     def curriculum_state(self) -> dict:
         """The curricula and the env's random generator, as plain values and tensors."""
-        return {
-            "max_force_xy": float(self.max_force_xy),
-            "terrain_active": bool(self.terrain_active),
-            "terrain_levels": torch.from_numpy(self.terrain_levels.copy()),
-            "steps_since_curriculum_check": int(self._steps_since_curriculum_check),
-            "interval_tracking_sum": float(self._interval_tracking_sum),
-            "interval_episodes": int(self._interval_episodes),
-            "rng_state": self._rng.bit_generator.state,
-        }
+        return {**self.curricula.state_dict(), "rng_state": self._rng.bit_generator.state}
 
     def load_curriculum_state(self, state: dict) -> None:
         """Continues from curriculum_state(): force level, terrain stage and levels; the worlds are reset."""
-        self.max_force_xy = float(state["max_force_xy"])
-        self.terrain_levels = state["terrain_levels"].numpy().astype(self.terrain_levels.dtype).copy()
-        self._steps_since_curriculum_check = int(state["steps_since_curriculum_check"])
-        self._interval_tracking_sum = float(state["interval_tracking_sum"])
-        self._interval_episodes = int(state["interval_episodes"])
+        self.curricula.load_state_dict(state)
         self._rng.bit_generator.state = state["rng_state"]
         all_worlds = np.arange(self.num_envs)
         if state["terrain_active"] and not self.terrain_active:
@@ -749,4 +699,4 @@ class Go1MujocoEnv(VecEnv):
         self.batch = None
 
 
-__all__ = ["Go1MujocoEnv", "OBSERVATION_GROUPS", "OBSERVATION_SLICES", "WorldParameters"]
+__all__ = ["Go1MujocoEnv", "OBSERVATION_GROUPS", "WorldParameters"]

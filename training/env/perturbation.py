@@ -35,6 +35,23 @@ def kick_due(episode_steps: np.ndarray, kick_interval_steps: int) -> np.ndarray:
     return (episode_steps > 0) & (episode_steps % kick_interval_steps == 0)
 
 
+class KickClock:
+    """When kicks are due: every interval_steps policy steps, on a clock of its own with a phase per world."""
+
+    def __init__(self, interval_steps: int, phase: np.ndarray):
+        self.interval_steps = int(interval_steps)
+        self.phase = np.asarray(phase)
+        self.steps = 0
+        """Policy steps since the env was made."""
+
+    def due(self) -> np.ndarray:
+        """(N,) whether each world is kicked before the coming policy step."""
+        return kick_due(self.steps + self.phase, self.interval_steps)
+
+    def advance(self) -> None:
+        self.steps += 1
+
+
 def sample_kicks(
     rng: np.random.Generator, num_worlds: int, max_angular_velocity: tuple[float, float, float]
 ) -> np.ndarray:

@@ -1,0 +1,112 @@
+"""The training curricula of one env: terrain levels per world, the force curriculum's Fmax, and the switch from
+flat pre-training to the terrain tiles.
+
+Both curricula decide on every episode that ended since their last check, not on one step's few: episodes are
+recorded as they end (``end_episodes``, which also promotes and demotes each world's terrain level), and every
+``perturbation.curriculum_interval`` seconds the mean tracking of the recorded episodes raises Fmax and may end
+flat pre-training (``decide``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from training.env.config import EnvConfig
+from training.env.perturbation import next_max_force
+from training.env.terrain import update_terrain_levels
+
+
+@dataclass(frozen=True)
+class CurriculumDecision:
+    """What a curriculum check found."""
+
+    mean_tracking: float
+    """Mean episode tracking (exp kernel of the velocity error) over the episodes of the interval."""
+    start_terrain: bool
+    """Whether flat pre-training ends now (the env then moves every world onto the tiles)."""
+
+
+class Curricula:
+    """Terrain levels and columns per world, Fmax and the terrain stage of a batch of worlds."""
+
+    def __init__(self, config: EnvConfig, rng: np.random.Generator, num_worlds: int):
+        self._config = config
+        self._rng = rng
+        self.terrain_levels = rng.integers(0, config.terrain.max_initial_level + 1, size=num_worlds)
+        self.terrain_columns = np.arange(num_worlds) % config.terrain.num_columns
+        self.max_force_xy = config.perturbation.max_force_xy_start
+        self.terrain_active = config.terrain.mode == "curriculum"
+        self.check_interval_steps = max(
+            int(round(config.perturbation.curriculum_interval / config.policy_time_step)), 1
+        )
+        self.steps_since_check = 0
+        self._interval_tracking_sum = 0.0
+        self._interval_episodes = 0
+
+    @property
+    def in_flat_pretraining(self) -> bool:
+        return self._config.terrain.mode == "flat_then_curriculum" and not self.terrain_active
+
+    @property
+    def force_curriculum_running(self) -> bool:
+        """Whether a check may raise Fmax (perturbation.hold_until_terrain holds it in flat pre-training)."""
+        return not (self._config.perturbation.hold_until_terrain and self.in_flat_pretraining)
+
+    def end_episodes(
+        self, ids: np.ndarray, timed_out: np.ndarray, terminated: np.ndarray, episode_tracking: np.ndarray
+    ) -> None:
+        """Records the episodes of worlds ids that just ended (flags and tracking are per ended world)."""
+        self._interval_tracking_sum += float(episode_tracking.sum())
+        self._interval_episodes += int(ids.size)
+        if self.terrain_active:
+            self.terrain_levels[ids] = update_terrain_levels(
+                self.terrain_levels[ids], timed_out, terminated, episode_tracking, self._config.terrain, self._rng
+            )
+
+    def tick(self) -> None:
+        """One policy step has passed."""
+        self.steps_since_check += 1
+
+    @property
+    def check_due(self) -> bool:
+        return self.steps_since_check >= self.check_interval_steps and self._interval_episodes > 0
+
+    def decide(self) -> CurriculumDecision:
+        """The check: Fmax steps up on good tracking; flat pre-training ends once tracking passes its threshold.
+        Call when check_due; the interval's record starts afresh."""
+        self.steps_since_check = 0
+        mean_tracking = self._interval_tracking_sum / self._interval_episodes
+        self._interval_tracking_sum, self._interval_episodes = 0.0, 0
+        if self.force_curriculum_running:
+            self.max_force_xy = next_max_force(self.max_force_xy, mean_tracking, self._config.perturbation)
+        start_terrain = self.in_flat_pretraining and mean_tracking >= self._config.terrain.flat_tracking_threshold
+        return CurriculumDecision(mean_tracking=mean_tracking, start_terrain=start_terrain)
+
+    def log(self) -> dict[str, float]:
+        return {
+            "curriculum/max_force_xy": self.max_force_xy,
+            "curriculum/terrain_level": float(self.terrain_levels.mean()) if self.terrain_active else 0.0,
+            "curriculum/terrain_active": float(self.terrain_active),
+        }
+
+    def state_dict(self) -> dict:
+        """Plain values and tensors (a checkpoint's ``env_curriculum``, beside the env's random state)."""
+        return {
+            "max_force_xy": float(self.max_force_xy),
+            "terrain_active": bool(self.terrain_active),
+            "terrain_levels": torch.from_numpy(self.terrain_levels.copy()),
+            "steps_since_curriculum_check": int(self.steps_since_check),
+            "interval_tracking_sum": float(self._interval_tracking_sum),
+            "interval_episodes": int(self._interval_episodes),
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        """Continues from state_dict(), except the terrain stage, which the env switches (it rebuilds the batch)."""
+        self.max_force_xy = float(state["max_force_xy"])
+        self.terrain_levels = state["terrain_levels"].numpy().astype(self.terrain_levels.dtype).copy()
+        self.steps_since_check = int(state["steps_since_curriculum_check"])
+        self._interval_tracking_sum = float(state["interval_tracking_sum"])
+        self._interval_episodes = int(state["interval_episodes"])
