@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from paloco_drake.policies import load_policy_file, save_policy
-from paloco_drake.policy import HistoryMlpPolicy
+from paloco_drake.policy.student import StudentPolicy
 from paloco_drake.simulate import main
 
 
@@ -38,12 +38,12 @@ def test_simulate_writes_the_log_and_the_figure(tmp_path, capsys):
 
 def test_simulate_runs_a_policy_file(tmp_path):
     torch.manual_seed(0)
-    module = HistoryMlpPolicy(num_observations=2, hidden_dims=(16,))
+    module = StudentPolicy(latent_dim=4, history_hidden=(16,), actor_hidden=(16,))
     with torch.no_grad():
         for parameter in module.parameters():
             parameter.mul_(0.01)  # a nearly-still policy
     path = tmp_path / "tiny.pt"
-    save_policy(module, "history_mlp", {"num_observations": 2, "hidden_dims": (16,)}, path)
+    save_policy(module, "student", module.policy_kwargs(), path)
     loaded = load_policy_file(path)
     history = torch.randn(1, 50, 45)
     torch.testing.assert_close(loaded(history), module(history))

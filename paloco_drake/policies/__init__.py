@@ -18,7 +18,7 @@ from typing import Any
 
 import torch
 
-from paloco_drake.policy import DefaultPosePolicy, HistoryMlpPolicy
+from paloco_drake.policy import DefaultPosePolicy
 from paloco_drake.policy.student import ResidualPolicy, StudentPolicy
 from paloco_drake.policy.teacher import TeacherPolicy
 
@@ -27,7 +27,6 @@ POLICY_FILE_VERSION = 1
 
 ARCHITECTURES: dict[str, type[torch.nn.Module]] = {
     "default_pose": DefaultPosePolicy,
-    "history_mlp": HistoryMlpPolicy,
     "teacher": TeacherPolicy,
     "student": StudentPolicy,
     "residual": ResidualPolicy,

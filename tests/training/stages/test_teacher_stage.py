@@ -18,7 +18,7 @@ from training import evaluate, export, train
 from training.stages.checkpoints import CheckpointError, load_checkpoint, save_checkpoint
 from training.stages.run_folder import newest_checkpoint
 
-REPOSITORY_ROOT = Path(__file__).resolve().parents[1]
+REPOSITORY_ROOT = Path(__file__).resolve().parents[3]
 
 
 @pytest.mark.parametrize("variant", ["paloco", "sefa", "robust"])
