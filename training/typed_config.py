@@ -9,6 +9,7 @@ that names it. A preset (``training/presets/<name>.yaml`` or any YAML file) hold
 from __future__ import annotations
 
 import dataclasses
+import math
 import types
 import typing
 from pathlib import Path
@@ -68,6 +69,8 @@ def _check_value(value: Any, expected: Any, where: str) -> Any:
     if expected is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ConfigError(f"{where}: expected a number, got {type(value).__name__} {value!r}")
+        if not math.isfinite(value):
+            raise ConfigError(f"{where}: expected a finite number, got {value!r}")
         return float(value)
     if expected is int:
         if isinstance(value, bool) or not isinstance(value, int):
@@ -78,6 +81,51 @@ def _check_value(value: Any, expected: Any, where: str) -> Any:
             raise ConfigError(f"{where}: expected a string, got {type(value).__name__} {value!r}")
         return value
     raise ConfigError(f"{where}: unsupported field type {expected}")
+
+
+def require(condition: bool, name: str, value: Any, expectation: str) -> None:
+    """A dataclass's own check (in __post_init__): ConfigError 'name: expectation, got value' unless condition."""
+    if not condition:
+        raise ConfigError(f"{name}: {expectation}, got {value!r}")
+
+
+def require_positive(config: Any, *names: str) -> None:
+    for name in names:
+        value = getattr(config, name)
+        require(value > 0, name, value, "must be positive")
+
+
+def require_non_negative(config: Any, *names: str) -> None:
+    for name in names:
+        value = getattr(config, name)
+        values = value if isinstance(value, tuple) else (value,)
+        require(all(item >= 0 for item in values), name, value, "must be at least 0")
+
+
+def require_fraction(config: Any, *names: str) -> None:
+    """Each named value in [0, 1]."""
+    for name in names:
+        value = getattr(config, name)
+        require(0.0 <= value <= 1.0, name, value, "must be in [0, 1]")
+
+
+def require_ordered(config: Any, *names: str) -> None:
+    """Each named (low, high) range with low <= high."""
+    for name in names:
+        low, high = getattr(config, name)
+        require(low <= high, name, [low, high], "must be a range [low, high] with low <= high")
+
+
+def require_layers(config: Any, *names: str) -> None:
+    """Each named hidden-layer list: at least one layer, every width at least 1."""
+    for name in names:
+        value = getattr(config, name)
+        require(len(value) > 0 and all(width >= 1 for width in value), name, list(value), "needs widths >= 1")
+
+
+def require_one_of(config: Any, name: str, choices: tuple[str, ...]) -> None:
+    value = getattr(config, name)
+    require(value in choices, name, value, f"must be one of {', '.join(choices)}")
 
 
 def config_from_dict(cls: type, data: dict[str, Any], where: str = "") -> Any:

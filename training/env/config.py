@@ -17,7 +17,22 @@ from typing import Any
 
 from paloco_drake import privileged
 from paloco_drake.models.go1 import constants
-from training.typed_config import ConfigError, config_from_dict, merge_overrides, read_preset
+from training.typed_config import (
+    ConfigError,
+    config_from_dict,
+    merge_overrides,
+    read_preset,
+    require,
+    require_fraction,
+    require_non_negative,
+    require_one_of,
+    require_ordered,
+    require_positive,
+)
+
+SEED_LIMIT = 2**32
+"""Seeds are in [0, 2^32): what numpy's and torch's generators both take."""
+TERRAIN_MODES = ("flat", "curriculum", "flat_then_curriculum")
 
 PAPER_REWARD_WEIGHTS: dict[str, float] = {
     "tracking_lin_vel": 1.0,
@@ -58,6 +73,11 @@ class PhysicsConfig:
     num_threads: int = 2
     """Threads of the batch's pool (the machine's cores)."""
 
+    def __post_init__(self) -> None:
+        require_positive(self, "time_step", "decimation", "impratio", "solver_iterations", "solver_tolerance")
+        require_positive(self, "line_search_iterations", "num_threads")
+        require_one_of(self, "cone", ("pyramidal", "elliptic"))
+
 
 @dataclass(frozen=True)
 class CommandConfig:
@@ -69,6 +89,10 @@ class CommandConfig:
     """rad/s; range of the yaw rate command."""
     resampling_time: float = 10.0
     """s; a world draws a new command this often (and at each reset)."""
+
+    def __post_init__(self) -> None:
+        require_ordered(self, "lin_vel_x", "lin_vel_y", "ang_vel_z")
+        require_positive(self, "resampling_time")
 
 
 @dataclass(frozen=True)
@@ -83,6 +107,10 @@ class DomainRandomizationConfig:
     """False: each world keeps the parameters drawn at start-up (as the authors' code does); True: redraw
     them at every reset of the world."""
 
+    def __post_init__(self) -> None:
+        require_ordered(self, "added_mass", "com_displacement", "friction")
+        require_non_negative(self, "friction")
+
 
 @dataclass(frozen=True)
 class NoiseConfig:
@@ -92,6 +120,9 @@ class NoiseConfig:
     """m; half-width of the uniform noise on T_t's heights (before the x5 scale)."""
     force_noise: float = privileged.FORCE_NOISE
     """N; half-width of the uniform noise on F_t's components (before scaling)."""
+
+    def __post_init__(self) -> None:
+        require_non_negative(self, "noise_level", "height_noise", "force_noise")
 
 
 @dataclass(frozen=True)
@@ -123,9 +154,30 @@ class PerturbationConfig:
     """m/s; a kick also adds a horizontal trunk velocity change uniform in +-this per world axis (x, y), like
     legged_gym's pushes and a short impact's impulse / mass; 0 (the paper's kicks) adds none."""
 
+    def __post_init__(self) -> None:
+        require_ordered(self, "window")
+        require(0.0 <= self.window[0] and self.window[1] <= 1.0, "window", list(self.window), "must lie in [0, 1]")
+        require_non_negative(
+            self,
+            "max_force_xy_start",
+            "max_force_xy_increment",
+            "force_z",
+            "kick_interval",
+            "kick_max_angular_velocity",
+        )
+        require_non_negative(self, "kick_max_linear_velocity_xy")
+        require(
+            self.max_force_xy_limit >= self.max_force_xy_start,
+            "max_force_xy_limit",
+            self.max_force_xy_limit,
+            f"must be at least max_force_xy_start ({self.max_force_xy_start})",
+        )
+        require_fraction(self, "tracking_threshold")
+        require_positive(self, "curriculum_interval")
+
 
 @dataclass(frozen=True)
-class TerrainConfig:
+class TerrainCurriculumConfig:
     mode: str = "flat_then_curriculum"
     """'flat' (a plane), 'curriculum' (height-field tiles from the start) or 'flat_then_curriculum' (flat
     pre-training, then the tiles once tracking passes flat_tracking_threshold)."""
@@ -174,6 +226,34 @@ class TerrainConfig:
     flat_tracking_threshold: float = 0.8
     """In 'flat_then_curriculum', the mean tracking of finished episodes that ends flat pre-training."""
 
+    def __post_init__(self) -> None:
+        require_one_of(self, "mode", TERRAIN_MODES)
+        require_positive(self, "num_levels", "num_columns", "tile_size", "horizontal_resolution", "step_width")
+        require_positive(self, "platform_size")
+        require_non_negative(self, "border", "spawn_jitter", "roughness", "slope", "step_height", "obstacle_height")
+        require_ordered(self, "roughness", "slope", "step_height", "obstacle_height")
+        require(
+            0 <= self.max_initial_level < self.num_levels,
+            "max_initial_level",
+            self.max_initial_level,
+            f"must be in [0, num_levels - 1 = {self.num_levels - 1}]",
+        )
+        require(self.platform_size <= self.tile_size, "platform_size", self.platform_size, "must fit in tile_size")
+        require(
+            self.horizontal_resolution < self.tile_size,
+            "horizontal_resolution",
+            self.horizontal_resolution,
+            "must be finer than tile_size",
+        )
+        shares = self.proportions.values()
+        require(
+            all(share >= 0 for share in shares) and sum(shares) > 0,
+            "proportions",
+            self.proportions,
+            "must be shares >= 0 with a positive sum",
+        )
+        require_fraction(self, "promote_tracking", "demote_tracking", "flat_tracking_threshold")
+
 
 @dataclass(frozen=True)
 class RewardConfig:
@@ -200,6 +280,14 @@ class RewardConfig:
     only_positive_total: bool = True
     """Clip the summed reward of a step at zero from below (the authors' code)."""
 
+    def __post_init__(self) -> None:
+        require_positive(self, "tracking_sigma", "foot_end_sigma", "duty_factor_time_constant")
+        require_non_negative(self, "base_height_target", "feet_air_time_target", "contact_force_threshold")
+        require_fraction(self, "duty_factor_floor")
+        require(
+            0.0 < self.soft_dof_pos_limit <= 1.0, "soft_dof_pos_limit", self.soft_dof_pos_limit, "must be in (0, 1]"
+        )
+
 
 @dataclass(frozen=True)
 class EnvConfig:
@@ -220,8 +308,18 @@ class EnvConfig:
     domain_randomization: DomainRandomizationConfig = field(default_factory=DomainRandomizationConfig)
     noise: NoiseConfig = field(default_factory=NoiseConfig)
     perturbation: PerturbationConfig = field(default_factory=PerturbationConfig)
-    terrain: TerrainConfig = field(default_factory=TerrainConfig)
+    terrain: TerrainCurriculumConfig = field(default_factory=TerrainCurriculumConfig)
     rewards: RewardConfig = field(default_factory=RewardConfig)
+
+    def __post_init__(self) -> None:
+        require_positive(self, "num_envs", "spawn_height", "action_clip")
+        require(0 <= self.seed < SEED_LIMIT, "seed", self.seed, f"must be in [0, {SEED_LIMIT})")
+        require(
+            self.episode_length >= self.policy_time_step,
+            "episode_length",
+            self.episode_length,
+            f"must be at least one policy step ({self.policy_time_step} s)",
+        )
 
     @property
     def policy_time_step(self) -> float:

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from training.env.config import TerrainConfig
+from training.env.config import TerrainCurriculumConfig
 
 TERRAIN_TYPES: tuple[str, ...] = (
     "rough_flat",
@@ -68,12 +68,12 @@ def _distance_outside_platform(u: np.ndarray, v: np.ndarray, platform_size: floa
     return np.maximum(np.maximum(np.abs(u), np.abs(v)) - platform_size / 2.0, 0.0)
 
 
-def rough_flat_tile(u, v, difficulty, config: TerrainConfig, rng: np.random.Generator) -> np.ndarray:
+def rough_flat_tile(u, v, difficulty, config: TerrainCurriculumConfig, rng: np.random.Generator) -> np.ndarray:
     roughness = _level_value(config.roughness, difficulty)
     return rng.uniform(-roughness, roughness, size=u.shape)
 
 
-def smooth_slope_tile(u, v, difficulty, config: TerrainConfig, rng: np.random.Generator) -> np.ndarray:
+def smooth_slope_tile(u, v, difficulty, config: TerrainCurriculumConfig, rng: np.random.Generator) -> np.ndarray:
     """A pyramid, up or down towards the platform at random, rising slope m per m from the tile edge."""
     slope = _level_value(config.slope, difficulty)
     half = config.tile_size / 2.0
@@ -82,11 +82,11 @@ def smooth_slope_tile(u, v, difficulty, config: TerrainConfig, rng: np.random.Ge
     return sign * slope * np.maximum(distance_from_edge, 0.0)
 
 
-def rough_slope_tile(u, v, difficulty, config: TerrainConfig, rng: np.random.Generator) -> np.ndarray:
+def rough_slope_tile(u, v, difficulty, config: TerrainCurriculumConfig, rng: np.random.Generator) -> np.ndarray:
     return smooth_slope_tile(u, v, difficulty, config, rng) + rough_flat_tile(u, v, difficulty, config, rng)
 
 
-def _stairs(u, v, difficulty, config: TerrainConfig) -> np.ndarray:
+def _stairs(u, v, difficulty, config: TerrainCurriculumConfig) -> np.ndarray:
     """Steps of step_height every step_width from the tile edge in, up to the platform (edges at 0)."""
     step_height = _level_value(config.step_height, difficulty)
     half = config.tile_size / 2.0
@@ -96,17 +96,17 @@ def _stairs(u, v, difficulty, config: TerrainConfig) -> np.ndarray:
     return step_height * steps
 
 
-def stairs_up_tile(u, v, difficulty, config: TerrainConfig, rng: np.random.Generator) -> np.ndarray:
+def stairs_up_tile(u, v, difficulty, config: TerrainCurriculumConfig, rng: np.random.Generator) -> np.ndarray:
     """The platform at the bottom of a pit: walking away from the spawn climbs the stairs."""
     return -_stairs(u, v, difficulty, config)
 
 
-def stairs_down_tile(u, v, difficulty, config: TerrainConfig, rng: np.random.Generator) -> np.ndarray:
+def stairs_down_tile(u, v, difficulty, config: TerrainCurriculumConfig, rng: np.random.Generator) -> np.ndarray:
     """The platform on top: walking away from the spawn descends the stairs."""
     return _stairs(u, v, difficulty, config)
 
 
-def discrete_obstacles_tile(u, v, difficulty, config: TerrainConfig, rng: np.random.Generator) -> np.ndarray:
+def discrete_obstacles_tile(u, v, difficulty, config: TerrainCurriculumConfig, rng: np.random.Generator) -> np.ndarray:
     """Random rectangular blocks, raised or sunk, outside the platform (legged_gym's discrete obstacles)."""
     height = _level_value(config.obstacle_height, difficulty)
     heights = np.zeros(u.shape)
@@ -130,7 +130,7 @@ TILE_GENERATORS: dict[str, Callable[..., np.ndarray]] = {
 }
 
 
-def column_types(config: TerrainConfig) -> tuple[str, ...]:
+def column_types(config: TerrainCurriculumConfig) -> tuple[str, ...]:
     """Terrain type of each column: cumulative proportions over the columns, in TERRAIN_TYPES order."""
     unknown = sorted(set(config.proportions) - set(TERRAIN_TYPES))
     if unknown:
@@ -146,7 +146,7 @@ def column_types(config: TerrainConfig) -> tuple[str, ...]:
     return tuple(types)
 
 
-def generate_terrain(config: TerrainConfig, rng: np.random.Generator) -> TerrainMap:
+def generate_terrain(config: TerrainCurriculumConfig, rng: np.random.Generator) -> TerrainMap:
     """The tile grid of a terrain config, with its random features drawn from rng."""
     resolution = config.horizontal_resolution
     points_per_tile = int(round(config.tile_size / resolution))
@@ -192,7 +192,7 @@ def update_terrain_levels(
     timed_out: np.ndarray,
     terminated: np.ndarray,
     episode_tracking: np.ndarray,
-    config: TerrainConfig,
+    config: TerrainCurriculumConfig,
     rng: np.random.Generator,
 ) -> np.ndarray:
     """New levels of worlds that finished an episode (the paper's promote / demote rule).

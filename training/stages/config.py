@@ -13,7 +13,17 @@ from typing import Any
 
 from paloco_drake.variants import TEACHER_VARIANTS
 from training.env.config import EnvConfig, load_env_config
-from training.typed_config import ConfigError, config_from_dict, read_preset
+from training.typed_config import (
+    ConfigError,
+    config_from_dict,
+    read_preset,
+    require,
+    require_fraction,
+    require_layers,
+    require_non_negative,
+    require_one_of,
+    require_positive,
+)
 
 
 @dataclass(frozen=True)
@@ -39,6 +49,14 @@ class PpoConfig:
     init_noise_std: float = 1.0
     """Initial standard deviation of the Gaussian actions."""
 
+    def __post_init__(self) -> None:
+        require_positive(self, "num_steps_per_env", "num_learning_epochs", "num_mini_batches", "clip_param")
+        require_positive(self, "learning_rate", "desired_kl", "max_grad_norm", "init_noise_std")
+        require(0.0 < self.gamma <= 1.0, "gamma", self.gamma, "must be in (0, 1]")
+        require_fraction(self, "lam")
+        require_non_negative(self, "value_loss_coef", "entropy_coef")
+        require_one_of(self, "schedule", ("adaptive", "fixed"))
+
 
 @dataclass(frozen=True)
 class TeacherNetworkConfig:
@@ -51,6 +69,17 @@ class TeacherNetworkConfig:
     force_encoder_hidden: tuple[int, ...] = (64, 32)
     single_encoder_hidden: tuple[int, ...] = (256, 128)
     """SEFA's one encoder."""
+
+    def __post_init__(self) -> None:
+        require_layers(
+            self,
+            "actor_hidden",
+            "critic_hidden",
+            "terrain_encoder_hidden",
+            "state_encoder_hidden",
+            "force_encoder_hidden",
+            "single_encoder_hidden",
+        )
 
     def encoder_sizes(self) -> dict[str, Any]:
         return {
@@ -69,6 +98,9 @@ class TeacherStageConfig:
     """Iterations between checkpoints (and one at the end, or when interrupted)."""
     ppo: PpoConfig = field(default_factory=PpoConfig)
     networks: TeacherNetworkConfig = field(default_factory=TeacherNetworkConfig)
+
+    def __post_init__(self) -> None:
+        require_positive(self, "iterations", "checkpoint_interval")
 
 
 @dataclass(frozen=True)
@@ -100,6 +132,15 @@ class StudentStageConfig:
     teacher_policy: str = ""
     """The teacher: a teacher run folder, a shipped policy name or a teacher policy file; --teacher overrides it."""
 
+    def __post_init__(self) -> None:
+        require_positive(self, "iterations", "checkpoint_interval", "num_steps_per_env", "num_learning_epochs")
+        require_positive(self, "gradient_length", "learning_rate", "learning_rate_decay_every")
+        require(
+            0.0 < self.learning_rate_decay <= 1.0, "learning_rate_decay", self.learning_rate_decay, "must be in (0, 1]"
+        )
+        require_non_negative(self, "latent_loss_weight", "max_grad_norm")
+        require_layers(self, "history_hidden")
+
 
 @dataclass(frozen=True)
 class ResidualPpoConfig(PpoConfig):
@@ -122,6 +163,10 @@ class ResidualStageConfig:
     """Critic layers when no teacher critic is available to start from (else the teacher critic's shape)."""
     student_policy: str = ""
     """The student: a student run folder, a shipped policy name or a student policy file; --student overrides it."""
+
+    def __post_init__(self) -> None:
+        require_positive(self, "iterations", "checkpoint_interval")
+        require_layers(self, "residual_hidden", "critic_hidden")
 
 
 STAGE_CONFIGS: dict[str, type] = {

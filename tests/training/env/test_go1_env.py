@@ -7,7 +7,7 @@ import torch
 
 from paloco_drake.models.go1 import constants
 from training.env import perturbation
-from training.env.config import PerturbationConfig, PhysicsConfig, TerrainConfig, load_env_config
+from training.env.config import PerturbationConfig, PhysicsConfig, TerrainCurriculumConfig, load_env_config
 from training.env.go1_env import Go1MujocoEnv
 from training.env.model import build_training_model
 from training.env.terrain import TerrainMap, generate_terrain, sample_heights, update_terrain_levels
@@ -109,8 +109,9 @@ def test_kicks_every_interval():
 
 
 def _known_terrain(kind: str) -> TerrainMap:
-    config = TerrainConfig(
+    config = TerrainCurriculumConfig(
         num_levels=2,
+        max_initial_level=1,
         num_columns=1,
         tile_size=4.0,
         border=1.0,
@@ -174,7 +175,7 @@ def test_env_terrain_sampler_equals_the_reference_sampler():
 
 
 def test_terrain_levels_promote_and_demote():
-    config = TerrainConfig(num_levels=5)
+    config = TerrainCurriculumConfig(num_levels=5)
     levels = np.array([0, 2, 2, 2, 4, 0])
     timed_out = np.array([True, True, False, True, True, False])
     terminated = ~timed_out
