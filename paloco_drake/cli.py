@@ -1,8 +1,23 @@
-"""Shared pieces of the command-line entry points."""
+"""Shared pieces of the command-line entry points: the one-line error parser and argument checks.
+
+Every number a user gives is checked before any work is done: ``finite_float`` refuses NaN and infinities where
+argparse reads the value, and ``check_range`` / ``check_command`` refuse a value outside its stated range with a
+one-line error that names the argument, the value and the range.
+"""
 
 from __future__ import annotations
 
 import argparse
+import math
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+TRAINED_COMMAND_LIMITS = (1.0, 1.0, 1.0)
+"""|vx| (m/s), |vy| (m/s), |wz| (rad/s) at most: the command ranges the policies are trained on (the paper's,
+training.env.config.CommandConfig's defaults); an entry point refuses commands beyond them."""
+SEED_LIMIT = 2**32
+"""Seeds are in [0, 2^32): what numpy's and torch's generators both take."""
 
 
 class OneLineErrorParser(argparse.ArgumentParser):
@@ -10,3 +25,74 @@ class OneLineErrorParser(argparse.ArgumentParser):
 
     def error(self, message: str) -> None:
         self.exit(2, f"error: {message} (see --help)\n")
+
+
+def finite_float(text: str) -> float:
+    """argparse type: a finite number (NaN and infinities are refused)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return value
+
+
+def check_range(
+    parser: argparse.ArgumentParser,
+    name: str,
+    value: float | int | None,
+    low: float | None = None,
+    high: float | None = None,
+    low_open: bool = False,
+) -> None:
+    """parser.error unless low <= value <= high (low < value with low_open); None (not given) passes."""
+    if value is None:
+        return
+    below = low is not None and (value <= low if low_open else value < low)
+    above = high is not None and value > high
+    if below or above:
+        left = "(" if low_open else "["
+        low_text = "-inf" if low is None else f"{low:g}"
+        high_text = "inf" if high is None else f"{high:g}"
+        parser.error(f"{name} must be in {left}{low_text}, {high_text}], got {value:g}")
+
+
+def check_seed(parser: argparse.ArgumentParser, name: str, seed: int | None) -> None:
+    if seed is not None and not 0 <= seed < SEED_LIMIT:
+        parser.error(f"{name} must be in [0, 2^32), got {seed}")
+
+
+def check_command(parser: argparse.ArgumentParser, command: Sequence[float] | None, name: str = "--command") -> None:
+    """parser.error unless each of (vx, vy, wz) is within TRAINED_COMMAND_LIMITS."""
+    if command is None:
+        return
+    for label, value, limit in zip(("VX", "VY", "WZ"), command, TRAINED_COMMAND_LIMITS, strict=True):
+        if abs(value) > limit:
+            parser.error(
+                f"{name} {label} must be in [-{limit:g}, {limit:g}] (the trained command range), got {value:g}"
+            )
+
+
+def output_folder_problem(path: Path) -> str | None:
+    """Why path cannot take output files (None: it can): it is a file, or the folder (or, when it does not exist
+    yet, its nearest existing parent, where it would be made) is not writable."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        return f"{str(path)!r} is a file, not a folder"
+    existing = path
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        return f"{str(existing)!r} is a file, not a folder"
+    if not os.access(existing, os.W_OK | os.X_OK):
+        return f"{str(existing)!r} is not writable"
+    return None
+
+
+def output_file_problem(path: Path) -> str | None:
+    """Why a file cannot be written at path (None: it can)."""
+    path = Path(path)
+    if path.is_dir():
+        return f"{str(path)!r} is a folder; give the file's path"
+    return output_folder_problem(path.parent)

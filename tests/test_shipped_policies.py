@@ -6,6 +6,7 @@ full figures of the closing notes come from ``python -m training.evaluate`` (see
 
 import pytest
 import torch
+from broken_policies import Crouch, LateCollapse, Turn
 
 from paloco_drake.policies import DEFAULT_POLICY, DEPLOYABLE_POLICIES, SHIPPED_POLICIES, load_policy
 from paloco_drake.policy.student import ResidualPolicy, StudentPolicy
@@ -29,16 +30,54 @@ def test_paloco_is_mefa_plus_a_residual():
         torch.testing.assert_close(paloco.student.state_dict()[name], tensor, rtol=0, atol=0)
 
 
+WALK_COMMAND = (1.0, 0.0, 0.0)
+
+
+def _walk(policy) -> dict:
+    """16 worlds, 6 s at 1 m/s on flat ground (figures after 2 s)."""
+    config = evaluation_env_config(load_env_config("cpu"), num_envs=16, duration=6.0, command=WALK_COMMAND, seed=5)
+    return evaluate(policy, config, settle=2.0)
+
+
+def walking_failures(figures: dict) -> list[str]:
+    """What is wrong with a 1 m/s walk, judged over the whole window (empty: it walks). A NaN figure (no world
+    left to measure) fails its bound, as every comparison with NaN is false."""
+    checks = {
+        "a world fell": figures["survival_rate"] == 1.0,
+        "mean speed off 1 m/s": abs(figures["mean_forward_velocity"] - 1.0) < 0.2,
+        "final-second speed off 1 m/s": abs(figures["final_second_forward_velocity"] - 1.0) < 0.2,
+        "trunk below 0.30 m (crouch or collapse)": figures["lowest_trunk_height"] >= 0.30,
+        "turns (|yaw rate| > 0.15 rad/s)": abs(figures["mean_yaw_rate"]) <= 0.15,
+        "drifts sideways more than 2.5 m": figures["max_lateral_drift"] <= 2.5,
+        "a foot's duty factor outside [0.25, 0.85]": all(0.25 <= duty <= 0.85 for duty in figures["duty_factor"]),
+    }
+    return [failure for failure, passed in checks.items() if not passed]
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("name", SHIPPED_TEACHERS + DEPLOYABLE_POLICIES)
 def test_shipped_policy_walks_forward_at_one_metre_per_second(name):
-    config = evaluation_env_config(load_env_config("cpu"), num_envs=16, duration=6.0, command=(1.0, 0.0, 0.0), seed=5)
-    figures = evaluate(load_policy(name), config, settle=2.0)
-    assert figures["survival_rate"] >= 0.9
-    assert abs(figures["mean_forward_velocity"] - 1.0) < 0.2
-    assert figures["mean_trunk_height"] >= 0.24
-    assert all(0.25 <= duty <= 0.85 for duty in figures["duty_factor"])
+    assert walking_failures(_walk(load_policy(name))) == []
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "broken, expected_failure",
+    [
+        # Legs give way at 5.6 s of 6 s: no world's trunk touches the ground and the mean speed and height stay
+        # within the old test's bounds; the trunk's drop to 0.26 m does not.
+        (lambda: LateCollapse(load_policy("paloco"), collapse_after_s=5.6), "trunk below 0.30 m (crouch or collapse)"),
+        (lambda: Crouch(load_policy("paloco"), knee_bend_rad=0.35), "trunk below 0.30 m (crouch or collapse)"),
+        (lambda: Turn(load_policy("paloco"), yaw_rate=0.8), "turns (|yaw rate| > 0.15 rad/s)"),
+        (lambda: load_policy("default_pose"), "final-second speed off 1 m/s"),
+    ],
+    ids=["late_collapse", "crouch", "turn", "stand_still"],
+)
+def test_the_walking_check_fails_for_a_broken_policy(broken, expected_failure):
+    assert expected_failure in walking_failures(_walk(broken()))
+
+
+@pytest.mark.slow
 def test_the_paloco_teacher_resists_a_lateral_force():
     config = evaluation_env_config(
         load_env_config("cpu"), num_envs=16, duration=8.0, command=(1.0, 0.0, 0.0), seed=6, force_window=(3.0, 6.0)
@@ -47,12 +86,7 @@ def test_the_paloco_teacher_resists_a_lateral_force():
     assert figures["survival_rate"] >= 0.8
 
 
-def test_the_walking_check_fails_for_a_policy_that_does_not_walk():
-    config = evaluation_env_config(load_env_config("cpu"), num_envs=8, duration=4.0, command=(1.0, 0.0, 0.0), seed=5)
-    figures = evaluate(load_policy("default_pose"), config, settle=2.0)
-    assert abs(figures["mean_forward_velocity"] - 1.0) > 0.5
-
-
+@pytest.mark.slow
 def test_paloco_recovers_from_a_lateral_hit_in_mujoco():
     config = impact_env_config(load_env_config("cpu"), trials=16, command=(1.0, 0.0, 0.0), seed=7)
     figures = evaluate_impacts(load_policy("paloco"), config, impulse=16.6, seed=7, show_progress=False)

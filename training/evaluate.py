@@ -15,6 +15,15 @@ pushing it left. LO is measured along that direction, fixed in the world at the 
 it, walking off the line, adds to LO); RT watches the trunk-frame lateral velocity. Per trial and overall it reports
 success (no fall within 5 s after the hit), LO, RT and HO as ``paloco_drake.metrics.impact_trial_metrics``
 defines them (RT's tolerances: ``RecoveryTolerances``).
+
+Besides its means, a walk reports figures of its whole window, so that a late stop, a crouch or a turn shows:
+``final_second_forward_velocity``, ``lowest_trunk_height`` (m above the ground at spawn, over every sample after
+--settle) and ``max_lateral_drift`` (m, the largest |y| from spawn of a world still up at the end; spawns face +x).
+
+Every number given is checked before any work: finite, counts and durations within the MAX_* limits below,
+commands within the trained range (paloco_drake.cli.TRAINED_COMMAND_LIMITS), seeds in [0, 2^32). A policy file
+with NaN or infinite weights is refused; a non-finite action or simulation state during the run stops it with
+an error naming the worlds and the time, never a figure made of it.
 """
 
 from __future__ import annotations
@@ -22,7 +31,16 @@ from __future__ import annotations
 import argparse
 import sys
 
-from paloco_drake.cli import OneLineErrorParser
+from paloco_drake.cli import OneLineErrorParser, check_command, check_range, check_seed, finite_float
+
+MAX_WORLDS = 65536
+"""Worlds (or trials) of one evaluation at most."""
+MAX_DURATION_S = 3600.0
+"""s; an evaluation episode at most."""
+MAX_IMPULSE_NS = 100.0
+"""N s; a lateral impulse at most (it would throw the 12.7 kg Go1 sideways at 7.9 m/s)."""
+MAX_FORCE_N = 500.0
+"""N; per component of a constant force at most (about four times the Go1's weight)."""
 
 
 def _arguments(argv: list[str] | None) -> argparse.Namespace:
@@ -30,21 +48,41 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--policy", required=True, help="a shipped policy name or a policy .pt file")
     parser.add_argument("--preset", default="cpu", help="env preset whose randomization and noise are used")
     parser.add_argument("--num-envs", type=int, default=256)
-    parser.add_argument("--duration", type=float, default=20.0, help="s; episode length")
-    parser.add_argument("--settle", type=float, default=2.0, help="s after spawn before figures are taken")
-    parser.add_argument("--command", type=float, nargs=3, metavar=("VX", "VY", "WZ"), default=(1.0, 0.0, 0.0))
+    parser.add_argument("--duration", type=finite_float, default=20.0, help="s; episode length")
+    parser.add_argument("--settle", type=finite_float, default=2.0, help="s after spawn before figures are taken")
+    parser.add_argument("--command", type=finite_float, nargs=3, metavar=("VX", "VY", "WZ"), default=(1.0, 0.0, 0.0))
     parser.add_argument("--seed", type=int, default=1)
-    parser.add_argument("--constant-force", type=float, nargs=3, metavar=("FX", "FY", "FZ"), default=None)
-    parser.add_argument("--force-window", type=float, nargs=2, metavar=("T0", "T1"), default=None)
+    parser.add_argument("--constant-force", type=finite_float, nargs=3, metavar=("FX", "FY", "FZ"), default=None)
+    parser.add_argument("--force-window", type=finite_float, nargs=2, metavar=("T0", "T1"), default=None)
     parser.add_argument("--json", action="store_true", help="print one JSON line instead of a table")
     parser.add_argument(
         "--teacher",
         default=None,
         help="with a student or residual --policy: also its latent and action imitation errors against this teacher",
     )
-    parser.add_argument("--lateral-impulse", type=float, default=None, metavar="NS", help="N s; the impact protocol")
+    parser.add_argument(
+        "--lateral-impulse", type=finite_float, default=None, metavar="NS", help="N s; the impact protocol"
+    )
     parser.add_argument("--trials", type=int, default=50, help="with --lateral-impulse: trials (one world each)")
-    return parser.parse_args(argv)
+    arguments = parser.parse_args(argv)
+    check_range(parser, "--num-envs", arguments.num_envs, 1, MAX_WORLDS)
+    check_range(parser, "--trials", arguments.trials, 1, MAX_WORLDS)
+    check_range(parser, "--duration", arguments.duration, 0.0, MAX_DURATION_S, low_open=True)
+    check_range(parser, "--settle", arguments.settle, 0.0, arguments.duration)
+    if not arguments.settle < arguments.duration:
+        parser.error(f"need --duration > --settle, got {arguments.duration:g} and {arguments.settle:g}")
+    check_command(parser, arguments.command)
+    check_seed(parser, "--seed", arguments.seed)
+    check_range(parser, "--lateral-impulse", arguments.lateral_impulse, 0.0, MAX_IMPULSE_NS)
+    for component in arguments.constant_force or ():
+        check_range(parser, "--constant-force", component, -MAX_FORCE_N, MAX_FORCE_N)
+    if (arguments.constant_force is None) != (arguments.force_window is None):
+        parser.error("--constant-force and --force-window go together")
+    if arguments.force_window is not None:
+        t0, t1 = arguments.force_window
+        if not 0.0 <= t0 < t1 <= arguments.duration:
+            parser.error(f"--force-window needs 0 <= T0 < T1 <= duration, got {t0:g} {t1:g}")
+    return arguments
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -54,20 +92,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {message}", file=sys.stderr)
         return 2
 
-    if arguments.num_envs < 1:
-        return fail(f"--num-envs must be at least 1, got {arguments.num_envs}")
-    if not arguments.duration > arguments.settle >= 0.0:
-        return fail(f"need --duration > --settle >= 0, got {arguments.duration} and {arguments.settle}")
-    if (arguments.constant_force is None) != (arguments.force_window is None):
-        return fail("--constant-force and --force-window go together")
-    if arguments.force_window is not None:
-        t0, t1 = arguments.force_window
-        if not 0.0 <= t0 < t1 <= arguments.duration:
-            return fail(f"--force-window needs 0 <= T0 < T1 <= duration, got {t0} {t1}")
-
     from paloco_drake.policies import PolicyLoadError, load_policy
     from training.env.config import load_env_config
     from training.evaluation.protocols import (
+        NonFiniteError,
         evaluate,
         evaluate_impacts,
         evaluation_env_config,
@@ -83,12 +111,11 @@ def main(argv: list[str] | None = None) -> int:
     except (PolicyLoadError, ConfigError) as error:
         return fail(str(error))
     if arguments.lateral_impulse is not None:
-        if arguments.trials < 1 or arguments.lateral_impulse < 0.0:
-            return fail(
-                f"need --trials >= 1 and --lateral-impulse >= 0, got {arguments.trials}, {arguments.lateral_impulse}"
-            )
         env_config = impact_env_config(base, arguments.trials, arguments.command, arguments.seed)
-        figures = evaluate_impacts(policy, env_config, arguments.lateral_impulse, arguments.seed)
+        try:
+            figures = evaluate_impacts(policy, env_config, arguments.lateral_impulse, arguments.seed)
+        except NonFiniteError as error:
+            return fail(str(error))
         figures["policy"] = arguments.policy
         if arguments.json:
             print(json_line(figures))
@@ -113,7 +140,10 @@ def main(argv: list[str] | None = None) -> int:
             imitation_probe(policy, teacher)
         except (PolicyLoadError, ValueError) as error:
             return fail(str(error))
-    figures = evaluate(policy, env_config, arguments.settle, arguments.constant_force, teacher)
+    try:
+        figures = evaluate(policy, env_config, arguments.settle, arguments.constant_force, teacher)
+    except NonFiniteError as error:
+        return fail(str(error))
     figures["policy"] = arguments.policy
     if teacher is not None:
         figures["teacher"] = arguments.teacher

@@ -16,7 +16,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from paloco_drake.cli import OneLineErrorParser
+from paloco_drake.cli import OneLineErrorParser, output_file_problem, output_folder_problem
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -27,6 +27,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--checkpoint", type=Path, default=None, help="with --run: a checkpoint file")
     parser.add_argument("--out", type=Path, required=True)
     arguments = parser.parse_args(argv)
+    problem = output_file_problem(arguments.out) if arguments.run is not None else output_folder_problem(arguments.out)
+    if problem is not None:
+        parser.error(f"--out: {problem}")
+    if arguments.checkpoint is not None and arguments.run is None:
+        parser.error("--checkpoint goes with --run")
 
     from paloco_drake.policies import PolicyLoadError, save_policy
     from training.stages.checkpoints import CheckpointError

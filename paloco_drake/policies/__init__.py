@@ -58,11 +58,26 @@ class PolicyLoadError(ValueError):
     """A policy name or file that cannot be loaded; the message says why and what to do."""
 
 
+def non_finite_weights(state_dict: dict[str, torch.Tensor]) -> list[str]:
+    """Names of the tensors of a state dict that hold a NaN or an infinity."""
+    return [
+        name
+        for name, tensor in state_dict.items()
+        if isinstance(tensor, torch.Tensor) and tensor.is_floating_point() and not tensor.isfinite().all()
+    ]
+
+
 def save_policy(module: torch.nn.Module, architecture: str, kwargs: dict[str, Any], path: str | Path) -> None:
-    """Writes `module` as a policy file (atomically: a partial file never replaces a good one)."""
+    """Writes `module` as a policy file (atomically: a partial file never replaces a good one, and none is left
+    behind on an error). Weights with a NaN or an infinity are refused."""
     if architecture not in ARCHITECTURES:
         raise PolicyLoadError(f"unknown architecture {architecture!r}; known: {sorted(ARCHITECTURES)}")
+    bad = non_finite_weights(module.state_dict())
+    if bad:
+        raise PolicyLoadError(f"not writing {str(path)!r}: weights {', '.join(bad[:3])} hold NaN or infinite values")
     path = Path(path)
+    if path.is_dir():
+        raise PolicyLoadError(f"{str(path)!r} is a folder; give the policy file's path, e.g. {path / 'policy.pt'}")
     path.parent.mkdir(parents=True, exist_ok=True)
     payload = {
         "format": POLICY_FILE_FORMAT,
@@ -72,8 +87,11 @@ def save_policy(module: torch.nn.Module, architecture: str, kwargs: dict[str, An
         "state_dict": {name: tensor.detach().to(torch.float32).cpu() for name, tensor in module.state_dict().items()},
     }
     temporary = path.with_name(path.name + ".tmp")
-    torch.save(payload, temporary)
-    temporary.replace(path)
+    try:
+        torch.save(payload, temporary)
+        temporary.replace(path)
+    finally:
+        temporary.unlink(missing_ok=True)
 
 
 def shipped_policy_path(name: str) -> Path | None:
@@ -121,6 +139,9 @@ def load_policy_file(path: str | Path) -> torch.nn.Module:
     """Builds the module stored in a policy file."""
     payload = read_policy_payload(Path(path))
     architecture = payload["architecture"]
+    bad = non_finite_weights(payload.get("state_dict", {}))
+    if bad:
+        raise PolicyLoadError(f"{str(path)!r}: weights {', '.join(bad[:3])} hold NaN or infinite values")
     kwargs = payload.get("kwargs", {})
     try:
         module = ARCHITECTURES[architecture](**kwargs)

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from paloco_drake import privileged
+from paloco_drake.cli import SEED_LIMIT, TRAINED_COMMAND_LIMITS
 from paloco_drake.models.go1 import constants
 from training.typed_config import (
     ConfigError,
@@ -30,8 +31,6 @@ from training.typed_config import (
     require_positive,
 )
 
-SEED_LIMIT = 2**32
-"""Seeds are in [0, 2^32): what numpy's and torch's generators both take."""
 TERRAIN_MODES = ("flat", "curriculum", "flat_then_curriculum")
 
 PAPER_REWARD_WEIGHTS: dict[str, float] = {
@@ -81,11 +80,11 @@ class PhysicsConfig:
 
 @dataclass(frozen=True)
 class CommandConfig:
-    lin_vel_x: tuple[float, float] = (-1.0, 1.0)
-    """m/s; range of the forward velocity command."""
-    lin_vel_y: tuple[float, float] = (-1.0, 1.0)
+    lin_vel_x: tuple[float, float] = (-TRAINED_COMMAND_LIMITS[0], TRAINED_COMMAND_LIMITS[0])
+    """m/s; range of the forward velocity command (the paper's; paloco_drake.cli.TRAINED_COMMAND_LIMITS)."""
+    lin_vel_y: tuple[float, float] = (-TRAINED_COMMAND_LIMITS[1], TRAINED_COMMAND_LIMITS[1])
     """m/s; range of the lateral velocity command."""
-    ang_vel_z: tuple[float, float] = (-1.0, 1.0)
+    ang_vel_z: tuple[float, float] = (-TRAINED_COMMAND_LIMITS[2], TRAINED_COMMAND_LIMITS[2])
     """rad/s; range of the yaw rate command."""
     resampling_time: float = 10.0
     """s; a world draws a new command this often (and at each reset)."""

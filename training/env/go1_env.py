@@ -84,8 +84,9 @@ class Go1MujocoEnv(VecEnv):
     Groups: ``policy`` o_t (45, with noise), ``history`` H_t (50 x 45, noisy o_t, oldest first),
     ``force`` F_t (30, with its +-2 N noise), ``terrain`` T_t (187, with height noise), ``state`` S_t (28)
     and ``critic`` (o_t, F_t, S_t, T_t) without noise (290). ``extras["time_outs"]`` marks worlds reset by
-    the time limit (or by a curriculum stage change), ``extras["log"]`` holds ``reward/<name>`` (the mean
-    weighted term of the step) and curriculum figures.
+    the time limit (or by a curriculum stage change), ``extras["simulation_failed"]`` those whose simulation
+    blew up (non-finite state or a MuJoCo warning; reset like a fall), ``extras["log"]`` holds
+    ``reward/<name>`` (the mean weighted term of the step), curriculum figures and the failure count.
 
     Public state a caller may read (and, for tests or evaluation from given states, write): ``qpos`` and
     ``qvel`` (N, nq) / (N, nv) views of the batch's state rows, MuJoCo's conventions (paloco_drake.go1_state);
@@ -512,7 +513,9 @@ class Go1MujocoEnv(VecEnv):
 
         self._observations = self._compute_observations(reset_ids, quantities, terrain_heights)
         log.update(self.curricula.log())
-        extras = {"time_outs": torch.from_numpy(timed_out), "log": log}
+        # A blown-up simulation is reset like a fall; the count is logged so that a run can see how often.
+        log["env/simulation_failures"] = float(failed.sum())
+        extras = {"time_outs": torch.from_numpy(timed_out), "log": log, "simulation_failed": torch.from_numpy(failed)}
         self._tick("observations", clock)
         self.timing_steps += 1
         return self._observations, torch.from_numpy(rewards.astype(np.float32)), torch.from_numpy(done), extras

@@ -87,6 +87,28 @@ def imitation_probe(policy, teacher):
     return probe
 
 
+class NonFiniteError(RuntimeError):
+    """An evaluation met a non-finite policy output or simulation state: no figure is made from it."""
+
+
+def check_step(actions, extras: dict, step: int, dt: float) -> None:
+    """NonFiniteError naming the worlds and the time when a policy output or a world's simulation is not finite."""
+    import torch
+
+    bad_actions = (~torch.isfinite(actions)).any(dim=-1).nonzero().flatten().tolist()
+    if bad_actions:
+        raise NonFiniteError(f"the policy's action is not finite at t = {step * dt:.2f} s in worlds {bad_actions[:5]}")
+    failed = extras["simulation_failed"].nonzero().flatten().tolist()
+    if failed:
+        raise NonFiniteError(
+            f"the simulation of worlds {failed[:5]} failed (non-finite state) at t = {(step + 1) * dt:.2f} s"
+        )
+
+
+FINAL_WINDOW_S = 1.0
+"""s at the end of a walking evaluation over which final_second_forward_velocity is taken."""
+
+
 def evaluate(policy, env_config, settle: float, constant_force=None, teacher=None) -> dict:
     """Runs one episode in every world and returns the figures (see the module docstring).
 
@@ -111,7 +133,9 @@ def evaluate(policy, env_config, settle: float, constant_force=None, teacher=Non
     steps = env.max_episode_length
     N = env.num_envs
     alive = np.ones(N, dtype=bool)
-    records = {name: [] for name in ("valid", "v_WB_B", "w_WB_B", "height", "contact", "v_foot", "v_foot_sensor")}
+    records = {
+        name: [] for name in ("valid", "v_WB_B", "w_WB_B", "height", "lateral", "contact", "v_foot", "v_foot_sensor")
+    }
     settle_steps = int(round(settle / env.dt))
     threshold = env_config.rewards.contact_force_threshold
     for step in range(steps):
@@ -123,6 +147,7 @@ def evaluate(policy, env_config, settle: float, constant_force=None, teacher=Non
             latent_errors.append(((student_latent - teacher_latent) ** 2)[alive].ravel())
             action_errors.append(((student_action - teacher_action) ** 2)[alive].ravel())
         obs, _, dones, extras = env.step(actions)
+        check_step(actions, extras, step, env.dt)
         done = dones.numpy()
         timed_out = extras["time_outs"].numpy()
         alive &= ~(done & ~timed_out)
@@ -135,6 +160,7 @@ def evaluate(policy, env_config, settle: float, constant_force=None, teacher=Non
         records["v_WB_B"].append(q.v_WB_B)
         records["w_WB_B"].append(q.w_WB_B)
         records["height"].append(q.p_WB[:, 2] - env.origins_W[:, 2])
+        records["lateral"].append(q.p_WB[:, 1] - env.origins_W[:, 1])
         records["contact"].append(np.linalg.norm(q.foot_force_W, axis=-1) > threshold)
         # Slip is the motion of the foot where it touches (not of the sphere's centre, which rolls), after
         # the contact forces of the step acted (the sensors' velocity is from before them).
@@ -144,6 +170,7 @@ def evaluate(policy, env_config, settle: float, constant_force=None, teacher=Non
     env.close()
     data = {name: np.stack(values) for name, values in records.items()}
     valid = data["valid"]
+    final_steps = min(int(round(FINAL_WINDOW_S / env.dt)), valid.shape[0])
     command = np.array(
         [env_config.commands.lin_vel_x[0], env_config.commands.lin_vel_y[0], env_config.commands.ang_vel_z[0]]
     )
@@ -159,6 +186,10 @@ def evaluate(policy, env_config, settle: float, constant_force=None, teacher=Non
         "tracking_error_vy": masked_mean(np.abs(data["v_WB_B"][..., 1] - command[1]), valid),
         "tracking_error_wz": masked_mean(np.abs(data["w_WB_B"][..., 2] - command[2]), valid),
         "mean_trunk_height": masked_mean(data["height"], valid),
+        # The whole window, not only its mean: a late stop, a crouch or a turn shows here.
+        "final_second_forward_velocity": masked_mean(data["v_WB_B"][-final_steps:, :, 0], valid[-final_steps:]),
+        "lowest_trunk_height": float(data["height"][valid].min()) if valid.any() else float("nan"),
+        "max_lateral_drift": float(np.abs(data["lateral"][-1][valid[-1]]).max()) if valid[-1].any() else float("nan"),
         "mean_foot_slip_speed": foot_slip_speed(data["v_foot"], data["contact"], valid),
         # The same average over the sensors' foot-centre velocities (what the foot_slip reward penalizes).
         "mean_foot_sensor_speed_in_contact": foot_slip_speed(data["v_foot_sensor"], data["contact"], valid),
@@ -222,7 +253,9 @@ def evaluate_impacts(policy, env_config, impulse: float, seed: int, show_progres
         in_pulse = (step >= hit_index) & (step < hit_index + pulse_steps)
         env.episode_forces_W[:] = 0.0
         env.episode_forces_W[in_pulse, :2] = force_magnitude * push_direction_W[in_pulse]
-        obs, _, dones, extras = env.step(act(obs))
+        actions = act(obs)
+        obs, _, dones, extras = env.step(actions)
+        check_step(actions, extras, step, env.dt)
         fallen |= dones.numpy() & ~extras["time_outs"].numpy()
     env.close()
     p_WB_xy = np.stack(records["p_WB_xy"])

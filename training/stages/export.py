@@ -35,7 +35,8 @@ def export_inputs(policy) -> tuple[tuple, list[str]]:
 
 
 def export_policy(name_or_path: str, out_dir: Path) -> tuple[Path, Path]:
-    """Writes out_dir/<name>.torchscript.pt and out_dir/<name>.onnx; returns their paths."""
+    """Writes out_dir/<name>.torchscript.pt and out_dir/<name>.onnx; returns their paths. Both are written under
+    temporary names first: an export that fails leaves neither a partial file nor a temporary one."""
     policy = load_policy(name_or_path).eval()
     name = Path(name_or_path).stem if name_or_path.endswith(".pt") else name_or_path
     if name == "policy":  # a run's policy.pt: name the files after the run folder
@@ -43,6 +44,18 @@ def export_policy(name_or_path: str, out_dir: Path) -> tuple[Path, Path]:
     out_dir.mkdir(parents=True, exist_ok=True)
     inputs, input_names = export_inputs(policy)
     torchscript_path, onnx_path = out_dir / f"{name}.torchscript.pt", out_dir / f"{name}.onnx"
+    temporary = {path: path.with_name(f".{path.name}.tmp") for path in (torchscript_path, onnx_path)}
+    try:
+        _write_exports(policy, inputs, input_names, temporary[torchscript_path], temporary[onnx_path])
+        for path, written in temporary.items():
+            written.replace(path)
+    finally:
+        for written in temporary.values():
+            written.unlink(missing_ok=True)
+    return torchscript_path, onnx_path
+
+
+def _write_exports(policy, inputs: tuple, input_names: list[str], torchscript_path: Path, onnx_path: Path) -> None:
     with torch.no_grad(), warnings.catch_warnings():
         # torch >= 2.10 marks TorchScript and the TorchScript-based ONNX exporter deprecated; both still work
         # and are what deployment runtimes (libtorch, onnxruntime) read today.
@@ -60,4 +73,3 @@ def export_policy(name_or_path: str, out_dir: Path) -> tuple[Path, Path]:
             opset_version=17,
             dynamo=False,
         )
-    return torchscript_path, onnx_path

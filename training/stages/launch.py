@@ -11,6 +11,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
+from paloco_drake.cli import SEED_LIMIT
 from paloco_drake.policies import save_policy
 from training.env.config import EnvConfig
 from training.stages.checkpoints import CheckpointError
@@ -40,7 +41,7 @@ class StageOptions:
     def __post_init__(self) -> None:
         if self.iterations is not None and self.iterations < 1:
             raise ConfigError(f"--iterations must be at least 1, got {self.iterations}")
-        if self.seed is not None and not 0 <= self.seed < 2**32:
+        if self.seed is not None and not 0 <= self.seed < SEED_LIMIT:
             raise ConfigError(f"--seed must be in [0, 2^32), got {self.seed}")
         if self.resume is not None and (self.run_dir is not None or self.seed is not None):
             raise ConfigError("--run-dir and --seed are for a new run; a resumed run keeps its own")

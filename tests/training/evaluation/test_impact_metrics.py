@@ -63,6 +63,7 @@ def test_centred_moving_average():
     np.testing.assert_allclose(centred_moving_average(values, 0), values)
 
 
+@pytest.mark.slow
 def test_lateral_impulse_cli_reports_the_protocol_figures(capsys):
     arguments = ["--policy", "paloco_teacher", "--preset", "smoke", "--lateral-impulse", "16.6", "--trials", "2"]
     assert evaluate.main([*arguments, "--json"]) == 0

@@ -265,6 +265,7 @@ def test_export_from_a_checkpoint_of_each_stage_gives_the_saved_policy(runs, sta
     torch.testing.assert_close(exported(history), saved(history), rtol=0, atol=0)
 
 
+@pytest.mark.slow
 def test_evaluate_reports_imitation_errors_against_the_teacher(runs, capsys):
     import json
 

@@ -172,6 +172,7 @@ def test_gait_metrics_on_a_synthetic_trajectory():
     assert masked_mean(heights, valid) == pytest.approx(0.3)
 
 
+@pytest.mark.slow
 def test_evaluate_runs_a_teacher_and_prints_json(tmp_path, capsys):
     run = tmp_path / "run"
     assert train.main(["teacher", "--preset", "smoke", "--run-dir", str(run), "--no-progress"]) == 0
@@ -203,7 +204,9 @@ def test_evaluate_runs_a_teacher_and_prints_json(tmp_path, capsys):
     assert len(figures["duty_factor"]) == 4
     assert evaluate.main(arguments) == 0
     assert json.loads(capsys.readouterr().out.strip().splitlines()[-1]) == figures  # deterministic
-    assert evaluate.main(["--policy", str(run / "policy.pt"), "--constant-force", "0", "30", "0"]) == 2
+    with pytest.raises(SystemExit) as exit_info:  # argument errors exit 2 from the parser, before any work
+        evaluate.main(["--policy", str(run / "policy.pt"), "--constant-force", "0", "30", "0"])
+    assert exit_info.value.code == 2
     assert "go together" in capsys.readouterr().err
 
 
@@ -245,6 +248,7 @@ def _ignore_sigint_as_a_background_shell_does() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("stop_signal", [signal.SIGTERM, signal.SIGINT])
 def test_a_background_run_stops_on_a_signal_with_a_checkpoint_it_can_resume(stop_signal, tmp_path):
     """`kill` (SIGTERM), or SIGINT in a `nohup ... &` job that ignores it, ends training like Ctrl-C."""
