@@ -17,8 +17,8 @@ the machine only ever slow a round down):
 
 from __future__ import annotations
 
-import argparse
 import json
+import sys
 import time
 
 import mujoco
@@ -28,9 +28,11 @@ import numpy as np
 import torch
 
 from paloco_drake.action import joint_targets_from_action
+from paloco_drake.cli import OneLineErrorParser, check_range, check_seed, finite_float
 from paloco_drake.models.go1 import constants
 from training.env.config import load_env_config
 from training.env.go1_env import TIMING_SECTIONS, Go1MujocoEnv
+from training.typed_config import ConfigError
 
 SETTLE_POLICY_STEPS = 75
 """1.5 s: the spawned robots land and come to rest before the standing-limit timings."""
@@ -162,16 +164,26 @@ def run_benchmark(
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser = OneLineErrorParser(prog="python -m training.bench_env", description=__doc__.split("\n\n")[0])
     parser.add_argument("--num-envs", type=int, default=1024)
     parser.add_argument("--preset", default="cpu")
     parser.add_argument("--terrain", default="flat", choices=("flat", "curriculum"), help="plane or height-field tiles")
     parser.add_argument("--steps", type=int, default=40, help="policy steps per timed round")
     parser.add_argument("--repeats", type=int, default=3, help="interleaved rounds; the best of each is kept")
-    parser.add_argument("--action-std", type=float, default=0.5, help="std of the random actions (policy units)")
+    parser.add_argument("--action-std", type=finite_float, default=0.5, help="std of the random actions (policy units)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--json", action="store_true", help="print one JSON line")
     arguments = parser.parse_args()
+    check_range(parser, "--num-envs", arguments.num_envs, 1, 65536)
+    check_range(parser, "--steps", arguments.steps, 1, 100_000)
+    check_range(parser, "--repeats", arguments.repeats, 1, 100)
+    check_range(parser, "--action-std", arguments.action_std, 0.0, 100.0)
+    check_seed(parser, "--seed", arguments.seed)
+    try:
+        load_env_config(arguments.preset)
+    except ConfigError as error:
+        print(f"error: {error}", file=sys.stderr)
+        sys.exit(2)
     result = run_benchmark(
         arguments.num_envs,
         arguments.preset,

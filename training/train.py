@@ -28,7 +28,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from paloco_drake.cli import OneLineErrorParser
+from paloco_drake.cli import OneLineErrorParser, finite_float
 from paloco_drake.variants import TEACHER_VARIANTS
 
 
@@ -51,7 +51,7 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
     )
     teacher.add_argument(
         "--init-noise-std",
-        type=float,
+        type=finite_float,
         default=None,
         help="with --init-from a policy: initial action noise std (default 0.3; the preset's is for a new actor)",
     )
