@@ -53,7 +53,7 @@ PAPER_REWARD_WEIGHTS: dict[str, float] = {
 
 @dataclass(frozen=True)
 class PhysicsConfig:
-    """MuJoCo model and solver options (the contact choice is explained in training/mujoco_model.py)."""
+    """MuJoCo model and solver options (the contact choice is explained in training/env/model.py)."""
 
     time_step: float = constants.SIMULATION_TIME_STEP
     """s; physics and PD rate."""

@@ -1,5 +1,5 @@
 # Sized for 2 CPU cores: 1024 worlds, a smaller terrain map, and reward weights that earlier CPU training
-# runs on this machine found to help a Go1 learn a gait at this scale. Departures from the paper's table (training/config.py):
+# runs on this machine found to help a Go1 learn a gait at this scale. Departures from the paper's table (training/env/config.py):
 # - base_height -30 with a 0.30 m target (paper -5, 0.28 m in its authors' code): the Kp 20 PD lets the
 #   trunk sink to ~0.27 m at rest, and a weak term lets policies crouch;
 # - feet_air_time target 0.25 s (paper 0.5 s): the Go1's natural trot at <= 1 m/s swings ~0.25 s;
