@@ -39,6 +39,10 @@ MAX_DURATION_S = 3600.0
 """s; an evaluation episode at most."""
 MAX_IMPULSE_NS = 100.0
 """N s; a lateral impulse at most (it would throw the 12.7 kg Go1 sideways at 7.9 m/s)."""
+MAX_JOINT_DAMPING = 10.0
+"""N m s/rad; joint damping at most (published Go1 models: 1 to 2)."""
+MAX_JOINT_FRICTION = 5.0
+"""N m; joint dry friction at most (published Go1 models: 0.2)."""
 MAX_FORCE_N = 500.0
 """N; per component of a constant force at most (about four times the Go1's weight)."""
 
@@ -64,6 +68,16 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
         "--lateral-impulse", type=finite_float, default=None, metavar="NS", help="N s; the impact protocol"
     )
     parser.add_argument("--trials", type=int, default=50, help="with --lateral-impulse: trials (one world each)")
+    parser.add_argument(
+        "--joint-damping",
+        type=finite_float,
+        default=None,
+        metavar="NMS",
+        help="N m s/rad on every thigh and calf joint (abduction: half), instead of the model's 0",
+    )
+    parser.add_argument(
+        "--joint-friction", type=finite_float, default=None, metavar="NM", help="N m of dry friction on every joint"
+    )
     arguments = parser.parse_args(argv)
     check_range(parser, "--num-envs", arguments.num_envs, 1, MAX_WORLDS)
     check_range(parser, "--trials", arguments.trials, 1, MAX_WORLDS)
@@ -74,6 +88,8 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
     check_command(parser, arguments.command)
     check_seed(parser, "--seed", arguments.seed)
     check_range(parser, "--lateral-impulse", arguments.lateral_impulse, 0.0, MAX_IMPULSE_NS)
+    check_range(parser, "--joint-damping", arguments.joint_damping, 0.0, MAX_JOINT_DAMPING)
+    check_range(parser, "--joint-friction", arguments.joint_friction, 0.0, MAX_JOINT_FRICTION)
     for component in arguments.constant_force or ():
         check_range(parser, "--constant-force", component, -MAX_FORCE_N, MAX_FORCE_N)
     if (arguments.constant_force is None) != (arguments.force_window is None):
@@ -83,6 +99,14 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
         if not 0.0 <= t0 < t1 <= arguments.duration:
             parser.error(f"--force-window needs 0 <= T0 < T1 <= duration, got {t0:g} {t1:g}")
     return arguments
+
+
+def _joint_record(arguments: argparse.Namespace) -> dict:
+    return {
+        name: value
+        for name, value in (("joint_damping", arguments.joint_damping), ("joint_friction", arguments.joint_friction))
+        if value is not None
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -102,12 +126,13 @@ def main(argv: list[str] | None = None) -> int:
         imitation_probe,
         impact_env_config,
         json_line,
+        with_joint_losses,
     )
     from training.typed_config import ConfigError
 
     try:
         policy = load_policy(arguments.policy)
-        base = load_env_config(arguments.preset)
+        base = with_joint_losses(load_env_config(arguments.preset), arguments.joint_damping, arguments.joint_friction)
     except (PolicyLoadError, ConfigError) as error:
         return fail(str(error))
     if arguments.lateral_impulse is not None:
@@ -117,6 +142,7 @@ def main(argv: list[str] | None = None) -> int:
         except NonFiniteError as error:
             return fail(str(error))
         figures["policy"] = arguments.policy
+        figures.update(_joint_record(arguments))
         if arguments.json:
             print(json_line(figures))
             return 0
@@ -145,6 +171,7 @@ def main(argv: list[str] | None = None) -> int:
     except NonFiniteError as error:
         return fail(str(error))
     figures["policy"] = arguments.policy
+    figures.update(_joint_record(arguments))
     if teacher is not None:
         figures["teacher"] = arguments.teacher
     if arguments.constant_force is not None:

@@ -95,6 +95,47 @@ class CommandConfig:
 
 
 @dataclass(frozen=True)
+class ActuatorRandomizationConfig:
+    """Joints and motors drawn anew for every episode of every world; a range left None is not randomized (the
+    model's value, no random draw). o_t, S_t and the action mapping stay as they are: the policies meet these
+    as unobserved variation, so that S_t keeps the paper's layout (adding motor strength to it, as some
+    privileged-learning work does, would change every teacher's input and the Drake privileged systems)."""
+
+    joint_damping: tuple[float, float] | None = None
+    """N m s/rad; viscous damping of the thigh and calf joints (published Go1 models: 1 to 2)."""
+    abduction_damping_factor: float = 0.5
+    """The hip abduction joints' damping is this times the draw for the leg's other joints."""
+    joint_friction: tuple[float, float] | None = None
+    """N m; dry friction (MuJoCo's frictionloss) of every joint."""
+    armature: tuple[float, float] | None = None
+    """kg m^2; rotor inertia reflected at every joint (the model's: 0.01)."""
+    kp_factor: tuple[float, float] | None = None
+    """Multiplies the PD's Kp, per world."""
+    kd_factor: tuple[float, float] | None = None
+    """Multiplies the PD's Kd, per world."""
+    motor_strength: tuple[float, float] | None = None
+    """Multiplies the motors' output and their torque limits, per world."""
+    action_delay_probability: float = 0.0
+    """Chance per episode that a world's new joint targets reach its PD one physics step late (else at once)."""
+
+    @property
+    def enabled(self) -> bool:
+        ranges = (self.joint_damping, self.joint_friction, self.armature, self.kp_factor, self.kd_factor)
+        return any(value is not None for value in (*ranges, self.motor_strength)) or self.action_delay_probability > 0
+
+    def __post_init__(self) -> None:
+        for name in ("joint_damping", "joint_friction", "armature", "kp_factor", "kd_factor", "motor_strength"):
+            if getattr(self, name) is not None:
+                require_ordered(self, name)
+                require_non_negative(self, name)
+        for name in ("kp_factor", "kd_factor", "motor_strength"):
+            value = getattr(self, name)
+            require(value is None or value[0] > 0, name, value, "must be positive factors")
+        require_non_negative(self, "abduction_damping_factor")
+        require_fraction(self, "action_delay_probability")
+
+
+@dataclass(frozen=True)
 class DomainRandomizationConfig:
     added_mass: tuple[float, float] = (-1.0, 1.0)
     """kg; added to the trunk's nominal mass."""
@@ -105,6 +146,8 @@ class DomainRandomizationConfig:
     resample_on_reset: bool = False
     """False: each world keeps the parameters drawn at start-up (as the authors' code does); True: redraw
     them at every reset of the world."""
+    actuators: ActuatorRandomizationConfig = field(default_factory=ActuatorRandomizationConfig)
+    """Joint and motor parameters, drawn for every episode."""
 
     def __post_init__(self) -> None:
         require_ordered(self, "added_mass", "com_displacement", "friction")
@@ -224,12 +267,17 @@ class TerrainCurriculumConfig:
     """A world whose episode tracking is below this, or that fell, moves down a level."""
     flat_tracking_threshold: float = 0.8
     """In 'flat_then_curriculum', the mean tracking of finished episodes that ends flat pre-training."""
+    warm_start_hold: float = 0.0
+    """s of simulated time after a later stage (student, residual) takes the teacher's terrain levels during which
+    no world is demoted (promotions go on): the new policy's first falls would otherwise undo the teacher's
+    curriculum before it has learned to walk there. 0: no hold."""
 
     def __post_init__(self) -> None:
         require_one_of(self, "mode", TERRAIN_MODES)
         require_positive(self, "num_levels", "num_columns", "tile_size", "horizontal_resolution", "step_width")
         require_positive(self, "platform_size")
         require_non_negative(self, "border", "spawn_jitter", "roughness", "slope", "step_height", "obstacle_height")
+        require_non_negative(self, "warm_start_hold")
         require_ordered(self, "roughness", "slope", "step_height", "obstacle_height")
         require(
             0 <= self.max_initial_level < self.num_levels,

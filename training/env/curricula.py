@@ -45,6 +45,8 @@ class Curricula:
         self.steps_since_check = 0
         self._interval_tracking_sum = 0.0
         self._interval_episodes = 0
+        self.demotion_hold_steps = 0
+        """Policy steps left during which no world's terrain level goes down (hold_terrain_levels)."""
 
     @property
     def in_flat_pretraining(self) -> bool:
@@ -62,13 +64,21 @@ class Curricula:
         self._interval_tracking_sum += float(episode_tracking.sum())
         self._interval_episodes += int(ids.size)
         if self.terrain_active:
-            self.terrain_levels[ids] = update_terrain_levels(
-                self.terrain_levels[ids], timed_out, terminated, episode_tracking, self._config.terrain, self._rng
+            levels = self.terrain_levels[ids]
+            new_levels = update_terrain_levels(
+                levels, timed_out, terminated, episode_tracking, self._config.terrain, self._rng
             )
+            self.terrain_levels[ids] = np.maximum(new_levels, levels) if self.demotion_hold_steps > 0 else new_levels
+
+    def hold_terrain_levels(self) -> None:
+        """Starts terrain.warm_start_hold: a later stage that took the teacher's levels keeps them while its
+        policy finds its feet (no demotions; promotions go on)."""
+        self.demotion_hold_steps = int(round(self._config.terrain.warm_start_hold / self._config.policy_time_step))
 
     def tick(self) -> None:
         """One policy step has passed."""
         self.steps_since_check += 1
+        self.demotion_hold_steps = max(self.demotion_hold_steps - 1, 0)
 
     @property
     def check_due(self) -> bool:
@@ -101,6 +111,7 @@ class Curricula:
             "steps_since_curriculum_check": int(self.steps_since_check),
             "interval_tracking_sum": float(self._interval_tracking_sum),
             "interval_episodes": int(self._interval_episodes),
+            "demotion_hold_steps": int(self.demotion_hold_steps),
         }
 
     def load_state_dict(self, state: dict) -> None:
@@ -110,3 +121,4 @@ class Curricula:
         self.steps_since_check = int(state["steps_since_curriculum_check"])
         self._interval_tracking_sum = float(state["interval_tracking_sum"])
         self._interval_episodes = int(state["interval_episodes"])
+        self.demotion_hold_steps = int(state.get("demotion_hold_steps", 0))  # absent in older checkpoints

@@ -46,7 +46,15 @@ from training.env.curricula import Curricula
 from training.env.gait import GaitStep, GaitTracker
 from training.env.model import TrainingModel, build_training_model
 from training.env.observations import OBSERVATION_GROUPS, ObservationBuilder, check_observation_groups
-from training.env.randomization import NominalParameters, WorldParameters, randomize, replace_rows
+from training.env.randomization import (
+    ABDUCTION_JOINTS,
+    NominalActuators,
+    NominalParameters,
+    WorldParameters,
+    randomize,
+    randomize_actuators,
+    replace_rows,
+)
 from training.env.rewards import RewardInputs, RewardParameters, check_reward_weights, compute_rewards
 from training.env.terrain import TerrainMap, generate_terrain, sample_heights
 
@@ -136,6 +144,16 @@ class Go1MujocoEnv(VecEnv):
         self.nominal = NominalParameters.from_model(self.training_model.model, self.training_model.trunk_body)
         self.world_parameters = randomize(self.nominal, self._rng, config.domain_randomization, N)
         self._apply_world_parameters(np.arange(N))
+        self.nominal_actuators = NominalActuators.from_model(
+            self.training_model.model, self.training_model.joint_dof, self.training_model.actuators
+        )
+        self.actuator_parameters = randomize_actuators(
+            self.nominal_actuators, self._rng, config.domain_randomization.actuators, N
+        )
+        self.apply_actuator_parameters(np.arange(N))
+        self._targets = np.tile(constants.DEFAULT_JOINT_ANGLES, (N, 1))
+        self._previous_targets = self._targets.copy()
+        """q* of the last policy step, which a world with an action delay still applies for one physics step."""
 
         self.commands = np.zeros((N, 3))
         self.actions = np.zeros((N, constants.NUM_JOINTS))
@@ -216,6 +234,14 @@ class Go1MujocoEnv(VecEnv):
         self._body_mass = self.batch.expand("body_mass")
         self._body_ipos = self.batch.expand("body_ipos")
         self._geom_friction = self.batch.expand("geom_friction")
+        if self.cfg.domain_randomization.actuators.enabled:
+            # Only then: every expanded field is a per-world copy the batch carries.
+            self._dof_damping = self.batch.expand("dof_damping")
+            self._dof_frictionloss = self.batch.expand("dof_frictionloss")
+            self._dof_armature = self.batch.expand("dof_armature")
+            self._actuator_gainprm = self.batch.expand("actuator_gainprm")
+            self._actuator_biasprm = self.batch.expand("actuator_biasprm")
+            self._actuator_forcerange = self.batch.expand("actuator_forcerange")
         data = mujoco.MjData(model)
         data.ctrl[self.training_model.actuators] = constants.DEFAULT_JOINT_ANGLES
         integration = mujoco.mjtState.mjSTATE_INTEGRATION
@@ -232,6 +258,37 @@ class Go1MujocoEnv(VecEnv):
         # Mass and COM feed constants MuJoCo derives once (inverse weights that scale constraint softness).
         self.batch.set_const(ids)
 
+    def _actuator_log(self) -> dict[str, float]:
+        """Means over the worlds of the randomized joint and motor values (thigh and calf for the damping)."""
+        parameters = self.actuator_parameters
+        return {
+            "randomization/joint_damping": float(parameters.joint_damping[:, ~ABDUCTION_JOINTS].mean()),
+            "randomization/joint_friction": float(parameters.joint_friction.mean()),
+            "randomization/armature": float(parameters.armature.mean()),
+            "randomization/kp": float(parameters.kp.mean()),
+            "randomization/kd": float(parameters.kd.mean()),
+            "randomization/torque_limit": float(parameters.torque_limit.mean()),
+            "randomization/delayed_worlds": float(parameters.delay_steps.mean()),
+        }
+
+    def apply_actuator_parameters(self, ids: np.ndarray) -> None:
+        """Writes the rows ids of actuator_parameters into those worlds' models (after a draw, or after a caller
+        set chosen values). Only with actuator randomization on: otherwise the model's values are shared."""
+        if not self.cfg.domain_randomization.actuators.enabled:
+            return
+        parameters, dof, act = self.actuator_parameters, self.training_model.joint_dof, self.training_model.actuators
+        rows = ids[:, None]
+        self._dof_damping[rows, dof] = parameters.joint_damping[ids]
+        self._dof_frictionloss[rows, dof] = parameters.joint_friction[ids]
+        self._dof_armature[rows, dof] = parameters.armature[ids]
+        self._actuator_gainprm[rows, act, 0] = parameters.kp[ids]
+        self._actuator_biasprm[rows, act, 1] = -parameters.kp[ids]
+        self._actuator_biasprm[rows, act, 2] = -parameters.kd[ids]
+        self._actuator_forcerange[rows, act, 0] = -parameters.torque_limit[ids]
+        self._actuator_forcerange[rows, act, 1] = parameters.torque_limit[ids]
+        # The armature enters the mass matrix, from which MuJoCo derives constants once.
+        self.batch.set_const(ids)
+
     def enable_terrain(self) -> None:
         """Ends flat pre-training: every world moves onto the terrain tiles (all are reset)."""
         if self._terrain_map is None:
@@ -239,6 +296,7 @@ class Go1MujocoEnv(VecEnv):
         self.curricula.terrain_active = True
         self._build_batch()
         self._apply_world_parameters(np.arange(self.num_envs))
+        self.apply_actuator_parameters(np.arange(self.num_envs))
         all_worlds = np.arange(self.num_envs)
         self._reset_worlds(all_worlds)
         self._randomize_episode_phase()
@@ -390,6 +448,13 @@ class Go1MujocoEnv(VecEnv):
             new = randomize(self.nominal, self._rng, config.domain_randomization, ids.size)
             self.world_parameters = replace_rows(self.world_parameters, ids, new)
             self._apply_world_parameters(ids)
+        if config.domain_randomization.actuators.enabled:
+            new_actuators = randomize_actuators(
+                self.nominal_actuators, self._rng, config.domain_randomization.actuators, ids.size
+            )
+            self.actuator_parameters = replace_rows(self.actuator_parameters, ids, new_actuators)
+            self.apply_actuator_parameters(ids)
+        self._previous_targets[ids] = constants.DEFAULT_JOINT_ANGLES
         terrain = self.terrain_map
         if terrain is None:
             origins = np.zeros((ids.size, 2))
@@ -515,6 +580,8 @@ class Go1MujocoEnv(VecEnv):
         log.update(self.curricula.log())
         # A blown-up simulation is reset like a fall; the count is logged so that a run can see how often.
         log["env/simulation_failures"] = float(failed.sum())
+        if self.cfg.domain_randomization.actuators.enabled:
+            log.update(self._actuator_log())
         extras = {"time_outs": torch.from_numpy(timed_out), "log": log, "simulation_failed": torch.from_numpy(failed)}
         self._tick("observations", clock)
         self.timing_steps += 1
@@ -524,7 +591,8 @@ class Go1MujocoEnv(VecEnv):
         """Clipped actions -> joint targets q* in the batch's ctrl rows (the PD runs inside MuJoCo)."""
         clip = self.cfg.action_clip
         self.actions = np.clip(actions.detach().cpu().numpy().astype(np.float64), -clip, clip)
-        self._ctrl[:, self.training_model.actuators] = joint_targets_from_action(self.actions)
+        self._targets = joint_targets_from_action(self.actions)
+        self._ctrl[:, self.training_model.actuators] = self._targets
 
     def _apply_perturbations(self) -> None:
         """Due kicks change the trunk velocity; the episode's constant force acts inside its window."""
@@ -548,12 +616,25 @@ class Go1MujocoEnv(VecEnv):
         self._xfrc_applied[:, self.training_model.trunk_body, 0:3] = self.applied_force_W
 
     def _step_physics(self) -> np.ndarray:
-        """decimation physics steps of every world; (N,) whether a world's simulation failed."""
+        """decimation physics steps of every world; (N,) whether a world's simulation failed.
+
+        A world with an action delay keeps its previous joint targets for the first physics step."""
         failed = np.zeros(self.num_envs, dtype=bool)
-        try:
-            self.batch.step(nstep=self.cfg.physics.decimation)
-        except mujoco.batch.SimulationError as error:
-            failed[np.asarray(error.ids)] = True
+        delayed = np.flatnonzero(self.actuator_parameters.delay_steps > 0)
+        substeps = [self.cfg.physics.decimation]
+        if delayed.size:
+            self._ctrl[delayed[:, None], self.training_model.actuators] = self._previous_targets[delayed]
+            substeps = [1, self.cfg.physics.decimation - 1]
+        for k, nstep in enumerate(substeps):
+            if k == 1:
+                self._ctrl[:, self.training_model.actuators] = self._targets
+            if nstep == 0:
+                continue
+            try:
+                self.batch.step(nstep=nstep)
+            except mujoco.batch.SimulationError as error:
+                failed[np.asarray(error.ids)] = True
+        self._previous_targets = self._targets
         return failed
 
     def _simulation_failures(self) -> np.ndarray:

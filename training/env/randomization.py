@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
-from training.env.config import DomainRandomizationConfig
+from paloco_drake.models.go1 import constants
+from training.env.config import ActuatorRandomizationConfig, DomainRandomizationConfig
 
 
 @dataclass(frozen=True)
@@ -58,11 +60,96 @@ def randomize(
     )
 
 
-def replace_rows(parameters: WorldParameters, ids: np.ndarray, new: WorldParameters) -> WorldParameters:
-    """parameters with the rows ids taken from new (which has len(ids) rows)."""
+def replace_rows(parameters, ids: np.ndarray, new):
+    """parameters (WorldParameters or ActuatorParameters) with the rows ids taken from new (len(ids) rows)."""
     fields = {}
-    for name in WorldParameters.__dataclass_fields__:
-        values = np.array(getattr(parameters, name))
-        values[ids] = getattr(new, name)
-        fields[name] = values
-    return WorldParameters(**fields)
+    for field in dataclasses.fields(parameters):
+        values = np.array(getattr(parameters, field.name))
+        values[ids] = getattr(new, field.name)
+        fields[field.name] = values
+    return type(parameters)(**fields)
+
+
+ABDUCTION_JOINTS = np.array([kind == "hip" for leg in constants.LEG_NAMES for kind in constants.JOINT_KINDS])
+"""Joint order mask of the hip abduction joints."""
+
+
+@dataclass(frozen=True)
+class NominalActuators:
+    """The model's joint and motor values, joint order (12,)."""
+
+    joint_damping: np.ndarray
+    joint_friction: np.ndarray
+    armature: np.ndarray
+    kp: np.ndarray
+    kd: np.ndarray
+    torque_limit: np.ndarray
+
+    @staticmethod
+    def from_model(model: mujoco.MjModel, joint_dof: np.ndarray, actuators: np.ndarray) -> NominalActuators:
+        # The position servos' force is gain * ctrl + bias1 * q + bias2 * qdot with bias1 = -Kp, bias2 = -Kd.
+        return NominalActuators(
+            joint_damping=np.array(model.dof_damping[joint_dof]),
+            joint_friction=np.array(model.dof_frictionloss[joint_dof]),
+            armature=np.array(model.dof_armature[joint_dof]),
+            kp=np.array(model.actuator_gainprm[actuators, 0]),
+            kd=-np.array(model.actuator_biasprm[actuators, 2]),
+            torque_limit=np.array(model.actuator_forcerange[actuators, 1]),
+        )
+
+
+@dataclass(frozen=True)
+class ActuatorParameters:
+    """Joint and motor values per world: (N, 12) in joint order, delay_steps (N,)."""
+
+    joint_damping: np.ndarray
+    """N m s/rad."""
+    joint_friction: np.ndarray
+    """N m."""
+    armature: np.ndarray
+    """kg m^2."""
+    kp: np.ndarray
+    """N m/rad, motor strength included."""
+    kd: np.ndarray
+    """N m s/rad, motor strength included."""
+    torque_limit: np.ndarray
+    """N m, motor strength included."""
+    delay_steps: np.ndarray
+    """Physics steps (0 or 1) by which new joint targets reach the PD."""
+
+
+def randomize_actuators(
+    nominal: NominalActuators, rng: np.random.Generator, config: ActuatorRandomizationConfig, num_worlds: int
+) -> ActuatorParameters:
+    """Draws for num_worlds worlds; a range left None keeps the nominal value and draws nothing."""
+
+    def per_world(values: np.ndarray) -> np.ndarray:
+        return np.broadcast_to(values, (num_worlds, constants.NUM_JOINTS)).copy()
+
+    def factor(bounds: tuple[float, float] | None) -> np.ndarray:
+        return np.ones((num_worlds, 1)) if bounds is None else rng.uniform(*bounds, size=(num_worlds, 1))
+
+    damping = per_world(nominal.joint_damping)
+    if config.joint_damping is not None:
+        draw = rng.uniform(*config.joint_damping, size=(num_worlds, constants.NUM_LEGS))
+        damping = np.repeat(draw, len(constants.JOINT_KINDS), axis=1)
+        damping[:, ABDUCTION_JOINTS] *= config.abduction_damping_factor
+    friction = per_world(nominal.joint_friction)
+    if config.joint_friction is not None:
+        friction = rng.uniform(*config.joint_friction, size=(num_worlds, constants.NUM_JOINTS))
+    armature = per_world(nominal.armature)
+    if config.armature is not None:
+        armature = rng.uniform(*config.armature, size=(num_worlds, constants.NUM_JOINTS))
+    kp_factor, kd_factor, strength = factor(config.kp_factor), factor(config.kd_factor), factor(config.motor_strength)
+    delay = np.zeros(num_worlds, dtype=np.int64)
+    if config.action_delay_probability > 0.0:
+        delay = (rng.random(num_worlds) < config.action_delay_probability).astype(np.int64)
+    return ActuatorParameters(
+        joint_damping=damping,
+        joint_friction=friction,
+        armature=armature,
+        kp=per_world(nominal.kp) * kp_factor * strength,
+        kd=per_world(nominal.kd) * kd_factor * strength,
+        torque_limit=per_world(nominal.torque_limit) * strength,
+        delay_steps=delay,
+    )

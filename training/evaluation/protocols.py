@@ -36,6 +36,17 @@ def evaluation_env_config(base, num_envs: int, duration: float, command, seed: i
     )
 
 
+def with_joint_losses(config, damping: float | None, friction: float | None):
+    """config with every thigh and calf joint at viscous damping `damping` (N m s/rad; abduction joints at the
+    randomization's abduction factor of it) and every joint at dry friction `friction` (N m); None: unchanged."""
+    actuators = config.domain_randomization.actuators
+    if damping is not None:
+        actuators = replace(actuators, joint_damping=(damping, damping))
+    if friction is not None:
+        actuators = replace(actuators, joint_friction=(friction, friction))
+    return replace(config, domain_randomization=replace(config.domain_randomization, actuators=actuators))
+
+
 def policy_runner(policy):
     """obs TensorDict -> actions, for teacher policies (privileged groups) and history policies."""
     import torch

@@ -169,3 +169,4 @@ def continue_curricula(env, curriculum: dict) -> None:
         )
         return
     env.load_curriculum_state(curriculum)
+    env.curricula.hold_terrain_levels()

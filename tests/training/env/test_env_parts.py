@@ -124,3 +124,17 @@ def test_kick_clock_kicks_every_interval_after_its_phase():
     assert [step for step, flags in enumerate(due) if flags[1]] == [3, 7]
     assert [step for step, flags in enumerate(due) if flags[2]] == [1, 5]
     assert not KickClock(0, np.zeros(2, dtype=int)).due().any()  # interval 0: no kicks
+
+
+def test_a_warm_started_stage_holds_the_terrain_levels_for_a_while():
+    curricula = _curricula(num_worlds=2, terrain={"warm_start_hold": 0.04})  # 2 policy steps
+    curricula.terrain_levels[:] = [1, 0]
+    curricula.hold_terrain_levels()
+    fell, timed_out = np.array([True, False]), np.array([False, True])
+    curricula.end_episodes(np.array([0, 1]), timed_out, fell, np.array([0.1, 0.95]))
+    np.testing.assert_array_equal(curricula.terrain_levels, [1, 1])  # the fall kept its level; promotion went on
+    assert curricula.state_dict()["demotion_hold_steps"] == 2
+    curricula.tick()
+    curricula.tick()
+    curricula.end_episodes(np.array([0]), np.array([False]), np.array([True]), np.array([0.1]))
+    assert curricula.terrain_levels[0] == 0  # the hold is over

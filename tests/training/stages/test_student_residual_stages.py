@@ -330,3 +330,16 @@ def test_stages_from_a_chosen_teacher_checkpoint(runs, tmp_path, monkeypatch):
         torch.testing.assert_close(tensor, chosen_algorithm["actor_state_dict"][name], rtol=0, atol=0, msg=name)
     for name, tensor in residual_start["models"]["critic_state_dict"].items():
         torch.testing.assert_close(tensor, chosen_algorithm["critic_state_dict"][name], rtol=0, atol=0, msg=name)
+
+
+def test_a_later_stage_that_takes_the_teachers_curricula_holds_its_terrain_levels():
+    from training.env.config import load_env_config
+    from training.env.go1_env import Go1MujocoEnv
+    from training.stages.launch import continue_curricula
+
+    teacher_env = Go1MujocoEnv(load_env_config("smoke", {"num_envs": 4}))
+    teacher_env.curricula.terrain_levels[:] = [1, 1, 0, 1]
+    stage_env = Go1MujocoEnv(load_env_config("smoke", {"num_envs": 4, "terrain": {"warm_start_hold": 10.0}}))
+    continue_curricula(stage_env, teacher_env.curriculum_state())
+    assert stage_env.curricula.terrain_levels.tolist() == [1, 1, 0, 1]
+    assert stage_env.curricula.demotion_hold_steps == 500
