@@ -11,7 +11,8 @@ step at t already uses a_k. The first action is computed at initialization.
 
 from __future__ import annotations
 
-import time
+import time as time_module
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,6 +33,7 @@ from paloco_drake.scene import (
     encode_state,
     loaded_standing_pose,
     standing_trunk_height,
+    terrain_height_and_normal,
 )
 from paloco_drake.systems import (
     FootContactSensor,
@@ -45,8 +47,9 @@ from paloco_drake.systems import (
 
 
 @dataclass
-class EvaluationDiagram:
-    diagram: Diagram
+class EvaluationSystems:
+    """The evaluation systems that add_evaluation_systems wired into a builder (not built yet)."""
+
     scene: Go1Scene
     pd_controller: PdController
     command_source: VelocityCommandSource
@@ -58,47 +61,54 @@ class EvaluationDiagram:
     loggers: dict[str, VectorLogSink]
 
 
+@dataclass
+class EvaluationDiagram(EvaluationSystems):
+    """The built Diagram and the handles of its systems."""
+
+    diagram: Diagram = None  # type: ignore[assignment]
+
+
 def policy_event_offset(plant_time_step: float, policy_period: float = constants.POLICY_TIME_STEP) -> float:
     """Offset of the 50 Hz events: half a plant step before each policy instant (module docstring)."""
     return policy_period - 0.5 * plant_time_step
 
 
-def build_evaluation_diagram(
+def add_evaluation_systems(
+    builder: DiagramBuilder,
+    scene: Go1Scene,
     scenario: Scenario,
     policy_module: torch.nn.Module,
-    plant_config: PlantConfig | None = None,
-    meshcat: Meshcat | None = None,
     log_period: float | None = None,
     policy_offset: float | None = None,
-) -> EvaluationDiagram:
-    """Wires the Go1 scene and the evaluation systems for `scenario`, with loggers on the signals of interest.
+    name_prefix: str = "",
+) -> EvaluationSystems:
+    """Adds the PD, command, disturbance, observation, history, policy and loggers for the Go1 of `scene`.
 
-    `policy_offset` (s) overrides the offset of the 50 Hz events (default: policy_event_offset),
-    e.g. 0.0 to study the one-plant-step latency that training does not have.
+    `scene` is a finalized plant already in `builder` (make_go1_scene or add_go1_scene); the systems
+    read the Go1 through its own model instance's state port, so the plant may hold other models.
+    `name_prefix` keeps the system names distinct when two robots share one Diagram.
+    The disturbance's spatial forces go to the plant's one applied-force input: a caller that
+    has forces of its own combines them (e.g. with a concatenating system) before that port.
     """
-    plant_config = plant_config if plant_config is not None else PlantConfig()
-    builder = DiagramBuilder()
-    scene = add_go1_scene(builder, plant_config, scenario.terrain)
     plant = scene.plant
-    offset = policy_offset if policy_offset is not None else policy_event_offset(plant_config.time_step)
+    time_step = plant.time_step()
+    offset = policy_offset if policy_offset is not None else policy_event_offset(time_step)
 
-    pd = builder.AddSystem(PdController(scene.indexing))
-    command = builder.AddSystem(VelocityCommandSource(scenario.command_schedule))
-    disturbance = builder.AddSystem(
-        ForceDisturbance(
-            scene.trunk.index(),
-            scene.p_BoBcm_B,
-            scene.indexing,
-            windows=scenario.force_windows,
-            random_pushes=scenario.random_pushes,
-        )
+    def add(name: str, system):
+        return builder.AddNamedSystem(f"{name_prefix}{name}", system)
+
+    pd = add("pd_controller", PdController(scene.indexing))
+    command = add("velocity_command", VelocityCommandSource(scenario.command_schedule))
+    disturbance = add(
+        "force_disturbance",
+        ForceDisturbance(scene.trunk.index(), scene.p_BoBcm_B, scene.indexing, windows=scenario.all_force_windows),
     )
-    observation = builder.AddSystem(ProprioceptiveObservation(scene.indexing))
-    history = builder.AddSystem(ObservationHistory(offset=offset))
-    policy = builder.AddSystem(TorchPolicy(policy_module, offset=offset))
-    foot_contacts = builder.AddSystem(FootContactSensor(scene.foot_geometry_ids))
+    observation = add("proprioceptive_observation", ProprioceptiveObservation(scene.indexing))
+    history = add("observation_history", ObservationHistory(offset=offset))
+    policy = add("policy", TorchPolicy(policy_module, offset=offset))
+    foot_contacts = add("foot_contact_sensor", FootContactSensor(scene.foot_geometry_ids))
 
-    state_port = plant.get_state_output_port(scene.model_instance)
+    state_port = scene.get_go1_state_output_port()
     builder.Connect(state_port, pd.get_plant_state_input_port())
     builder.Connect(policy.get_joint_target_output_port(), pd.get_q_desired_input_port())
     builder.Connect(pd.get_joint_torque_output_port(), plant.get_actuation_input_port(scene.model_instance))
@@ -111,25 +121,56 @@ def build_evaluation_diagram(
     builder.Connect(history.get_history_output_port(), policy.get_observation_history_input_port())
     builder.Connect(plant.get_contact_results_output_port(), foot_contacts.get_contact_results_input_port())
 
-    period = log_period if log_period is not None else plant_config.time_step
-    loggers = {
-        "state": LogVectorOutput(state_port, builder, period),
-        "joint_torque": LogVectorOutput(pd.get_joint_torque_output_port(), builder, period),
-        "force_W": LogVectorOutput(disturbance.get_force_W_output_port(), builder, period),
-        "command": LogVectorOutput(command.get_command_output_port(), builder, period),
-        "foot_contact": LogVectorOutput(foot_contacts.get_foot_contact_output_port(), builder, period),
-        "joint_target": LogVectorOutput(policy.get_joint_target_output_port(), builder, period),
+    period = log_period if log_period is not None else time_step
+    sources = {
+        "state": state_port,
+        "joint_torque": pd.get_joint_torque_output_port(),
+        "force_W": disturbance.get_force_W_output_port(),
+        "command": command.get_command_output_port(),
+        "foot_contact": foot_contacts.get_foot_contact_output_port(),
+        "joint_target": policy.get_joint_target_output_port(),
     }
-    for name, logger in loggers.items():
-        logger.set_name(f"log_{name}")
+    loggers = {}
+    for name, port in sources.items():
+        loggers[name] = LogVectorOutput(port, builder, period)
+        loggers[name].set_name(f"{name_prefix}log_{name}")
+    return EvaluationSystems(scene, pd, command, disturbance, observation, history, policy, foot_contacts, loggers)
+
+
+def build_evaluation_diagram(
+    scenario: Scenario,
+    policy_module: torch.nn.Module,
+    plant_config: PlantConfig | None = None,
+    meshcat: Meshcat | None = None,
+    log_period: float | None = None,
+    policy_offset: float | None = None,
+    builder: DiagramBuilder | None = None,
+    scene: Go1Scene | None = None,
+) -> EvaluationDiagram:
+    """Wires the Go1 scene and the evaluation systems for `scenario`, with loggers on the signals of interest.
+
+    With `builder` and `scene` given (a finalized plant the caller composed, e.g. with an extra body),
+    the systems are added to that builder; otherwise a new builder gets add_go1_scene(scenario.terrain).
+    `policy_offset` (s) overrides the offset of the 50 Hz events (default: policy_event_offset),
+    e.g. 0.0 to study the one-plant-step latency that training does not have.
+    """
+    if (builder is None) != (scene is None):
+        raise ValueError("give both builder and scene (a prebuilt scene in that builder), or neither")
+    if builder is None:
+        builder = DiagramBuilder()
+        scene = add_go1_scene(builder, plant_config, scenario.terrain)
+    elif plant_config is not None:
+        raise ValueError("plant_config has no effect on a prebuilt scene")
+    systems = add_evaluation_systems(builder, scene, scenario, policy_module, log_period, policy_offset)
     if meshcat is not None:
         MeshcatVisualizer.AddToBuilder(builder, scene.scene_graph, meshcat)
-
     diagram = builder.Build()
     diagram.set_name("go1_evaluation")
-    return EvaluationDiagram(
-        diagram, scene, pd, command, disturbance, observation, history, policy, foot_contacts, loggers
-    )
+    return EvaluationDiagram(**vars(systems), diagram=diagram)
+
+
+FOOTPRINT_HALF_LENGTH = 0.25
+"""m; half the length of the box around the standing Go1's feet (they sit at about x = +-0.19 m, y = +-0.13 m)."""
 
 
 def initial_go1_state(scenario: Scenario) -> Go1State:
@@ -140,7 +181,10 @@ def initial_go1_state(scenario: Scenario) -> Go1State:
         joint_positions = np.asarray(scenario.initial_joint_positions, dtype=float)
     height = scenario.initial_trunk_height
     if height is None:
-        height = standing_trunk_height(joint_positions, clearance=0.001)
+        # On sloped or stepped terrain, the trunk starts high enough for the highest point under its feet.
+        footprint = np.array([[x, y] for x in (-FOOTPRINT_HALF_LENGTH, FOOTPRINT_HALF_LENGTH) for y in (-0.15, 0.15)])
+        terrain_top = max(0.0, float(terrain_height_and_normal(scenario.terrain, footprint)[0].max()))
+        height = terrain_top + standing_trunk_height(joint_positions, clearance=0.001)
     return Go1State(
         quaternion_WB=np.array([1.0, 0.0, 0.0, 0.0]),
         p_WB=np.array([0.0, 0.0, height]),
@@ -149,6 +193,19 @@ def initial_go1_state(scenario: Scenario) -> Go1State:
         joint_positions=joint_positions,
         joint_velocities=np.zeros(constants.NUM_JOINTS),
     )
+
+
+FALL_TILT_COSINE = 0.5
+"""cos(60 deg): a trunk whose z axis is further than this from the local ground's normal has fallen."""
+FALL_HEIGHT = 0.12
+"""m; a trunk origin this close above the terrain under it has fallen."""
+
+
+def has_fallen(quaternion_WB: np.ndarray, height_above_ground: np.ndarray, ground_normal_W: np.ndarray) -> np.ndarray:
+    """Per sample, whether the trunk is tilted past 60 deg from the local ground normal or within 0.12 m of it."""
+    z_B_W = rotation_matrix_from_quaternion(quaternion_WB)[..., :, 2]
+    tilt_cosine = np.sum(z_B_W * ground_normal_W, axis=-1)
+    return (tilt_cosine < FALL_TILT_COSINE) | (np.asarray(height_above_ground) < FALL_HEIGHT)
 
 
 @dataclass
@@ -168,6 +225,10 @@ class SimulationLog:
     force_W: np.ndarray
     command: np.ndarray
     foot_contact: np.ndarray
+    ground_height: np.ndarray
+    """m; the terrain's height under the trunk (at p_WB's x, y)."""
+    ground_normal_W: np.ndarray
+    """The terrain's upward unit normal under the trunk, world frame."""
     wall_time: float
     """s of wall clock spent in the simulator."""
 
@@ -180,10 +241,21 @@ class SimulationLog:
         return self.p_WB[:, 2]
 
     @property
+    def trunk_height_above_ground(self) -> np.ndarray:
+        """m; trunk height above the terrain under it."""
+        return self.p_WB[:, 2] - self.ground_height
+
+    @property
+    def fallen(self) -> np.ndarray:
+        """(T,) True from the first sample at which the robot had fallen (see has_fallen) on."""
+        return np.maximum.accumulate(
+            has_fallen(self.quaternion_WB, self.trunk_height_above_ground, self.ground_normal_W)
+        )
+
+    @property
     def fell(self) -> bool:
-        """True if the trunk ever tilted past 60 degrees or dropped below 0.12 m."""
-        R = rotation_matrix_from_quaternion(self.quaternion_WB)
-        return bool(np.any(R[:, 2, 2] < 0.5) or np.any(self.p_WB[:, 2] < 0.12))
+        """True if the trunk ever tilted past 60 degrees from the local ground's normal or came within 0.12 m of it."""
+        return bool(self.fallen.any())
 
     def columns(self) -> dict[str, np.ndarray]:
         """Flat, named columns (for CSV)."""
@@ -212,30 +284,61 @@ class SimulationLog:
         return columns
 
 
-def run_scenario(
-    evaluation: EvaluationDiagram,
-    scenario: Scenario,
-    realtime_rate: float = 0.0,
-    meshcat: Meshcat | None = None,
-) -> SimulationLog:
-    """Simulates `scenario` from its initial state and returns the log."""
-    diagram, scene = evaluation.diagram, evaluation.scene
-    context = diagram.CreateDefaultContext()
-    plant_context = scene.plant.GetMyMutableContextFromRoot(context)
-    x0 = encode_state(initial_go1_state(scenario), scene.indexing)
-    scene.plant.SetPositionsAndVelocities(plant_context, scene.model_instance, x0)
+class ScenarioRun:
+    """A Simulator of an evaluation Diagram, started from the scenario's initial Go1 state, advanced in steps.
 
-    simulator = Simulator(diagram, context)
-    simulator.set_target_realtime_rate(realtime_rate)
-    if meshcat is not None:
-        meshcat.StartRecording()
-    wall_start = time.perf_counter()
-    simulator.Initialize()
-    simulator.AdvanceTo(scenario.duration)
-    wall_time = time.perf_counter() - wall_start
-    if meshcat is not None:
-        meshcat.StopRecording()
-        meshcat.PublishRecording()
+    ``advance_to(t)`` runs to t; between calls a script may act on ``context`` (release a body,
+    change a parameter); ``log()`` gathers what the loggers recorded so far. run_scenario is this
+    with a list of timed events.
+    """
+
+    def __init__(
+        self,
+        evaluation: EvaluationDiagram,
+        scenario: Scenario,
+        realtime_rate: float = 0.0,
+        meshcat: Meshcat | None = None,
+    ):
+        self.evaluation, self.scenario, self.meshcat = evaluation, scenario, meshcat
+        scene = evaluation.scene
+        self.context = evaluation.diagram.CreateDefaultContext()
+        self.plant_context = scene.plant.GetMyMutableContextFromRoot(self.context)
+        x0 = encode_state(initial_go1_state(scenario), scene.indexing)
+        scene.plant.SetPositionsAndVelocities(self.plant_context, scene.model_instance, x0)
+        self.simulator = Simulator(evaluation.diagram, self.context)
+        self.simulator.set_target_realtime_rate(realtime_rate)
+        self.wall_time = 0.0
+        """s of wall clock spent in the simulator so far."""
+        self._initialized = False
+
+    @property
+    def time(self) -> float:
+        return self.context.get_time()
+
+    def advance_to(self, time: float) -> None:
+        """Simulates up to `time` (s); the first call initializes the Diagram (and starts a Meshcat recording)."""
+        wall_start = time_module.perf_counter()
+        if not self._initialized:
+            if self.meshcat is not None:
+                self.meshcat.StartRecording()
+            self.simulator.Initialize()
+            self._initialized = True
+        self.simulator.AdvanceTo(time)
+        self.wall_time += time_module.perf_counter() - wall_start
+
+    def finish(self) -> None:
+        """Stops a Meshcat recording and publishes it (replay.html is meshcat.StaticHtml() after this)."""
+        if self.meshcat is not None:
+            self.meshcat.StopRecording()
+            self.meshcat.PublishRecording()
+
+    def log(self) -> SimulationLog:
+        return simulation_log(self.evaluation, self.context, self.wall_time)
+
+
+def simulation_log(evaluation: EvaluationSystems, context, wall_time: float) -> SimulationLog:
+    """The SimulationLog of what `evaluation`'s loggers hold in the root `context`."""
+    scene = evaluation.scene
 
     def logged(name: str) -> tuple[np.ndarray, np.ndarray]:
         log = evaluation.loggers[name].FindLog(context)
@@ -244,10 +347,12 @@ def run_scenario(
     times, states = logged("state")
     indexing = scene.indexing
     quaternion = states[:, indexing.quaternion]
+    p_WB = states[:, indexing.position]
     v_WB_W = states[:, indexing.linear_velocity]
+    ground_height, ground_normal_W = terrain_height_and_normal(scene.terrain, p_WB[:, :2])
     return SimulationLog(
         time=times,
-        p_WB=states[:, indexing.position],
+        p_WB=p_WB,
         quaternion_WB=quaternion,
         v_WB_W=v_WB_W,
         v_WB_B=express_in_body(quaternion, v_WB_W),
@@ -259,5 +364,31 @@ def run_scenario(
         force_W=logged("force_W")[1],
         command=logged("command")[1],
         foot_contact=logged("foot_contact")[1],
+        ground_height=ground_height,
+        ground_normal_W=ground_normal_W,
         wall_time=wall_time,
     )
+
+
+ScenarioEvent = tuple[float, Callable[[ScenarioRun], None]]
+"""(t s, action): the run advances to t, then calls action(run)."""
+
+
+def run_scenario(
+    evaluation: EvaluationDiagram,
+    scenario: Scenario,
+    realtime_rate: float = 0.0,
+    meshcat: Meshcat | None = None,
+    events: Sequence[ScenarioEvent] = (),
+) -> SimulationLog:
+    """Simulates `scenario` from its initial state, calling each event at its time, and returns the log."""
+    run = ScenarioRun(evaluation, scenario, realtime_rate, meshcat)
+    run.advance_to(0.0)
+    for event_time, action in sorted(events, key=lambda event: event[0]):
+        if event_time > scenario.duration:
+            break
+        run.advance_to(event_time)
+        action(run)
+    run.advance_to(scenario.duration)
+    run.finish()
+    return run.log()

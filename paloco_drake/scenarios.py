@@ -1,14 +1,96 @@
-"""Closed-loop evaluation scenarios: what the robot is asked to do and what pushes it."""
+"""Closed-loop evaluation scenarios: what the robot is asked to do and what pushes it.
+
+A scenario is a frozen dataclass made in code (``make_scenario``, the factories in
+``SCENARIOS``) or loaded from YAML (``load_scenario``; unknown keys and wrong types are
+one-line errors that name the field), e.g.::
+
+    name: push_on_slope
+    description: walk down a 0.1 rad slope and take a push from the right
+    duration: 6.0
+    command_schedule: [[0.0, 0.0, 0.0, 0.0], [1.0, 1.0, 0.0, 0.0]]
+    force_windows:
+      - {start: 3.0, duration: 0.1, force: [0.0, 166.0, 0.0], frame: body}
+    terrain: {ground_pitch: -0.1}
+"""
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 
-from paloco_drake.scene import TerrainConfig
-from paloco_drake.systems.force_disturbance import ForceWindow, RandomPushes
+import numpy as np
+
+from paloco_drake.scene import SceneTerrain
+from paloco_drake.typed_yaml import from_plain, load_yaml
 
 Command = tuple[float, float, float]
+FORCE_FRAMES = ("world", "body")
+
+
+@dataclass(frozen=True)
+class ForceWindow:
+    """A constant force on the trunk for start <= t < start + duration.
+
+    An impulse of J N s over a short duration d is ForceWindow.from_impulse(J, d, ...),
+    i.e. a force of J / d N.
+    """
+
+    start: float
+    """s."""
+    duration: float
+    """s."""
+    force: tuple[float, float, float]
+    """N, expressed in `frame`."""
+    frame: str = "world"
+    """'world' or 'body' (the trunk frame, which turns with the robot)."""
+
+    def __post_init__(self) -> None:
+        if self.frame not in FORCE_FRAMES:
+            raise ValueError(f"force frame must be one of {FORCE_FRAMES}, got {self.frame!r}")
+        if not self.duration > 0.0:
+            raise ValueError(f"a force window needs a positive duration, got {self.duration}")
+
+    @staticmethod
+    def from_impulse(start: float, duration: float, impulse: tuple[float, float, float], frame: str = "world"):
+        """A pulse of the given impulse (N s) spread evenly over `duration` (s)."""
+        return ForceWindow(start, duration, tuple(float(j) / duration for j in impulse), frame)
+
+    def active(self, time: float) -> bool:
+        return self.start <= time < self.start + self.duration
+
+
+@dataclass(frozen=True)
+class RandomPushes:
+    """Horizontal pushes in the world frame at random times, from a seeded generator.
+
+    The gap between pushes is uniform in `interval`, the magnitude uniform in `force`,
+    the direction uniform on the horizontal circle; each push lasts `duration`. The draws
+    are made up front (``windows_until``), so a run's pushes depend on the seed alone.
+    """
+
+    seed: int = 0
+    interval: tuple[float, float] = (2.0, 4.0)
+    """s; gap between the end of one push and the start of the next."""
+    force: tuple[float, float] = (20.0, 60.0)
+    """N; push magnitude range."""
+    duration: float = 0.1
+    """s."""
+    start: float = 1.0
+    """s; no push before this time."""
+
+    def windows_until(self, end: float) -> tuple[ForceWindow, ...]:
+        """The pushes that start before `end` (s), the same for the same seed."""
+        rng = np.random.default_rng(self.seed)
+        windows = []
+        next_start = self.start
+        while next_start < end:
+            angle = rng.uniform(-np.pi, np.pi)
+            magnitude = rng.uniform(*self.force)
+            force = (float(magnitude * np.cos(angle)), float(magnitude * np.sin(angle)), 0.0)
+            windows.append(ForceWindow(next_start, self.duration, force, "world"))
+            next_start += self.duration + rng.uniform(*self.interval)
+        return tuple(windows)
 
 
 @dataclass(frozen=True)
@@ -21,15 +103,21 @@ class Scenario:
     """(t s, vx m/s, vy m/s, wz rad/s): each command holds until the next."""
     force_windows: tuple[ForceWindow, ...] = ()
     random_pushes: RandomPushes | None = None
-    terrain: TerrainConfig = field(default_factory=TerrainConfig)
+    terrain: SceneTerrain = field(default_factory=SceneTerrain)
     initial_trunk_height: float | None = None
     """m; None starts the robot standing on the ground at the default pose."""
     initial_joint_positions: tuple[float, ...] | None = None
     """rad, joint order; None starts at the pose where the PD holding q_default carries the weight."""
 
     def __post_init__(self) -> None:
-        if not self.duration > 0.0:
-            raise ValueError(f"scenario {self.name!r}: the duration must be positive, got {self.duration}")
+        if not (self.duration > 0.0 and np.isfinite(self.duration)):
+            raise ValueError(f"scenario {self.name!r}: the duration must be positive and finite, got {self.duration}")
+
+    @property
+    def all_force_windows(self) -> tuple[ForceWindow, ...]:
+        """The scheduled windows and the random pushes drawn for the whole run."""
+        pushes = self.random_pushes.windows_until(self.duration) if self.random_pushes is not None else ()
+        return (*self.force_windows, *pushes)
 
 
 KICK_IMPULSE = 16.6
@@ -100,4 +188,24 @@ def lateral_kick_window(impulse: float, start: float, duration: float = KICK_DUR
     return ForceWindow.from_impulse(start, duration, (0.0, float(impulse), 0.0), frame="body")
 
 
-__all__ = ["Scenario", "SCENARIOS", "DEFAULT_SCENARIO", "make_scenario", "lateral_kick_window"]
+def scenario_from_dict(data: dict) -> Scenario:
+    """A Scenario from plain values (what a YAML file holds); raises TypedYamlError naming a bad field."""
+    return from_plain(Scenario, data, "scenario")
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """A Scenario from a YAML file; raises TypedYamlError naming a bad field."""
+    return load_yaml(Scenario, path=path)
+
+
+__all__ = [
+    "DEFAULT_SCENARIO",
+    "ForceWindow",
+    "RandomPushes",
+    "SCENARIOS",
+    "Scenario",
+    "lateral_kick_window",
+    "load_scenario",
+    "make_scenario",
+    "scenario_from_dict",
+]

@@ -13,9 +13,15 @@ ground's (its geom has priority in the project's MuJoCo scene). A terrain's
 ``friction`` here is the *effective* robot-terrain coefficient; the terrain geometry
 gets the coefficient that, combined with the robot's, yields it.
 
-State layout of a Go1 plant (one model instance): q = [q_WB (w x y z), p_WB (3), joints
-(12)], v = [w_WB_W (3), v_WB_W (3), joint rates (12)]; joint columns are found by name
-(``Go1StateIndexing``), never assumed.
+Composition (Drake's ``AddIiwa(plant)`` pattern): ``add_plant`` makes the plant, ``add_go1``
+and ``add_terrain`` add models to it before the caller finalizes it (after adding whatever
+else it wants), and ``make_go1_scene`` gathers the handles afterwards. ``add_go1_scene`` does
+all four for a plant with the Go1 and its terrain alone.
+
+State: the systems read the Go1 through its own model instance's state port,
+x = [q_WB (w x y z), p_WB (3), joints (12), w_WB_W (3), v_WB_W (3), joint rates (12)];
+the indices are found by name (``go1_state_indexing``), never assumed, so other models
+in the plant do not shift them.
 """
 
 from __future__ import annotations
@@ -42,10 +48,37 @@ from pydrake.multibody.plant import (
     MultibodyPlantConfig,
 )
 from pydrake.multibody.tree import Body, JacobianWrtVariable, ModelInstanceIndex
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.framework import DiagramBuilder, OutputPort
 
-from paloco_drake.go1_state import Go1State
+from paloco_drake.go1_state import Go1State, Go1StateIndexing, decode_state, encode_state
 from paloco_drake.models.go1 import constants
+
+__all__ = [
+    "ContactParameters",
+    "Go1Model",
+    "Go1Scene",
+    "Go1State",
+    "Go1StateIndexing",
+    "PlantConfig",
+    "SceneTerrain",
+    "TerrainBox",
+    "TerrainModel",
+    "add_go1",
+    "add_go1_scene",
+    "add_plant",
+    "add_terrain",
+    "contact_properties",
+    "decode_state",
+    "drake_friction_for_effective",
+    "encode_state",
+    "go1_state_indexing",
+    "loaded_standing_pose",
+    "make_go1_scene",
+    "set_contact_material",
+    "stairs",
+    "terrain_height_and_normal",
+    "standing_trunk_height",
+]
 
 DISCRETE_CONTACT_APPROXIMATIONS = ("sap", "tamsi", "similar", "lagged")
 GROUND_SIZE = 200.0
@@ -84,8 +117,11 @@ class TerrainBox:
 
 
 @dataclass(frozen=True)
-class TerrainConfig:
-    """The ground (a half space, possibly inclined) and boxes on it."""
+class SceneTerrain:
+    """The terrain of a Drake scene: the ground (possibly inclined) and boxes on it.
+
+    (The MuJoCo training env has its own, different ``TerrainConfig`` of generated tiles.)
+    """
 
     ground_friction: float = 1.0
     """Effective robot-ground friction coefficient."""
@@ -137,78 +173,71 @@ def drake_friction_for_effective(effective: float, other: float) -> float:
 
 
 @dataclass(frozen=True)
-class Go1StateIndexing:
-    """Where the Go1's quantities sit in the plant's state x = [q, v] (found by name)."""
+class Go1Model:
+    """What add_go1 added to a plant that is not finalized yet."""
 
-    num_positions: int
-    num_velocities: int
-    quaternion: np.ndarray
-    """Indices of q_WB (w x y z) in x."""
-    position: np.ndarray
-    """Indices of p_WB in x."""
-    angular_velocity: np.ndarray
-    """Indices of w_WB_W in x."""
-    linear_velocity: np.ndarray
-    """Indices of v_WB_W in x."""
-    joint_positions: np.ndarray
-    """Indices of the 12 joint angles in x, joint order."""
-    joint_velocities: np.ndarray
-    """Indices of the 12 joint rates in x, joint order."""
+    model_instance: ModelInstanceIndex
+    trunk: Body
+    robot_geometry_ids: tuple[GeometryId, ...]
+    """Every collision geometry of the Go1."""
+    foot_geometry_ids: tuple[GeometryId, ...]
+    """Foot spheres, leg order."""
+    trunk_geometry_ids: tuple[GeometryId, ...]
+    """The trunk's collision geometry."""
+    thigh_geometry_ids: tuple[GeometryId, ...]
+    """Thigh collision geometries, leg order."""
+    calf_geometry_ids: tuple[GeometryId, ...]
+    """Calf collision geometries (without the foot spheres), leg order."""
+
+
+@dataclass(frozen=True)
+class TerrainModel:
+    """What add_terrain added: the terrain's collision geometries, welded to the world."""
+
+    terrain: SceneTerrain
+    ground_geometry_id: GeometryId
+    box_geometry_ids: tuple[GeometryId, ...]
+    """One per terrain box, in the order of terrain.boxes."""
 
     @property
-    def state_size(self) -> int:
-        return self.num_positions + self.num_velocities
-
-
-def decode_state(x: np.ndarray, indexing: Go1StateIndexing) -> Go1State:
-    """Split a plant state vector into the Go1's named quantities."""
-    x = np.asarray(x)
-    return Go1State(
-        quaternion_WB=x[indexing.quaternion],
-        p_WB=x[indexing.position],
-        w_WB_W=x[indexing.angular_velocity],
-        v_WB_W=x[indexing.linear_velocity],
-        joint_positions=x[indexing.joint_positions],
-        joint_velocities=x[indexing.joint_velocities],
-    )
-
-
-def encode_state(state: Go1State, indexing: Go1StateIndexing) -> np.ndarray:
-    """The plant state vector of a Go1State (inverse of decode_state)."""
-    x = np.zeros(indexing.state_size)
-    x[indexing.quaternion] = state.quaternion_WB
-    x[indexing.position] = state.p_WB
-    x[indexing.angular_velocity] = state.w_WB_W
-    x[indexing.linear_velocity] = state.v_WB_W
-    x[indexing.joint_positions] = state.joint_positions
-    x[indexing.joint_velocities] = state.joint_velocities
-    return x
+    def geometry_ids(self) -> tuple[GeometryId, ...]:
+        return (self.ground_geometry_id, *self.box_geometry_ids)
 
 
 @dataclass
 class Go1Scene:
-    """Named handles to what add_go1_scene built."""
+    """Named handles to a finalized plant with the Go1 and its terrain in it (make_go1_scene)."""
 
     plant: MultibodyPlant
     scene_graph: SceneGraph
     model_instance: ModelInstanceIndex
     trunk: Body
     indexing: Go1StateIndexing
+    """Indices into the Go1 instance's own state, plant.get_state_output_port(model_instance)."""
     foot_geometry_ids: tuple[GeometryId, ...]
     """Foot spheres, leg order."""
     robot_geometry_ids: tuple[GeometryId, ...]
     p_BoBcm_B: np.ndarray
     """m; the trunk's centre of mass in the trunk frame (where disturbance forces act)."""
-    terrain: TerrainConfig
+    terrain: SceneTerrain
+    go1: Go1Model
+    terrain_model: TerrainModel
+
+    @property
+    def trunk_geometry_ids(self) -> tuple[GeometryId, ...]:
+        return self.go1.trunk_geometry_ids
+
+    @property
+    def ground_geometry_id(self) -> GeometryId:
+        return self.terrain_model.ground_geometry_id
+
+    def get_go1_state_output_port(self) -> OutputPort:
+        """The Go1's own [q, v] (indexing), whatever else the plant holds."""
+        return self.plant.get_state_output_port(self.model_instance)
 
 
-def _contact_properties(parameters: ContactParameters, friction: float) -> ProximityProperties:
-    properties = ProximityProperties()
-    _set_contact_material(properties, parameters, friction)
-    return properties
-
-
-def _set_contact_material(properties: ProximityProperties, parameters: ContactParameters, friction: float) -> None:
+def set_contact_material(properties: ProximityProperties, parameters: ContactParameters, friction: float) -> None:
+    """Writes the point-contact material of `parameters`, with Coulomb friction `friction`, into `properties`."""
     values = {
         "point_contact_stiffness": parameters.point_contact_stiffness,
         "hunt_crossley_dissipation": parameters.hunt_crossley_dissipation,
@@ -219,37 +248,52 @@ def _set_contact_material(properties: ProximityProperties, parameters: ContactPa
         properties.UpdateProperty("material", name, value)
 
 
-def _go1_indexing(plant: MultibodyPlant, model_instance: ModelInstanceIndex, trunk: Body) -> Go1StateIndexing:
-    nq = plant.num_positions()
-    q_start = trunk.floating_positions_start()
-    v_start = nq + trunk.floating_velocities_start_in_v()
+def contact_properties(parameters: ContactParameters, friction: float) -> ProximityProperties:
+    """New ProximityProperties with the contact material of `parameters` and friction `friction`."""
+    properties = ProximityProperties()
+    set_contact_material(properties, parameters, friction)
+    return properties
+
+
+def go1_state_indexing(plant: MultibodyPlant, model_instance: ModelInstanceIndex) -> Go1StateIndexing:
+    """The Go1's indices in its instance's own state vector, found by name on a finalized plant.
+
+    Each whole-plant position and velocity index is tagged with its own number, then read back
+    through the instance's selector, so the result holds whatever the order of the plant's models.
+    """
+    nq, nv = plant.num_positions(), plant.num_velocities()
+    instance_q = plant.GetPositionsFromArray(model_instance, np.arange(nq, dtype=float)).astype(int)
+    instance_v = plant.GetVelocitiesFromArray(model_instance, np.arange(nv, dtype=float)).astype(int)
+    q_local = {int(global_index): k for k, global_index in enumerate(instance_q)}
+    v_local = {int(global_index): k for k, global_index in enumerate(instance_v)}
+    nq_go1 = instance_q.size
+    trunk = plant.GetBodyByName(constants.TRUNK_BODY_NAME, model_instance)
+    if not trunk.is_floating_base_body():
+        raise RuntimeError(f"the Go1's {constants.TRUNK_BODY_NAME!r} must be a floating body")
+    q_start = q_local[trunk.floating_positions_start()]
+    v_start = nq_go1 + v_local[trunk.floating_velocities_start_in_v()]
     joints = [plant.GetJointByName(name, model_instance) for name in constants.JOINT_NAMES]
     return Go1StateIndexing(
-        num_positions=nq,
-        num_velocities=plant.num_velocities(),
+        num_positions=nq_go1,
+        num_velocities=instance_v.size,
         quaternion=np.arange(q_start, q_start + 4),
         position=np.arange(q_start + 4, q_start + 7),
         angular_velocity=np.arange(v_start, v_start + 3),
         linear_velocity=np.arange(v_start + 3, v_start + 6),
-        joint_positions=np.array([joint.position_start() for joint in joints]),
-        joint_velocities=np.array([nq + joint.velocity_start() for joint in joints]),
+        joint_positions=np.array([q_local[joint.position_start()] for joint in joints]),
+        joint_velocities=np.array([nq_go1 + v_local[joint.velocity_start()] for joint in joints]),
     )
 
 
-def add_go1_scene(
-    builder: DiagramBuilder,
-    plant_config: PlantConfig | None = None,
-    terrain: TerrainConfig | None = None,
-) -> Go1Scene:
-    """Adds a discrete MultibodyPlant with the Go1, the ground and terrain boxes, finalized."""
+def add_plant(builder: DiagramBuilder, plant_config: PlantConfig | None = None) -> tuple[MultibodyPlant, SceneGraph]:
+    """A discrete MultibodyPlant (not finalized) with its SceneGraph, configured as the project evaluates."""
     plant_config = plant_config if plant_config is not None else PlantConfig()
-    terrain = terrain if terrain is not None else TerrainConfig()
     if plant_config.discrete_contact_approximation not in DISCRETE_CONTACT_APPROXIMATIONS:
         raise ValueError(
             f"unknown discrete_contact_approximation {plant_config.discrete_contact_approximation!r}; "
             f"choose one of {DISCRETE_CONTACT_APPROXIMATIONS}"
         )
-    plant, scene_graph = AddMultibodyPlant(
+    return AddMultibodyPlant(
         MultibodyPlantConfig(
             time_step=plant_config.time_step,
             contact_model="point",
@@ -257,9 +301,36 @@ def add_go1_scene(
         ),
         builder,
     )
-    (model_instance,) = Parser(plant).AddModels(str(constants.go1_mjcf_path()))
+
+
+def _check_not_finalized(plant: MultibodyPlant) -> None:
+    if plant.is_finalized():
+        raise RuntimeError("add the Go1, the terrain and other models before plant.Finalize()")
+    if not plant.geometry_source_is_registered():
+        raise RuntimeError("the plant has no SceneGraph: make it with AddMultibodyPlant or add_plant")
+
+
+def add_go1(
+    plant: MultibodyPlant,
+    scene_graph: SceneGraph,
+    contact: ContactParameters | None = None,
+    model_name: str | None = None,
+) -> Go1Model:
+    """Adds the Go1 to a plant that is not finalized, with explicit contact properties and no self-collision.
+
+    `scene_graph` is the plant's (AddMultibodyPlant's second result): pydrake offers no way to reach it
+    from the plant before Finalize, and the robot's contact properties are replaced there.
+    `model_name` renames the model instance (needed for a second Go1 in one plant).
+    """
+    contact = contact if contact is not None else ContactParameters()
+    _check_not_finalized(plant)
+    parser = Parser(plant)
+    if model_name is not None:
+        parser.SetAutoRenaming(True)
+    (model_instance,) = parser.AddModels(str(constants.go1_mjcf_path()))
+    if model_name is not None:
+        plant.RenameModelInstance(model_instance, model_name)
     trunk = plant.GetBodyByName(constants.TRUNK_BODY_NAME, model_instance)
-    contact = plant_config.contact
 
     # Every robot geometry gets explicit contact properties (see the module docstring).
     source_id = plant.get_source_id()
@@ -269,7 +340,7 @@ def add_go1_scene(
         frame_id = plant.GetBodyFrameIdOrThrow(body_index)
         for geometry_id in inspector.GetGeometries(frame_id, Role.kProximity):
             properties = ProximityProperties(inspector.GetProximityProperties(geometry_id))
-            _set_contact_material(properties, contact, contact.robot_friction)
+            set_contact_material(properties, contact, contact.robot_friction)
             scene_graph.AssignRole(source_id, geometry_id, properties, RoleAssign.kReplace)
             robot_geometry_ids.append(geometry_id)
     names_to_ids = {inspector.GetName(geometry_id).split("::")[-1]: geometry_id for geometry_id in robot_geometry_ids}
@@ -278,11 +349,29 @@ def add_go1_scene(
         raise RuntimeError(f"go1.xml lacks the collision geometries {missing}")
     foot_geometry_ids = tuple(names_to_ids[name] for name in constants.FOOT_GEOM_NAMES)
 
-    # The robot collides with the terrain only, as in the MuJoCo scene.
+    # The robot does not collide with itself, as in the MuJoCo scene.
     scene_graph.collision_filter_manager().Apply(
         CollisionFilterDeclaration().ExcludeWithin(GeometrySet(robot_geometry_ids))
     )
 
+    return Go1Model(
+        model_instance=model_instance,
+        trunk=trunk,
+        robot_geometry_ids=tuple(robot_geometry_ids),
+        foot_geometry_ids=foot_geometry_ids,
+        trunk_geometry_ids=(names_to_ids[constants.TRUNK_GEOM_NAME],),
+        thigh_geometry_ids=tuple(names_to_ids[name] for name in constants.THIGH_GEOM_NAMES),
+        calf_geometry_ids=tuple(names_to_ids[name] for name in constants.CALF_GEOM_NAMES),
+    )
+
+
+def add_terrain(
+    plant: MultibodyPlant, terrain: SceneTerrain | None = None, contact: ContactParameters | None = None
+) -> TerrainModel:
+    """Welds the ground (a large box, maybe inclined) and the terrain boxes to the world of an unfinalized plant."""
+    terrain = terrain if terrain is not None else SceneTerrain()
+    contact = contact if contact is not None else ContactParameters()
+    _check_not_finalized(plant)
     world = plant.world_body()
     # The ground is a large box whose top face passes through the world origin. (A HalfSpace
     # would do for point contact, but Drake then warns that half spaces are not supported
@@ -291,37 +380,106 @@ def add_go1_scene(
     ground_pose = RigidTransform(R_WG, R_WG.multiply(np.array([0.0, 0.0, -0.5 * GROUND_THICKNESS])))
     ground_shape = Box(GROUND_SIZE, GROUND_SIZE, GROUND_THICKNESS)
     ground_friction = drake_friction_for_effective(terrain.ground_friction, contact.robot_friction)
-    plant.RegisterCollisionGeometry(
-        world, ground_pose, ground_shape, "ground", _contact_properties(contact, ground_friction)
+    ground_id = plant.RegisterCollisionGeometry(
+        world, ground_pose, ground_shape, "ground", contact_properties(contact, ground_friction)
     )
     plant.RegisterVisualGeometry(world, ground_pose, ground_shape, "ground_visual", np.array([0.55, 0.6, 0.55, 1.0]))
+    box_ids = []
     for box in terrain.boxes:
         pose = RigidTransform(RollPitchYaw(*box.rpy), np.asarray(box.position, dtype=float))
         shape = Box(*box.size)
         box_friction = drake_friction_for_effective(box.friction, contact.robot_friction)
-        plant.RegisterCollisionGeometry(world, pose, shape, box.name, _contact_properties(contact, box_friction))
+        box_ids.append(
+            plant.RegisterCollisionGeometry(world, pose, shape, box.name, contact_properties(contact, box_friction))
+        )
         plant.RegisterVisualGeometry(world, pose, shape, f"{box.name}_visual", np.array([0.6, 0.5, 0.4, 1.0]))
+    return TerrainModel(terrain=terrain, ground_geometry_id=ground_id, box_geometry_ids=tuple(box_ids))
 
-    plant.Finalize()
+
+def make_go1_scene(
+    plant: MultibodyPlant, scene_graph: SceneGraph, go1: Go1Model, terrain_model: TerrainModel
+) -> Go1Scene:
+    """The Go1Scene handles of a finalized plant (state indexing through the Go1's own model instance)."""
+    if not plant.is_finalized():
+        raise RuntimeError("make_go1_scene needs the finalized plant: call plant.Finalize() first")
     actuator_joints = [
-        plant.get_joint_actuator(index).joint().name() for index in plant.GetJointActuatorIndices(model_instance)
+        plant.get_joint_actuator(index).joint().name() for index in plant.GetJointActuatorIndices(go1.model_instance)
     ]
     if tuple(actuator_joints) != constants.JOINT_NAMES:
         raise RuntimeError(
             f"go1.xml's actuators must follow the joint order {constants.JOINT_NAMES}, got {actuator_joints}"
         )
-
     return Go1Scene(
         plant=plant,
         scene_graph=scene_graph,
-        model_instance=model_instance,
-        trunk=trunk,
-        indexing=_go1_indexing(plant, model_instance, trunk),
-        foot_geometry_ids=foot_geometry_ids,
-        robot_geometry_ids=tuple(robot_geometry_ids),
-        p_BoBcm_B=np.asarray(trunk.default_com()),
-        terrain=terrain,
+        model_instance=go1.model_instance,
+        trunk=go1.trunk,
+        indexing=go1_state_indexing(plant, go1.model_instance),
+        foot_geometry_ids=go1.foot_geometry_ids,
+        robot_geometry_ids=go1.robot_geometry_ids,
+        p_BoBcm_B=np.asarray(go1.trunk.default_com()),
+        terrain=terrain_model.terrain,
+        go1=go1,
+        terrain_model=terrain_model,
     )
+
+
+def add_go1_scene(
+    builder: DiagramBuilder,
+    plant_config: PlantConfig | None = None,
+    terrain: SceneTerrain | None = None,
+) -> Go1Scene:
+    """The Go1 and its terrain alone in a new plant, finalized: add_plant, add_go1, add_terrain, Finalize.
+
+    A script that wants other models in the plant calls those pieces itself (README, "Composing a scene").
+    """
+    plant_config = plant_config if plant_config is not None else PlantConfig()
+    plant, scene_graph = add_plant(builder, plant_config)
+    go1 = add_go1(plant, scene_graph, plant_config.contact)
+    terrain_model = add_terrain(plant, terrain, plant_config.contact)
+    plant.Finalize()
+    return make_go1_scene(plant, scene_graph, go1, terrain_model)
+
+
+def terrain_height_and_normal(terrain: SceneTerrain, p_W_xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The terrain's surface height (m) and upward unit normal (world frame) below world points (..., 2).
+
+    The highest surface a vertical ray meets: the (possibly inclined) ground, or the top of a
+    box. Boxes may be oriented in any way (a ray-box slab test in each box's frame).
+    """
+    p_W_xy = np.asarray(p_W_xy, dtype=float)
+    leading = p_W_xy.shape[:-1]
+    points = p_W_xy.reshape(-1, 2)
+    pitch = terrain.ground_pitch
+    height = points[:, 0] * np.tan(pitch)
+    normal = np.tile([-np.sin(pitch), 0.0, np.cos(pitch)], (points.shape[0], 1))
+    ray_top = 1.0e3  # m; the rays start far above any terrain
+    for box in terrain.boxes:
+        R_WX = RollPitchYaw(*box.rpy).ToRotationMatrix().matrix()
+        half = 0.5 * np.asarray(box.size, dtype=float)
+        origin_X = (np.column_stack([points, np.full(points.shape[0], ray_top)]) - np.asarray(box.position)) @ R_WX
+        direction_X = R_WX.T @ np.array([0.0, 0.0, -1.0])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t_low = (-half - origin_X) / direction_X
+            t_high = (half - origin_X) / direction_X
+        t_near = np.where(
+            direction_X == 0.0, np.where(np.abs(origin_X) <= half, -np.inf, np.inf), np.minimum(t_low, t_high)
+        )
+        t_far = np.where(
+            direction_X == 0.0, np.where(np.abs(origin_X) <= half, np.inf, -np.inf), np.maximum(t_low, t_high)
+        )
+        entry = np.max(t_near, axis=1)
+        hit = (entry <= np.min(t_far, axis=1)) & np.isfinite(entry)
+        box_height = ray_top - entry
+        higher = hit & (box_height > height)
+        if np.any(higher):
+            axis = np.argmax(t_near[higher], axis=1)
+            sign = -np.sign(direction_X[axis])  # the entry face faces against the ray
+            face_normal_X = np.zeros((axis.size, 3))
+            face_normal_X[np.arange(axis.size), axis] = sign
+            height[higher] = box_height[higher]
+            normal[higher] = face_normal_X @ R_WX.T
+    return height.reshape(leading), normal.reshape(leading + (3,))
 
 
 class _KinematicGo1:

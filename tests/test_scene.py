@@ -9,7 +9,7 @@ from paloco_drake.models.go1 import constants
 from paloco_drake.scene import (
     ContactParameters,
     PlantConfig,
-    TerrainConfig,
+    SceneTerrain,
     add_go1_scene,
     drake_friction_for_effective,
     stairs,
@@ -29,7 +29,7 @@ def test_friction_is_solved_so_that_drake_combines_to_the_effective_value():
 
 
 def test_terrain_boxes_incline_and_friction_are_registered():
-    terrain = TerrainConfig(ground_friction=0.4, ground_pitch=0.1, boxes=stairs(0.05, 0.3, 3, friction=0.7))
+    terrain = SceneTerrain(ground_friction=0.4, ground_pitch=0.1, boxes=stairs(0.05, 0.3, 3, friction=0.7))
     scene = add_go1_scene(DiagramBuilder(), PlantConfig(contact=ContactParameters(robot_friction=1.0)), terrain)
     inspector = scene.scene_graph.model_inspector()
     world_frame = scene.plant.GetBodyFrameIdOrThrow(scene.plant.world_body().index())

@@ -11,14 +11,13 @@ from paloco_drake.go1_state import Go1State
 from paloco_drake.models.go1 import constants
 from paloco_drake.observation import HISTORY_LENGTH, OBSERVATION_SIZE
 from paloco_drake.rotations import express_in_world
+from paloco_drake.scenarios import ForceWindow, RandomPushes
 from paloco_drake.scene import add_go1_scene, encode_state
 from paloco_drake.systems import (
     ForceDisturbance,
-    ForceWindow,
     ObservationHistory,
     PdController,
     ProprioceptiveObservation,
-    RandomPushes,
     TorchPolicy,
     VelocityCommandSource,
 )
@@ -105,11 +104,10 @@ def test_force_disturbance_timing_and_frames(scene):
     np.testing.assert_allclose(applied.F_Bq_W.rotational(), 0.0)
 
 
-def test_random_pushes_are_seeded_and_within_ranges(scene):
+def test_random_pushes_are_seeded_and_within_ranges():
     def pushes(seed):
         pushes = RandomPushes(seed=seed, interval=(1.0, 2.0), force=(20.0, 40.0), duration=0.2, start=0.5)
-        disturbance = ForceDisturbance(scene.trunk.index(), scene.p_BoBcm_B, scene.indexing, random_pushes=pushes)
-        return disturbance.random_windows_until(30.0)
+        return pushes.windows_until(30.0)
 
     first, again, other = pushes(3), pushes(3), pushes(4)
     assert first == again
@@ -120,6 +118,7 @@ def test_random_pushes_are_seeded_and_within_ranges(scene):
     magnitudes = [np.linalg.norm(window.force) for window in first]
     assert np.all((np.array(magnitudes) >= 20.0) & (np.array(magnitudes) <= 40.0))
     assert all(window.force[2] == 0.0 for window in first)
+    assert first[-1].start < 30.0 and first[-1].start + 0.2 + 2.0 >= 30.0  # drawn up to the end, no further
 
 
 def test_proprioceptive_observation_system_layout(scene):

@@ -1,7 +1,7 @@
 """Drake LeafSystems of the evaluation diagram, one per module."""
 
 from paloco_drake.systems.foot_contact_sensor import FootContactSensor
-from paloco_drake.systems.force_disturbance import ForceDisturbance, ForceWindow, RandomPushes
+from paloco_drake.systems.force_disturbance import ForceDisturbance
 from paloco_drake.systems.observation_history import ObservationHistory
 from paloco_drake.systems.pd_controller import PdController
 from paloco_drake.systems.proprioceptive_observation import ProprioceptiveObservation
@@ -11,11 +11,9 @@ from paloco_drake.systems.velocity_command_source import VelocityCommandSource
 __all__ = [
     "FootContactSensor",
     "ForceDisturbance",
-    "ForceWindow",
     "ObservationHistory",
     "PdController",
     "ProprioceptiveObservation",
-    "RandomPushes",
     "TorchPolicy",
     "VelocityCommandSource",
 ]

@@ -25,7 +25,6 @@ class FootContactSensor(LeafSystem):
 
     def __init__(self, foot_geometry_ids: tuple[GeometryId, ...], threshold: float = 1.0):
         super().__init__()
-        self.set_name("foot_contact_sensor")
         self._foot_index = {geometry_id: k for k, geometry_id in enumerate(foot_geometry_ids)}
         self._threshold = float(threshold)
         self._contact_results = self.DeclareAbstractInputPort("contact_results", AbstractValue.Make(ContactResults()))

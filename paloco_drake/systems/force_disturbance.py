@@ -1,8 +1,6 @@
-"""External forces on the trunk: scheduled impulses, constant forces over windows and seeded random pushes."""
+"""External forces on the trunk: impulses and constant forces over the scenario's force windows."""
 
 from __future__ import annotations
-
-from dataclasses import dataclass
 
 import numpy as np
 from pydrake.common.value import AbstractValue, Value
@@ -11,65 +9,17 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForce_
 from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import BasicVector, Context, InputPort, LeafSystem, OutputPort
 
+from paloco_drake.go1_state import Go1StateIndexing, decode_state
 from paloco_drake.rotations import express_in_body, express_in_world
-from paloco_drake.scene import Go1StateIndexing, decode_state
-
-FRAMES = ("world", "body")
-
-
-@dataclass(frozen=True)
-class ForceWindow:
-    """A constant force on the trunk for start <= t < start + duration.
-
-    An impulse of J N s over a short duration d is ForceWindow.from_impulse(J, d, ...),
-    i.e. a force of J / d N.
-    """
-
-    start: float
-    """s."""
-    duration: float
-    """s."""
-    force: tuple[float, float, float]
-    """N, expressed in `frame`."""
-    frame: str = "world"
-    """'world' or 'body' (the trunk frame, which turns with the robot)."""
-
-    def __post_init__(self) -> None:
-        if self.frame not in FRAMES:
-            raise ValueError(f"force frame must be one of {FRAMES}, got {self.frame!r}")
-        if self.duration <= 0.0:
-            raise ValueError(f"a force window needs a positive duration, got {self.duration}")
-
-    @staticmethod
-    def from_impulse(start: float, duration: float, impulse: tuple[float, float, float], frame: str = "world"):
-        """A pulse of the given impulse (N s) spread evenly over `duration` (s)."""
-        return ForceWindow(start, duration, tuple(float(j) / duration for j in impulse), frame)
-
-    def active(self, time: float) -> bool:
-        return self.start <= time < self.start + self.duration
-
-
-@dataclass(frozen=True)
-class RandomPushes:
-    """Horizontal pushes in the world frame at random times, from a seeded generator.
-
-    The gap between pushes is uniform in `interval`, the magnitude uniform in `force`,
-    the direction uniform on the horizontal circle; each push lasts `duration`.
-    """
-
-    seed: int = 0
-    interval: tuple[float, float] = (2.0, 4.0)
-    """s; gap between the end of one push and the start of the next."""
-    force: tuple[float, float] = (20.0, 60.0)
-    """N; push magnitude range."""
-    duration: float = 0.1
-    """s."""
-    start: float = 1.0
-    """s; no push before this time."""
+from paloco_drake.scenarios import ForceWindow
 
 
 class ForceDisturbance(LeafSystem):
-    """Applies the sum of its force windows and random pushes at the trunk's centre of mass.
+    """Applies the sum of its force windows at the trunk's centre of mass.
+
+    The windows are fixed at construction (a scenario's random pushes are drawn up front,
+    ``Scenario.all_force_windows``), so the system has no hidden state and the same
+    Context gives the same force.
 
     The force depends on time only (and the trunk orientation for body-frame entries), so
     a discrete plant samples it at each of its steps, as MuJoCo's ``xfrc_applied`` is.
@@ -90,18 +40,12 @@ class ForceDisturbance(LeafSystem):
         p_BoBcm_B: np.ndarray,
         indexing: Go1StateIndexing,
         windows: tuple[ForceWindow, ...] = (),
-        random_pushes: RandomPushes | None = None,
     ):
         super().__init__()
-        self.set_name("force_disturbance")
         self._trunk_body_index = trunk_body_index
         self._p_BoBcm_B = np.asarray(p_BoBcm_B, dtype=float)
         self._indexing = indexing
         self._windows = tuple(windows)
-        self._random_pushes = random_pushes
-        self._random_windows: list[ForceWindow] = []
-        self._rng = np.random.default_rng(random_pushes.seed) if random_pushes is not None else None
-        self._next_push_start = random_pushes.start if random_pushes is not None else np.inf
 
         self._plant_state = self.DeclareVectorInputPort("plant_state", indexing.state_size)
         self._spatial_forces = self.DeclareAbstractOutputPort(
@@ -124,21 +68,10 @@ class ForceDisturbance(LeafSystem):
     def get_force_B_output_port(self) -> OutputPort:
         return self._force_B
 
-    def random_windows_until(self, time: float) -> list[ForceWindow]:
-        """The random pushes that start before `time`; drawn lazily, the same for the same seed."""
-        pushes = self._random_pushes
-        while pushes is not None and self._next_push_start <= time:
-            angle = self._rng.uniform(-np.pi, np.pi)
-            magnitude = self._rng.uniform(*pushes.force)
-            force = (magnitude * np.cos(angle), magnitude * np.sin(angle), 0.0)
-            self._random_windows.append(ForceWindow(self._next_push_start, pushes.duration, force, "world"))
-            self._next_push_start += pushes.duration + self._rng.uniform(*pushes.interval)
-        return [window for window in self._random_windows if window.start <= time]
-
     def force_W_at(self, time: float, quaternion_WB: np.ndarray) -> np.ndarray:
         """The total force (N, world frame) at `time` for a trunk at orientation q_WB."""
         force_W = np.zeros(3)
-        for window in (*self._windows, *self.random_windows_until(time)):
+        for window in self._windows:
             if window.active(time):
                 force = np.asarray(window.force, dtype=float)
                 force_W += express_in_world(quaternion_WB, force) if window.frame == "body" else force

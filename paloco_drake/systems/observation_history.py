@@ -35,7 +35,6 @@ class ObservationHistory(LeafSystem):
         observation_size: int = OBSERVATION_SIZE,
     ):
         super().__init__()
-        self.set_name("observation_history")
         self._length, self._observation_size = length, observation_size
         self._observation = self.DeclareVectorInputPort("observation", observation_size)
         # Group 0: the stored history; group 1: 1.0 once something has been stored.

@@ -6,8 +6,8 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, Context, InputPort, LeafSystem, OutputPort
 
 from paloco_drake.action import pd_torque
+from paloco_drake.go1_state import Go1StateIndexing, decode_state
 from paloco_drake.models.go1 import constants
-from paloco_drake.scene import Go1StateIndexing, decode_state
 
 
 class PdController(LeafSystem):
@@ -33,7 +33,6 @@ class PdController(LeafSystem):
         torque_limits: np.ndarray = constants.TORQUE_LIMITS,
     ):
         super().__init__()
-        self.set_name("pd_controller")
         self._indexing = indexing
         self._kp, self._kd = float(kp), float(kd)
         self._torque_limits = np.array(torque_limits, dtype=float)

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import BasicVector, Context, InputPort, LeafSystem, OutputPort
 
+from paloco_drake.go1_state import Go1StateIndexing, decode_state
 from paloco_drake.models.go1 import constants
 from paloco_drake.observation import OBSERVATION_SIZE, proprioceptive_observation
 from paloco_drake.rotations import express_in_body
-from paloco_drake.scene import Go1StateIndexing, decode_state
 
 
 class ProprioceptiveObservation(LeafSystem):
@@ -26,7 +26,6 @@ class ProprioceptiveObservation(LeafSystem):
 
     def __init__(self, indexing: Go1StateIndexing):
         super().__init__()
-        self.set_name("proprioceptive_observation")
         self._indexing = indexing
         self._plant_state = self.DeclareVectorInputPort("plant_state", indexing.state_size)
         self._command = self.DeclareVectorInputPort("command", 3)

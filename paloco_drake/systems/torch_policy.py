@@ -39,7 +39,6 @@ class TorchPolicy(LeafSystem):
         history_length: int = HISTORY_LENGTH,
     ):
         super().__init__()
-        self.set_name("torch_policy")
         self._module = module.eval()
         self._action_to_joint_targets = action_to_joint_targets
         self._history_shape = (1, history_length, OBSERVATION_SIZE)

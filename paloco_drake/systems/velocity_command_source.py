@@ -21,7 +21,6 @@ class VelocityCommandSource(LeafSystem):
 
     def __init__(self, schedule: Sequence[tuple[float, float, float, float]]):
         super().__init__()
-        self.set_name("velocity_command")
         rows = np.asarray(schedule, dtype=float).reshape(-1, 4)
         if rows.size and np.any(np.diff(rows[:, 0]) < 0):
             raise ValueError("the command schedule's times must be non-decreasing")
