@@ -29,6 +29,17 @@ def joint_targets_from_action(action: np.ndarray, residual_action: np.ndarray | 
     return constants.DEFAULT_JOINT_ANGLES + JOINT_ACTION_FACTORS * offset
 
 
+def combined_action(action: np.ndarray, residual_action: np.ndarray | None = None) -> np.ndarray:
+    """The one action with the same q* as (a_s, a_r): a_s + (RESIDUAL_ACTION_SCALE / ACTION_SCALE) a_r, batched.
+
+    This is the action a residual policy reports (its last action in o_t, as in training).
+    """
+    action = np.asarray(action, dtype=float)
+    if residual_action is None:
+        return action.copy()
+    return action + (RESIDUAL_ACTION_SCALE / ACTION_SCALE) * np.asarray(residual_action, dtype=float)
+
+
 def pd_torque(
     q_desired: np.ndarray,
     joint_positions: np.ndarray,

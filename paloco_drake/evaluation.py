@@ -22,6 +22,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
+from paloco_drake.controller import PolicyController, add_policy_controller
 from paloco_drake.go1_state import Go1State
 from paloco_drake.models.go1 import constants
 from paloco_drake.rotations import express_in_body, rotation_matrix_from_quaternion
@@ -44,6 +45,7 @@ from paloco_drake.systems import (
     TorchPolicy,
     VelocityCommandSource,
 )
+from paloco_drake.systems.student_controller import ActionMixer
 
 
 @dataclass
@@ -55,10 +57,18 @@ class EvaluationSystems:
     command_source: VelocityCommandSource
     disturbance: ForceDisturbance
     observation: ProprioceptiveObservation
-    history: ObservationHistory
-    policy: TorchPolicy
+    controller: PolicyController
     foot_contacts: FootContactSensor
     loggers: dict[str, VectorLogSink]
+
+    @property
+    def history(self) -> ObservationHistory:
+        return self.controller.history
+
+    @property
+    def policy(self) -> ActionMixer | TorchPolicy:
+        """The system that holds q* and the action (the controller's zero-order hold)."""
+        return self.controller.mixer
 
 
 @dataclass
@@ -77,7 +87,7 @@ def add_evaluation_systems(
     builder: DiagramBuilder,
     scene: Go1Scene,
     scenario: Scenario,
-    policy_module: torch.nn.Module,
+    policy_module: torch.nn.Module | str,
     log_period: float | None = None,
     policy_offset: float | None = None,
     name_prefix: str = "",
@@ -104,8 +114,10 @@ def add_evaluation_systems(
         ForceDisturbance(scene.trunk.index(), scene.p_BoBcm_B, scene.indexing, windows=scenario.all_force_windows),
     )
     observation = add("proprioceptive_observation", ProprioceptiveObservation(scene.indexing))
-    history = add("observation_history", ObservationHistory(offset=offset))
-    policy = add("policy", TorchPolicy(policy_module, offset=offset))
+    controller = add_policy_controller(
+        builder, policy_module, observation.get_observation_output_port(), offset, name_prefix=name_prefix
+    )
+    policy = controller.mixer
     foot_contacts = add("foot_contact_sensor", FootContactSensor(scene.foot_geometry_ids))
 
     state_port = scene.get_go1_state_output_port()
@@ -117,8 +129,6 @@ def add_evaluation_systems(
     builder.Connect(state_port, observation.get_plant_state_input_port())
     builder.Connect(command.get_command_output_port(), observation.get_command_input_port())
     builder.Connect(policy.get_action_output_port(), observation.get_last_action_input_port())
-    builder.Connect(observation.get_observation_output_port(), history.get_observation_input_port())
-    builder.Connect(history.get_history_output_port(), policy.get_observation_history_input_port())
     builder.Connect(plant.get_contact_results_output_port(), foot_contacts.get_contact_results_input_port())
 
     period = log_period if log_period is not None else time_step
@@ -134,7 +144,7 @@ def add_evaluation_systems(
     for name, port in sources.items():
         loggers[name] = LogVectorOutput(port, builder, period)
         loggers[name].set_name(f"{name_prefix}log_{name}")
-    return EvaluationSystems(scene, pd, command, disturbance, observation, history, policy, foot_contacts, loggers)
+    return EvaluationSystems(scene, pd, command, disturbance, observation, controller, foot_contacts, loggers)
 
 
 def build_evaluation_diagram(
