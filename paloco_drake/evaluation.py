@@ -25,14 +25,26 @@ from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 from paloco_drake.controller import PolicyController, add_policy_controller
 from paloco_drake.go1_state import Go1State
 from paloco_drake.models.go1 import constants
+from paloco_drake.pendulum import (
+    BodyMotion,
+    ContactForceMeter,
+    PendulumConfig,
+    PendulumModel,
+    add_pendulum,
+    bob_energy,
+)
 from paloco_drake.rotations import express_in_body, rotation_matrix_from_quaternion
 from paloco_drake.scenarios import Scenario
 from paloco_drake.scene import (
     Go1Scene,
     PlantConfig,
+    add_go1,
     add_go1_scene,
+    add_plant,
+    add_terrain,
     encode_state,
     loaded_standing_pose,
+    make_go1_scene,
     standing_trunk_height,
     terrain_height_and_normal,
 )
@@ -60,6 +72,8 @@ class EvaluationSystems:
     controller: PolicyController
     foot_contacts: FootContactSensor
     loggers: dict[str, VectorLogSink]
+    pendulum: PendulumModel | None = None
+    """The scenario's pendulum (its bob's contact force on the robot and motion are logged at the plant step)."""
 
     @property
     def history(self) -> ObservationHistory:
@@ -147,6 +161,26 @@ def add_evaluation_systems(
     return EvaluationSystems(scene, pd, command, disturbance, observation, controller, foot_contacts, loggers)
 
 
+def add_pendulum_loggers(
+    builder: DiagramBuilder, scene: Go1Scene, pendulum: PendulumModel, loggers: dict[str, VectorLogSink]
+) -> None:
+    """Logs, at every plant step, the bob's contact force on the robot and the bob's motion."""
+    plant = scene.plant
+    meter = builder.AddNamedSystem(
+        "pendulum_contact_force", ContactForceMeter((pendulum.bob_geometry_id,), scene.robot_geometry_ids)
+    )
+    builder.Connect(plant.get_contact_results_output_port(), meter.get_contact_results_input_port())
+    motion = builder.AddNamedSystem("bob_motion", BodyMotion(pendulum.bob))
+    builder.Connect(plant.get_body_poses_output_port(), motion.get_body_poses_input_port())
+    builder.Connect(plant.get_body_spatial_velocities_output_port(), motion.get_body_spatial_velocities_input_port())
+    for name, port in (
+        ("pendulum_force", meter.get_force_on_B_W_output_port()),
+        ("bob_motion", motion.get_motion_output_port()),
+    ):
+        loggers[name] = LogVectorOutput(port, builder, plant.time_step())
+        loggers[name].set_name(f"log_{name}")
+
+
 def build_evaluation_diagram(
     scenario: Scenario,
     policy_module: torch.nn.Module,
@@ -166,12 +200,28 @@ def build_evaluation_diagram(
     """
     if (builder is None) != (scene is None):
         raise ValueError("give both builder and scene (a prebuilt scene in that builder), or neither")
+    pendulum = None
     if builder is None:
         builder = DiagramBuilder()
-        scene = add_go1_scene(builder, plant_config, scenario.terrain)
+        if scenario.pendulum is None:
+            scene = add_go1_scene(builder, plant_config, scenario.terrain)
+        else:
+            # The composition of the README: the Go1, the terrain and the pendulum in one plant.
+            plant_config = plant_config if plant_config is not None else PlantConfig()
+            plant, scene_graph = add_plant(builder, plant_config)
+            go1 = add_go1(plant, scene_graph, plant_config.contact)
+            terrain = add_terrain(plant, scenario.terrain, plant_config.contact)
+            pendulum = add_pendulum(plant, scene_graph, scenario.pendulum.pendulum, go1, terrain, plant_config.contact)
+            plant.Finalize()
+            scene = make_go1_scene(plant, scene_graph, go1, terrain)
     elif plant_config is not None:
         raise ValueError("plant_config has no effect on a prebuilt scene")
+    elif scenario.pendulum is not None:
+        raise ValueError("a prebuilt scene brings its own bodies: add the pendulum with paloco_drake.pendulum yourself")
     systems = add_evaluation_systems(builder, scene, scenario, policy_module, log_period, policy_offset)
+    if pendulum is not None:
+        add_pendulum_loggers(builder, scene, pendulum, systems.loggers)
+        systems.pendulum = pendulum
     if meshcat is not None:
         MeshcatVisualizer.AddToBuilder(builder, scene.scene_graph, meshcat)
     diagram = builder.Build()
@@ -203,6 +253,66 @@ def initial_go1_state(scenario: Scenario) -> Go1State:
         joint_positions=joint_positions,
         joint_velocities=np.zeros(constants.NUM_JOINTS),
     )
+
+
+@dataclass
+class PendulumLog:
+    """The pendulum's side of a run, sampled at every plant step."""
+
+    config: PendulumConfig
+    time: np.ndarray
+    force_on_robot_W: np.ndarray
+    """N; the bob's contact force on the robot, world frame (T, 3)."""
+    bob_motion: np.ndarray
+    """[p_WBcm, v_WBcm_W, w_WB_W] of the bob (T, 9)."""
+    pivot_W: np.ndarray
+    """m; where the pivot was placed at release."""
+    release_time: float
+    time_step: float
+    """s; the plant step over which each logged contact force acts."""
+
+    @property
+    def delivered_impulse_W(self) -> np.ndarray:
+        """N s; the impulse the bob delivered to the robot: the sum over plant steps of force times step."""
+        return self.force_on_robot_W.sum(axis=0) * self.time_step
+
+    @property
+    def in_contact(self) -> np.ndarray:
+        return np.linalg.norm(self.force_on_robot_W, axis=1) > 0.0
+
+    @property
+    def first_strike(self) -> slice:
+        """Samples of the first contact episode: from the first contact to the first plant step without one.
+
+        After it the bob, slowed but still swinging towards the robot, may touch it again (legs walking into it,
+        the bob following the trunk); delivered_impulse_W counts those contacts too.
+        """
+        if not self.in_contact.any():
+            return slice(0, 0)
+        start = int(np.argmax(self.in_contact))
+        length = (
+            int(np.argmin(self.in_contact[start:])) if not self.in_contact[start:].all() else len(self.time) - start
+        )
+        return slice(start, start + length)
+
+    @property
+    def first_strike_impulse_W(self) -> np.ndarray:
+        """N s; the impulse of the first contact episode alone."""
+        return self.force_on_robot_W[self.first_strike].sum(axis=0) * self.time_step
+
+    @property
+    def contact_start_time(self) -> float:
+        """s; the first plant step with bob-robot contact (NaN if it never touched)."""
+        return float(self.time[np.argmax(self.in_contact)]) if self.in_contact.any() else float("nan")
+
+    @property
+    def bob_energy(self) -> np.ndarray:
+        """J; the bob's kinetic plus potential energy (zero at the bottom of the swing)."""
+        return bob_energy(self.config, self.bob_motion, self.pivot_W[2])
+
+    @property
+    def bob_speed(self) -> np.ndarray:
+        return np.linalg.norm(self.bob_motion[:, 3:6], axis=1)
 
 
 FALL_TILT_COSINE = 0.5
@@ -241,6 +351,7 @@ class SimulationLog:
     """The terrain's upward unit normal under the trunk, world frame."""
     wall_time: float
     """s of wall clock spent in the simulator."""
+    pendulum: PendulumLog | None = None
 
     @property
     def real_time_factor(self) -> float:
@@ -294,6 +405,16 @@ class SimulationLog:
         return columns
 
 
+PARKED_PIVOT_W = np.array([0.0, 20.0, 3.0])
+"""m; where the pendulum hangs, locked, before it is aimed (far from the robot)."""
+
+
+def trunk_half_width(scene: Go1Scene) -> float:
+    """m; half the width (y) of the trunk's collision box."""
+    (trunk_geometry,) = scene.trunk_geometry_ids
+    return 0.5 * scene.scene_graph.model_inspector().GetShape(trunk_geometry).depth()
+
+
 class ScenarioRun:
     """A Simulator of an evaluation Diagram, started from the scenario's initial Go1 state, advanced in steps.
 
@@ -320,6 +441,33 @@ class ScenarioRun:
         self.wall_time = 0.0
         """s of wall clock spent in the simulator so far."""
         self._initialized = False
+        self.pivot_W: np.ndarray | None = None
+        if evaluation.pendulum is not None:
+            # Held out of the way until it is aimed and released (pendulum_events).
+            evaluation.pendulum.hold(scene.plant, self.plant_context, PARKED_PIVOT_W)
+
+    def pendulum_events(self) -> list[ScenarioEvent]:
+        """The scenario's pendulum release: aim the pivot at where the robot will be, and let go."""
+        if self.evaluation.pendulum is None or self.scenario.pendulum is None:
+            return []
+        return [(self.scenario.pendulum.release_time, ScenarioRun.aim_and_release_pendulum)]
+
+    def aim_and_release_pendulum(self) -> None:
+        """Places the pivot so that the bob meets the trunk's right side at the scenario's hit time, and releases it.
+
+        The robot's position at the hit is predicted from its mean velocity and height over the last second.
+        """
+        pendulum, scene, strike = self.evaluation.pendulum, self.evaluation.scene, self.scenario.pendulum
+        log = self.evaluation.loggers["state"].FindLog(self.context)
+        times, states = log.sample_times(), log.data().T
+        recent = times >= self.time - 1.0
+        p_WB_now = states[-1, scene.indexing.position]
+        v_WB_W = states[recent][:, scene.indexing.linear_velocity].mean(axis=0)
+        p_WB_hit = p_WB_now + v_WB_W * (strike.hit_time - self.time)
+        p_WB_hit[2] = states[recent][:, scene.indexing.position[2]].mean()
+        self.pivot_W = pendulum.pivot_for_strike(p_WB_hit, trunk_half_width(scene))
+        pendulum.hold(scene.plant, self.plant_context, self.pivot_W)
+        pendulum.release(self.plant_context)
 
     @property
     def time(self) -> float:
@@ -343,7 +491,21 @@ class ScenarioRun:
             self.meshcat.PublishRecording()
 
     def log(self) -> SimulationLog:
-        return simulation_log(self.evaluation, self.context, self.wall_time)
+        log = simulation_log(self.evaluation, self.context, self.wall_time)
+        if self.evaluation.pendulum is not None:
+            force = self.evaluation.loggers["pendulum_force"].FindLog(self.context)
+            motion = self.evaluation.loggers["bob_motion"].FindLog(self.context)
+            strike = self.scenario.pendulum
+            log.pendulum = PendulumLog(
+                config=self.evaluation.pendulum.config,
+                time=force.sample_times(),
+                force_on_robot_W=force.data().T,
+                bob_motion=motion.data().T,
+                pivot_W=self.pivot_W if self.pivot_W is not None else PARKED_PIVOT_W,
+                release_time=strike.release_time if strike is not None else float("nan"),
+                time_step=self.evaluation.scene.plant.time_step(),
+            )
+        return log
 
 
 def simulation_log(evaluation: EvaluationSystems, context, wall_time: float) -> SimulationLog:
@@ -394,7 +556,7 @@ def run_scenario(
     """Simulates `scenario` from its initial state, calling each event at its time, and returns the log."""
     run = ScenarioRun(evaluation, scenario, realtime_rate, meshcat)
     run.advance_to(0.0)
-    for event_time, action in sorted(events, key=lambda event: event[0]):
+    for event_time, action in sorted([*events, *run.pendulum_events()], key=lambda event: event[0]):
         if event_time > scenario.duration:
             break
         run.advance_to(event_time)

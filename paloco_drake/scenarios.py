@@ -21,11 +21,24 @@ from pathlib import Path
 
 import numpy as np
 
+from paloco_drake.pendulum import PendulumConfig
 from paloco_drake.scene import SceneTerrain
 from paloco_drake.typed_yaml import from_plain, load_yaml
 
 Command = tuple[float, float, float]
 FORCE_FRAMES = ("world", "body")
+COMMAND_LIMITS = (1.0, 1.0, 1.0)
+"""|vx| m/s, |vy| m/s, |wz| rad/s: the ranges the policies were trained on (training's CommandConfig defaults;
+tests/test_drake_scenarios.py holds the two equal). A command outside them is refused."""
+
+
+def check_command(command: Command) -> Command:
+    """The command as floats, or a ValueError naming the entry that is not finite or outside COMMAND_LIMITS."""
+    values = tuple(float(value) for value in command)
+    for name, value, limit, unit in zip(("vx", "vy", "wz"), values, COMMAND_LIMITS, ("m/s", "m/s", "rad/s")):
+        if not np.isfinite(value) or abs(value) > limit:
+            raise ValueError(f"command {name} = {value} is outside the trained range [-{limit}, {limit}] {unit}")
+    return values
 
 
 @dataclass(frozen=True)
@@ -94,6 +107,27 @@ class RandomPushes:
 
 
 @dataclass(frozen=True)
+class PendulumStrike:
+    """A physical pendulum released so that its bob reaches the bottom of its swing at the trunk's right at hit_time."""
+
+    hit_time: float = 4.0
+    """s; when the bob reaches the bottom of its swing (it is released a quarter period before)."""
+    pendulum: PendulumConfig = field(default_factory=PendulumConfig)
+
+    def __post_init__(self) -> None:
+        if not self.hit_time - self.pendulum.quarter_period > 1.0:
+            raise ValueError(
+                f"the pendulum is released {self.pendulum.quarter_period:.2f} s before the hit, and the robot needs "
+                f"1 s of walking to aim at: hit_time must be after {1.0 + self.pendulum.quarter_period:.2f} s, "
+                f"got {self.hit_time}"
+            )
+
+    @property
+    def release_time(self) -> float:
+        return self.hit_time - self.pendulum.quarter_period
+
+
+@dataclass(frozen=True)
 class Scenario:
     name: str
     description: str
@@ -108,6 +142,8 @@ class Scenario:
     """m; None starts the robot standing on the ground at the default pose."""
     initial_joint_positions: tuple[float, ...] | None = None
     """rad, joint order; None starts at the pose where the PD holding q_default carries the weight."""
+    pendulum: PendulumStrike | None = None
+    """A physical pendulum in the plant, released to strike the trunk (paloco_drake.pendulum)."""
 
     def __post_init__(self) -> None:
         if not (self.duration > 0.0 and np.isfinite(self.duration)):
@@ -129,7 +165,7 @@ KICK_DURATION = 0.1
 """s."""
 
 
-def stand(duration: float = 5.0, command: Command | None = None) -> Scenario:
+def stand(duration: float = 5.0) -> Scenario:
     return Scenario("stand", "stand still with a zero command", duration)
 
 
@@ -166,21 +202,63 @@ def random_pushes(duration: float = 20.0, command: Command | None = None) -> Sce
     )
 
 
+PENDULUM_HIT_TIME = 4.0
+"""s; the pendulum scenario's hit, 3 s into the walk like the kick."""
+
+
+def pendulum(duration: float = 8.0, command: Command | None = None, bob_mass: float = 2.2) -> Scenario:
+    vx, vy, wz = command if command is not None else (1.0, 0.0, 0.0)
+    strike = PendulumStrike(PENDULUM_HIT_TIME, PendulumConfig(bob_mass=bob_mass))
+    config = strike.pendulum
+    return Scenario(
+        "pendulum",
+        f"stand for 1 s, walk with the command (vx {vx} m/s, vy {vy} m/s, wz {wz} rad/s); a {bob_mass} kg bob on a "
+        f"{config.rod_length} m ball-jointed rod, released {config.release_offset} m to the right at "
+        f"t = {strike.release_time:.2f} s, strikes the trunk's right side at {config.bottom_speed:.2f} m/s "
+        f"near t = {PENDULUM_HIT_TIME} s",
+        duration,
+        command_schedule=((0.0, 0.0, 0.0, 0.0), (1.0, vx, vy, wz)),
+        pendulum=strike,
+    )
+
+
 SCENARIOS: dict[str, Callable[..., Scenario]] = {
     "stand": stand,
     "walk": walk,
     "kick": kick,
     "random_pushes": random_pushes,
+    "pendulum": pendulum,
 }
+SCENARIO_OPTIONS: dict[str, tuple[str, ...]] = {
+    "stand": (),
+    "walk": ("command",),
+    "kick": ("command",),
+    "random_pushes": ("command",),
+    "pendulum": ("command", "bob_mass"),
+}
+"""The options each scenario factory uses (beyond duration): any other is an error, not silently dropped."""
 DEFAULT_SCENARIO = "kick"
 
 
-def make_scenario(name: str, duration: float | None = None, command: Command | None = None) -> Scenario:
-    """The named scenario, with its default duration unless one is given."""
+def make_scenario(name: str, duration: float | None = None, command: Command | None = None, **options) -> Scenario:
+    """The named scenario, with its default duration unless one is given.
+
+    An option that the scenario does not use (e.g. a command for ``stand``), a non-finite or
+    out-of-range command, or a non-finite or non-positive duration is a ValueError.
+    """
     if name not in SCENARIOS:
         raise KeyError(f"unknown scenario {name!r}; choose one of {', '.join(SCENARIOS)}")
-    factory = SCENARIOS[name]
-    return factory(command=command) if duration is None else factory(duration=float(duration), command=command)
+    given = {key: value for key, value in {"command": command, **options}.items() if value is not None}
+    unused = [key for key in given if key not in SCENARIO_OPTIONS[name]]
+    if unused:
+        raise ValueError(
+            f"the {name} scenario takes no {unused[0]} (its options: {', '.join(SCENARIO_OPTIONS[name]) or 'none'})"
+        )
+    if "command" in given:
+        given["command"] = check_command(given["command"])
+    if duration is not None:
+        given["duration"] = float(duration)
+    return SCENARIOS[name](**given)
 
 
 def lateral_kick_window(impulse: float, start: float, duration: float = KICK_DURATION) -> ForceWindow:
@@ -201,6 +279,7 @@ def load_scenario(path: str | Path) -> Scenario:
 __all__ = [
     "DEFAULT_SCENARIO",
     "ForceWindow",
+    "PendulumStrike",
     "RandomPushes",
     "SCENARIOS",
     "Scenario",

@@ -11,6 +11,8 @@ from __future__ import annotations
 import argparse
 import csv
 import sys
+import tempfile
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -36,6 +38,16 @@ def _parse_arguments(argv: list[str] | None) -> argparse.Namespace:
         help="velocity command in m/s, m/s, rad/s (walk and kick)",
     )
     parser.add_argument(
+        "--pendulum-mass",
+        type=float,
+        default=None,
+        metavar="KG",
+        help="bob mass of the pendulum scenario (default 2.2; the protocol's masses are 2.2 and 4.6)",
+    )
+    parser.add_argument(
+        "--scenario-file", type=Path, default=None, help="a scenario YAML file (see paloco_drake.scenarios) instead"
+    )
+    parser.add_argument(
         "--policy",
         default=DEFAULT_POLICY,
         help=f"a shipped policy ({', '.join(SHIPPED_POLICIES)}) or the path of a policy .pt file",
@@ -56,6 +68,36 @@ def write_log_csv(log, path: Path) -> None:
         writer.writerows(np.round(table, 7).tolist())
 
 
+MAX_DURATION = 3600.0
+"""s; the longest simulated run simulate accepts."""
+
+
+def writable_folder_problem(folder: Path) -> str | None:
+    """None if `folder` exists or can be made and a file can be written in it, else a one-line reason."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        return f"cannot create the output folder {str(folder)!r}: {error.strerror}"
+    try:
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".write_check_"):
+            pass
+    except OSError as error:
+        return f"cannot write to the output folder {str(folder)!r}: {error.strerror}"
+    return None
+
+
+def policy_problem(policy) -> str | None:
+    """Why the Drake Diagram cannot run `policy` (None if it can): teachers need their privileged systems."""
+    from paloco_drake.policy.teacher import TeacherPolicy
+
+    if isinstance(policy, TeacherPolicy):
+        return (
+            "a teacher policy reads privileged information (F_t, T_t, S_t) that the Drake Diagram does not produce "
+            "yet; run its student (e.g. paloco, mefa, sefa, robust) or evaluate the teacher with training.evaluate"
+        )
+    return None
+
+
 def main(argv: list[str] | None = None) -> int:
     arguments = _parse_arguments(argv)
 
@@ -64,23 +106,45 @@ def main(argv: list[str] | None = None) -> int:
         return 2
 
     from paloco_drake.policies import PolicyLoadError, load_policy
-    from paloco_drake.scenarios import make_scenario
+    from paloco_drake.scenarios import load_scenario, make_scenario
+    from paloco_drake.typed_yaml import TypedYamlError
 
-    if arguments.duration is not None and not arguments.duration > 0.0:
-        return fail(f"--duration must be positive, got {arguments.duration}")
+    # Every input is checked before any work: duration, command, scenario options, policy, output folder.
+    if arguments.duration is not None and not (np.isfinite(arguments.duration) and arguments.duration > 0.0):
+        return fail(f"--duration must be positive and finite, got {arguments.duration}")
+    if arguments.duration is not None and arguments.duration > MAX_DURATION:
+        return fail(f"--duration {arguments.duration:g} s is longer than the {MAX_DURATION:g} s a run may take")
     try:
-        scenario = make_scenario(arguments.scenario, arguments.duration, arguments.command)
+        if arguments.scenario_file is not None:
+            if arguments.command is not None or arguments.pendulum_mass is not None:
+                return fail("--scenario-file holds the whole scenario: --command and --pendulum-mass do not apply")
+            scenario = load_scenario(arguments.scenario_file)
+            if arguments.duration is not None:
+                scenario = replace(scenario, duration=arguments.duration)
+        else:
+            scenario = make_scenario(
+                arguments.scenario, arguments.duration, arguments.command, bob_mass=arguments.pendulum_mass
+            )
     except KeyError as error:
         return fail(error.args[0])
+    except (ValueError, TypedYamlError) as error:
+        return fail(
+            str(error).replace("takes no command", "takes no --command").replace("no bob_mass", "no --pendulum-mass")
+        )
     try:
         policy = load_policy(arguments.policy)
     except PolicyLoadError as error:
         return fail(str(error))
+    except (TypeError, ValueError) as error:
+        # A policy file whose kwargs do not fit its architecture.
+        return fail(f"policy {arguments.policy!r} cannot be built from its file ({type(error).__name__}: {error})")
+    problem = policy_problem(policy)
+    if problem is not None:
+        return fail(f"policy {arguments.policy!r}: {problem}")
     out = arguments.out if arguments.out is not None else Path("runs") / "simulate" / scenario.name
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        return fail(f"cannot create the output folder {str(out)!r}: {error.strerror}")
+    problem = writable_folder_problem(out)
+    if problem is not None:
+        return fail(problem)
 
     from paloco_drake.evaluation import build_evaluation_diagram, run_scenario
     from paloco_drake.plotting import plot_simulation_log
@@ -106,6 +170,15 @@ def main(argv: list[str] | None = None) -> int:
         f"trunk height {log.trunk_height.min():.3f}..{log.trunk_height.max():.3f} m, final position "
         f"({log.p_WB[-1, 0]:+.3f}, {log.p_WB[-1, 1]:+.3f}) m, {'FELL' if log.fell else 'stayed up'}"
     )
+    if log.pendulum is not None:
+        pendulum = log.pendulum
+        strike, total = pendulum.first_strike_impulse_W, pendulum.delivered_impulse_W
+        print(
+            f"pendulum ({pendulum.config.bob_mass} kg): contact from t = {pendulum.contact_start_time:.3f} s; "
+            f"delivered impulse (N s, world x y z) first strike "
+            f"({strike[0]:+.2f}, {strike[1]:+.2f}, {strike[2]:+.2f}), "
+            f"in all ({total[0]:+.2f}, {total[1]:+.2f}, {total[2]:+.2f})"
+        )
     print(
         f"wrote {out / 'log.csv'} and {out / 'summary.png'}" + (f" and {out / 'replay.html'}" if arguments.html else "")
     )

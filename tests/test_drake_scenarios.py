@@ -122,3 +122,11 @@ def test_a_robot_on_a_slope_has_not_fallen_and_a_real_fall_is_reported():
         rolled = np.array([[np.cos(angle / 2), np.sin(angle / 2), 0.0, 0.0]])
         assert has_fallen(rolled, height_above, level)[0] == fallen
 
+
+def test_the_command_limits_are_the_trained_ranges():
+    from paloco_drake.scenarios import COMMAND_LIMITS
+    from training.config import CommandConfig
+
+    trained = CommandConfig()
+    for limit, (low, high) in zip(COMMAND_LIMITS, (trained.lin_vel_x, trained.lin_vel_y, trained.ang_vel_z)):
+        assert (low, high) == (-limit, limit)

@@ -74,11 +74,23 @@ def test_simulate_runs_a_policy_file(tmp_path):
         (["--scenario", "moonwalk"], "unknown scenario 'moonwalk'"),
         (["--policy", "/nowhere/policy.pt"], "not found"),
         (["--duration", "0"], "--duration must be positive"),
+        (["--duration", "inf"], "--duration must be positive and finite, got inf"),
+        (["--duration", "1e7"], "longer than the 3600 s a run may take"),
+        (["--command", "nan", "0", "0"], "command vx = nan is outside the trained range"),
+        (["--command", "1e9", "0", "0"], "command vx = 1000000000.0 is outside the trained range [-1.0, 1.0] m/s"),
+        (["--command", "0", "0", "-1.5"], "command wz = -1.5 is outside"),
+        (["--scenario", "stand", "--command", "1", "0", "0"], "the stand scenario takes no --command"),
+        (["--scenario", "walk", "--pendulum-mass", "2.2"], "the walk scenario takes no --pendulum-mass"),
+        (["--scenario", "pendulum", "--pendulum-mass", "0"], "bob_mass must be positive"),
+        (["--scenario", "pendulum", "--pendulum-mass", "500"], "beyond the 20.0 kg limit"),
+        (["--policy", "paloco_teacher"], "a teacher policy reads privileged information"),
     ],
 )
 def test_bad_input_gets_a_one_line_error(arguments, message, tmp_path, capsys):
     assert main([*arguments, "--out", str(tmp_path)]) == 2
-    error = capsys.readouterr().err.strip()
+    captured = capsys.readouterr()
+    assert "simulated" not in captured.out  # refused before any work
+    error = captured.err.strip()
     assert message in error
     assert len(error.splitlines()) == 1
 
@@ -91,6 +103,47 @@ def test_malformed_arguments_get_a_one_line_error(arguments, capsys):
     error = capsys.readouterr().err.strip()
     assert error.startswith("error: ")
     assert len(error.splitlines()) == 1
+
+
+def test_an_output_folder_that_cannot_be_written_is_refused_before_the_run(tmp_path, capsys):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    assert main(["--out", str(blocker / "out"), "--duration", "0.1"]) == 2
+    assert "cannot create the output folder" in capsys.readouterr().err
+    if not __import__("os").access("/sys", __import__("os").W_OK):
+        assert main(["--out", "/sys", "--duration", "0.1"]) == 2  # a read-only folder that exists
+        error = capsys.readouterr()
+        assert "cannot write to the output folder '/sys'" in error.err
+        assert "simulated" not in error.out  # refused before any simulation
+
+
+def test_a_policy_file_with_wrong_kwargs_is_a_one_line_error(tmp_path, capsys):
+    module = HistoryMlpPolicy(num_observations=1, hidden_dims=(8,))
+    path = tmp_path / "wrong_kwargs.pt"
+    save_policy(module, "history_mlp", {"num_observations": 1, "hidden_dims": (8,), "dropout": 0.5}, path)
+    assert main(["--policy", str(path), "--out", str(tmp_path), "--duration", "0.1"]) == 2
+    error = capsys.readouterr().err.strip()
+    assert "cannot be built from its file" in error and "dropout" in error
+    assert len(error.splitlines()) == 1
+
+
+def test_the_pendulum_scenario_reports_the_delivered_impulse(tmp_path, capsys):
+    assert main(["--scenario", "pendulum", "--pendulum-mass", "4.6", "--duration", "4.1", "--out", str(tmp_path)]) == 0
+    printed = capsys.readouterr().out
+    assert "pendulum (4.6 kg): contact from t = 3.9" in printed
+    assert "delivered impulse (N s, world x y z) first strike" in printed
+
+
+def test_a_scenario_file_runs_and_a_bad_one_is_named(tmp_path, capsys):
+    good = tmp_path / "good.yaml"
+    good.write_text("name: short_walk\ndescription: walk\nduration: 0.3\ncommand_schedule: [[0.0, 0.5, 0.0, 0.0]]\n")
+    assert main(["--scenario-file", str(good), "--out", str(tmp_path / "out")]) == 0
+    assert "scenario short_walk" in capsys.readouterr().out
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: x\ndescription: y\nduration: 0.3\nterrain: {slope: 0.1}\n")
+    assert main(["--scenario-file", str(bad), "--out", str(tmp_path / "out")]) == 2
+    error = capsys.readouterr().err.strip()
+    assert "terrain: unknown key 'slope'" in error and len(error.splitlines()) == 1
 
 
 def test_a_file_that_is_not_a_policy_is_refused(tmp_path, capsys):

@@ -1,0 +1,278 @@
+"""A physical pendulum that strikes the Go1's trunk from its right: a bob on a ball-jointed massless rod.
+
+Why a ball joint. A rigid rod on a revolute joint swings in one fixed plane: the robot walks
+along +x through that plane, so while the bob presses on the trunk's side the trunk slides past
+it and friction drags the bob (and the robot) backwards along x, which no plane-bound bob can
+follow. A rope-like pendulum (here a rigid, massless rod on a ball joint, which for a taut rope
+is the same thing) lets the bob move along the robot's path during the contact, as a real
+hanging weight does. The rod has no collision geometry; the bob collides with the robot only
+(not the ground, not the terrain boxes).
+
+Geometry (defaults): rod 2.65 m from pivot to bob centre, released at rest 1.75 m to the side of
+the pivot, so the bob falls h = L - sqrt(L^2 - 1.75^2) = 0.66 m and passes the bottom at
+sqrt(2 g h) = 3.60 m/s. The pivot is placed when the bob is released (``PendulumModel.aim``): at
+the height that puts the bob's centre at the trunk's height at the bottom of the swing, laterally
+so that the bob reaches the trunk's right side 2 cm before the bottom, and along x where the
+walking robot will be when the bob gets there (a quarter period after release, from the exact
+large-amplitude period).
+
+Contact. The bob's material is stiff (1e7 N/m point stiffness, in series with the robot's 2e5 N/m)
+and has zero relaxation time of its own. Drake's SAP sums the two geometries' relaxation times,
+so a hit dissipates as the robot's own contacts do (tau = 0.02 s), which makes it close to
+perfectly inelastic: the delivered impulse is near the inelastic bound m_bob M / (m_bob + M) dv.
+A real bottle or sandbag hitting a robot's shell is far from elastic, and the trunk's 0.02 s
+is the one relaxation time this project has measured against MuJoCo (paloco_drake.scene).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.geometry import (
+    CollisionFilterDeclaration,
+    Cylinder,
+    GeometryId,
+    GeometrySet,
+    SceneGraph,
+    Sphere,
+)
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.math import SpatialVelocity
+from pydrake.multibody.plant import ContactResults, MultibodyPlant
+from pydrake.multibody.tree import (
+    BallRpyJoint,
+    Body,
+    FixedOffsetFrame,
+    ModelInstanceIndex,
+    SpatialInertia,
+    UnitInertia,
+)
+from pydrake.systems.framework import BasicVector, Context, InputPort, LeafSystem, OutputPort
+
+from paloco_drake.scene import ContactParameters, Go1Model, TerrainModel, contact_properties
+
+GRAVITY = 9.81
+"""m/s^2; Drake's default gravity magnitude."""
+PENDULUM_MASSES = (2.2, 4.6)
+"""kg; the two bobs of the protocol."""
+MAX_BOB_MASS = 20.0
+"""kg; heavier bobs are refused (far beyond the protocol; the Go1 itself weighs 12.7 kg)."""
+
+
+@dataclass(frozen=True)
+class PendulumConfig:
+    """The pendulum's geometry and the bob's contact material."""
+
+    bob_mass: float = 2.2
+    """kg."""
+    rod_length: float = 2.65
+    """m; pivot to the bob's centre."""
+    release_offset: float = 1.75
+    """m; horizontal distance of the bob's centre from below the pivot at release (the robot's right)."""
+    bob_radius: float = 0.06
+    """m; a sphere the size of a 1.5 l bottle's width."""
+    bob_stiffness: float = 1.0e7
+    """N/m; in series with the robot geometry's 2e5 N/m."""
+    bob_relaxation_time: float = 0.0
+    """s; added to the robot geometry's 0.02 s by SAP (module docstring)."""
+    bob_friction: float = 0.3
+    """Coulomb coefficient on the bob (combined with the robot's 1.0 as 2ab/(a+b))."""
+    reach_before_bottom: float = 0.02
+    """m; the bob's centre would pass this far inside the trunk's right face at the bottom of its swing."""
+
+    def __post_init__(self) -> None:
+        for name in ("bob_mass", "rod_length", "release_offset", "bob_radius", "bob_stiffness"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0.0):
+                raise ValueError(f"pendulum {name} must be positive and finite, got {value}")
+        if self.bob_mass > MAX_BOB_MASS:
+            raise ValueError(f"a pendulum bob of {self.bob_mass} kg is beyond the {MAX_BOB_MASS} kg limit")
+        if not self.release_offset < self.rod_length:
+            raise ValueError(f"the release offset {self.release_offset} m must be shorter than the rod")
+
+    @property
+    def release_angle(self) -> float:
+        """rad; the rod's angle from the vertical at release."""
+        return float(np.arcsin(self.release_offset / self.rod_length))
+
+    @property
+    def drop_height(self) -> float:
+        """m; the bob's fall from release to the bottom of the swing."""
+        return float(self.rod_length * (1.0 - np.cos(self.release_angle)))
+
+    @property
+    def bottom_speed(self) -> float:
+        """m/s; sqrt(2 g h), the bob's speed at the bottom of a frictionless swing."""
+        return float(np.sqrt(2.0 * GRAVITY * self.drop_height))
+
+    @property
+    def quarter_period(self) -> float:
+        """s from release at rest to the bottom: sqrt(L/g) K(sin(theta0/2)), by the arithmetic-geometric mean."""
+        k = np.sin(0.5 * self.release_angle)
+        a, b = 1.0, np.sqrt(1.0 - k * k)
+        for _ in range(20):
+            a, b = 0.5 * (a + b), np.sqrt(a * b)
+        return float(np.sqrt(self.rod_length / GRAVITY) * np.pi / (2.0 * a))
+
+    @property
+    def bob_rotational_inertia(self) -> float:
+        """kg m^2; a solid sphere's 2/5 m r^2 about any axis through its centre."""
+        return 0.4 * self.bob_mass * self.bob_radius**2
+
+
+@dataclass
+class PendulumModel:
+    """What add_pendulum added (before Finalize), with the pivot placement and the release."""
+
+    config: PendulumConfig
+    model_instance: ModelInstanceIndex
+    bob: Body
+    joint: BallRpyJoint
+    pivot_frame: FixedOffsetFrame
+    bob_geometry_id: GeometryId
+
+    def pivot_for_strike(self, p_WB_hit: np.ndarray, trunk_half_width: float) -> np.ndarray:
+        """m; the pivot position that brings the bob to the trunk's right face (world -y of p_WB_hit) at the bottom."""
+        config = self.config
+        y_bottom = p_WB_hit[1] - trunk_half_width - config.bob_radius + config.reach_before_bottom
+        return np.array([p_WB_hit[0], y_bottom, p_WB_hit[2] + config.rod_length])
+
+    def hold(self, plant: MultibodyPlant, plant_context: Context, p_W_pivot: np.ndarray) -> None:
+        """Places the pivot at p_W_pivot and holds the bob at rest at its release pose (joint locked)."""
+        self.pivot_frame.SetPoseInParentFrame(plant_context, RigidTransform(np.asarray(p_W_pivot, dtype=float)))
+        # Roll about world x by -theta0 puts the bob at -y (the robot's right) of the pivot, rod taut.
+        self.joint.set_angles(plant_context, np.array([-self.config.release_angle, 0.0, 0.0]))
+        self.joint.set_angular_velocity(plant_context, np.zeros(3))
+        self.joint.Lock(plant_context)
+
+    def release(self, plant_context: Context) -> None:
+        self.joint.Unlock(plant_context)
+
+
+def add_pendulum(
+    plant: MultibodyPlant,
+    scene_graph: SceneGraph,
+    config: PendulumConfig,
+    go1: Go1Model | None,
+    terrain: TerrainModel | None,
+    contact: ContactParameters | None = None,
+) -> PendulumModel:
+    """Adds the pendulum to a plant that is not finalized; its bob collides with the Go1's geometries only."""
+    contact = contact if contact is not None else ContactParameters()
+    instance = plant.AddModelInstance("pendulum")
+    inertia = SpatialInertia(
+        config.bob_mass, np.zeros(3), UnitInertia.SolidSphere(config.bob_radius)
+    )  # the rod is massless
+    bob = plant.AddRigidBody("bob", instance, inertia)
+    pivot = plant.AddFrame(FixedOffsetFrame("pivot", plant.world_frame(), RigidTransform([0.0, -5.0, 3.0])))
+    # The joint's child frame sits at the pivot, rod_length above the bob's centre.
+    rod_top = plant.AddFrame(
+        FixedOffsetFrame("rod_top", bob.body_frame(), RigidTransform([0.0, 0.0, config.rod_length]))
+    )
+    joint = plant.AddJoint(BallRpyJoint("pivot_joint", pivot, rod_top))
+    bob_material = ContactParameters(
+        point_contact_stiffness=config.bob_stiffness,
+        relaxation_time=config.bob_relaxation_time,
+        hunt_crossley_dissipation=contact.hunt_crossley_dissipation,
+        robot_friction=config.bob_friction,
+    )
+    bob_id = plant.RegisterCollisionGeometry(
+        bob, RigidTransform(), Sphere(config.bob_radius), "bob", contact_properties(bob_material, config.bob_friction)
+    )
+    plant.RegisterVisualGeometry(bob, RigidTransform(), Sphere(config.bob_radius), "bob_visual", [0.8, 0.2, 0.2, 1.0])
+    rod_pose = RigidTransform(RotationMatrix(), [0.0, 0.0, 0.5 * config.rod_length])
+    plant.RegisterVisualGeometry(bob, rod_pose, Cylinder(0.005, config.rod_length), "rod_visual", [0.3, 0.3, 0.3, 1.0])
+    if terrain is not None:
+        scene_graph.collision_filter_manager().Apply(
+            CollisionFilterDeclaration().ExcludeBetween(GeometrySet(bob_id), GeometrySet(list(terrain.geometry_ids)))
+        )
+    return PendulumModel(config, instance, bob, joint, pivot, bob_id)
+
+
+class ContactForceMeter(LeafSystem):
+    """The total contact force that the geometries of set A exert on those of set B, from the contact results.
+
+    .. pydrake_system::
+        name: ContactForceMeter
+        input_ports:
+        - contact_results    # the plant's ContactResults
+        output_ports:
+        - force_on_B_W       # N, world frame, summed over the A-B contact points
+    """
+
+    def __init__(self, geometries_A: tuple[GeometryId, ...], geometries_B: tuple[GeometryId, ...]):
+        super().__init__()
+        self._A, self._B = frozenset(geometries_A), frozenset(geometries_B)
+        self._contact_results = self.DeclareAbstractInputPort("contact_results", AbstractValue.Make(ContactResults()))
+        self._force = self.DeclareVectorOutputPort("force_on_B_W", 3, self._calc_force)
+
+    def get_contact_results_input_port(self) -> InputPort:
+        return self._contact_results
+
+    def get_force_on_B_W_output_port(self) -> OutputPort:
+        return self._force
+
+    def _calc_force(self, context: Context, output: BasicVector) -> None:
+        results: ContactResults = self._contact_results.Eval(context)
+        force = np.zeros(3)
+        for i in range(results.num_point_pair_contacts()):
+            info = results.point_pair_contact_info(i)
+            pair = info.point_pair()
+            # contact_force() is the force on the body of geometry B of the pair.
+            if pair.id_A in self._A and pair.id_B in self._B:
+                force += info.contact_force()
+            elif pair.id_B in self._A and pair.id_A in self._B:
+                force -= info.contact_force()
+        output.SetFromVector(force)
+
+
+class BodyMotion(LeafSystem):
+    """A body's centre-of-mass position and velocity and its angular velocity, from the plant's body outputs.
+
+    .. pydrake_system::
+        name: BodyMotion
+        input_ports:
+        - body_poses                 # the plant's body poses
+        - body_spatial_velocities    # the plant's body spatial velocities
+        output_ports:
+        - motion                     # [p_WBcm (m), v_WBcm_W (m/s), w_WB_W (rad/s)]
+    """
+
+    def __init__(self, body: Body):
+        super().__init__()
+        self._body_index = int(body.index())
+        self._p_BoBcm_B = np.asarray(body.default_com())
+        self._poses = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
+        self._velocities = self.DeclareAbstractInputPort(
+            "body_spatial_velocities", AbstractValue.Make([SpatialVelocity()])
+        )
+        self._motion = self.DeclareVectorOutputPort("motion", 9, self._calc_motion)
+
+    def get_body_poses_input_port(self) -> InputPort:
+        return self._poses
+
+    def get_body_spatial_velocities_input_port(self) -> InputPort:
+        return self._velocities
+
+    def get_motion_output_port(self) -> OutputPort:
+        return self._motion
+
+    def _calc_motion(self, context: Context, output: BasicVector) -> None:
+        X_WB = self._poses.Eval(context)[self._body_index]
+        V_WB = self._velocities.Eval(context)[self._body_index]
+        p_BoBcm_W = X_WB.rotation().multiply(self._p_BoBcm_B)
+        V_WBcm = V_WB.Shift(p_BoBcm_W)
+        output.SetFromVector(
+            np.concatenate([X_WB.multiply(self._p_BoBcm_B), V_WBcm.translational(), V_WB.rotational()])
+        )
+
+
+def bob_energy(config: PendulumConfig, motion: np.ndarray, pivot_height: float) -> np.ndarray:
+    """J; the bob's kinetic plus potential energy (zero at the swing's bottom), from BodyMotion samples (..., 9)."""
+    motion = np.asarray(motion)
+    kinetic = 0.5 * config.bob_mass * np.sum(motion[..., 3:6] ** 2, axis=-1)
+    kinetic = kinetic + 0.5 * config.bob_rotational_inertia * np.sum(motion[..., 6:9] ** 2, axis=-1)
+    potential = config.bob_mass * GRAVITY * (motion[..., 2] - (pivot_height - config.rod_length))
+    return kinetic + potential

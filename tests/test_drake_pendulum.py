@@ -1,0 +1,111 @@
+"""The physical pendulum: a free swing against the physics, and a strike on the walking Go1."""
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput
+
+from paloco_drake.evaluation import build_evaluation_diagram, run_scenario
+from paloco_drake.pendulum import GRAVITY, PENDULUM_MASSES, BodyMotion, PendulumConfig, add_pendulum, bob_energy
+from paloco_drake.scenarios import PendulumStrike, make_scenario
+from paloco_drake.scene import PlantConfig, add_plant, add_terrain
+
+GO1_MASS = 12.74
+"""kg; the Go1's total mass (free-body bounds on the impulse)."""
+
+
+def free_swing(config: PendulumConfig, duration: float):
+    builder = DiagramBuilder()
+    plant, scene_graph = add_plant(builder, PlantConfig())
+    terrain = add_terrain(plant)
+    pendulum = add_pendulum(plant, scene_graph, config, None, terrain)
+    plant.Finalize()
+    motion = builder.AddSystem(BodyMotion(pendulum.bob))
+    builder.Connect(plant.get_body_poses_output_port(), motion.get_body_poses_input_port())
+    builder.Connect(plant.get_body_spatial_velocities_output_port(), motion.get_body_spatial_velocities_input_port())
+    logger = LogVectorOutput(motion.get_motion_output_port(), builder, plant.time_step())
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    pivot_W = np.array([0.0, 0.0, 3.0])
+    pendulum.hold(plant, plant_context, pivot_W)
+    simulator = Simulator(diagram, context)
+    simulator.AdvanceTo(0.2)
+    held = logger.FindLog(context).data().T.copy()
+    pendulum.release(plant_context)
+    simulator.AdvanceTo(0.2 + duration)
+    log = logger.FindLog(context)
+    released = log.sample_times() >= 0.2
+    return held, log.sample_times()[released] - 0.2, log.data().T[released], pivot_W
+
+
+@pytest.mark.parametrize("mass", PENDULUM_MASSES)
+def test_a_free_swing_reaches_the_bottom_at_the_speed_and_time_of_the_physics(mass):
+    config = PendulumConfig(bob_mass=mass)
+    assert config.bottom_speed == pytest.approx(3.60, abs=0.005)  # sqrt(2 g (L - sqrt(L^2 - 1.75^2)))
+    held, time, motion, pivot_W = free_swing(config, duration=config.quarter_period + 0.1)
+    # Held: at rest, 1.75 m to the -y side of the pivot, the rod taut.
+    np.testing.assert_allclose(
+        held[:, :3], [[0.0, -1.75, 3.0 - config.rod_length + config.drop_height]] * len(held), atol=1e-9
+    )
+    np.testing.assert_allclose(held[:, 3:], 0.0, atol=1e-12)
+    speed = np.linalg.norm(motion[:, 3:6], axis=1)
+    bottom = int(np.argmax(speed))
+    assert speed[bottom] == pytest.approx(config.bottom_speed, rel=0.005)
+    assert time[bottom] == pytest.approx(config.quarter_period, abs=0.01)  # the exact large-amplitude period
+    # Within one plant step of travel (3.6 m/s x 5 ms) of the lowest point.
+    np.testing.assert_allclose(motion[bottom, :3], [0.0, 0.0, 3.0 - config.rod_length], atol=0.02)
+    energy = bob_energy(config, motion[: bottom + 1], pivot_W[2])
+    assert energy[0] == pytest.approx(mass * GRAVITY * config.drop_height, rel=1e-6)
+    assert np.abs(energy / energy[0] - 1.0).max() < 0.01  # energy up to the bottom within 1 %
+
+
+def test_the_release_must_leave_time_to_aim():
+    with pytest.raises(ValueError, match="hit_time must be after"):
+        PendulumStrike(hit_time=1.5)
+    with pytest.raises(ValueError, match="shorter than the rod"):
+        PendulumConfig(release_offset=3.0)
+
+
+@pytest.fixture(scope="module", params=PENDULUM_MASSES)
+def strike(request):
+    scenario = make_scenario("pendulum", duration=5.0, bob_mass=request.param)
+    evaluation = build_evaluation_diagram(scenario, "paloco")
+    return request.param, scenario, evaluation, run_scenario(evaluation, scenario)
+
+
+def test_the_bob_collides_with_the_robot_only(strike):
+    _, _, evaluation, _ = strike
+    inspector = evaluation.scene.scene_graph.model_inspector()
+    bob = evaluation.pendulum.bob_geometry_id
+    partners = {b if a == bob else a for a, b in inspector.GetCollisionCandidates() if bob in (a, b)}
+    assert partners == set(evaluation.scene.robot_geometry_ids)
+
+
+def test_the_bob_strikes_the_walking_robots_right_side_near_the_bottom(strike):
+    mass, scenario, _, log = strike
+    pendulum = log.pendulum
+    hit_time = scenario.pendulum.hit_time
+    assert hit_time - 0.05 < pendulum.contact_start_time < hit_time + 0.01
+    first = int(np.argmax(pendulum.in_contact))
+    assert pendulum.bob_speed[first - 1] == pytest.approx(pendulum.config.bottom_speed, rel=0.01)
+    released = pendulum.time >= pendulum.release_time
+    energy = pendulum.bob_energy[released & (pendulum.time < pendulum.contact_start_time)]
+    assert np.abs(energy / energy[0] - 1.0).max() < 0.01
+    # The bob hits from the robot's right (world -y, the robot faces +x): it pushes the trunk towards +y. The
+    # first strike lies between perfectly inelastic on a free Go1 and perfectly elastic on an immovable wall.
+    strike_impulse = pendulum.first_strike_impulse_W
+    speed = pendulum.config.bottom_speed
+    inelastic_free_body = mass * GO1_MASS / (mass + GO1_MASS) * speed
+    elastic_wall = 2.0 * mass * speed
+    assert inelastic_free_body * 0.95 < strike_impulse[1] < elastic_wall
+    assert pendulum.first_strike.stop - pendulum.first_strike.start < 10  # a strike of a few plant steps
+    # What the robot received, the bob lost: its momentum change across the strike (gravity acts along z, the rod
+    # is within 1 degree of the vertical, so neither carries a noticeable y force in those few milliseconds).
+    v_before = pendulum.bob_motion[pendulum.first_strike.start - 1, 4]
+    v_after = pendulum.bob_motion[pendulum.first_strike.stop, 4]
+    assert mass * (v_before - v_after) == pytest.approx(strike_impulse[1], rel=0.02)
+    # Later touches (the slowed bob following the robot) add to the total, in the same direction.
+    assert pendulum.delivered_impulse_W[1] >= strike_impulse[1] - 0.5
+    assert not log.fell
