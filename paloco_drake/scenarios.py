@@ -26,7 +26,9 @@ from paloco_drake.scene import SceneTerrain
 from paloco_drake.typed_yaml import from_plain, load_yaml
 
 Command = tuple[float, float, float]
-FORCE_FRAMES = ("world", "body")
+FORCE_FRAMES = ("world", "body", "heading")
+"""How a window's force is expressed: the world frame; the trunk frame (turns and tilts with the trunk); or the
+trunk's heading frame (x, y the trunk's axes projected on the horizontal, z world up)."""
 COMMAND_LIMITS = (1.0, 1.0, 1.0)
 """|vx| m/s, |vy| m/s, |wz| rad/s: the ranges the policies were trained on (training's CommandConfig defaults;
 tests/test_drake_scenarios.py holds the two equal). A command outside them is refused."""
@@ -56,7 +58,7 @@ class ForceWindow:
     force: tuple[float, float, float]
     """N, expressed in `frame`."""
     frame: str = "world"
-    """'world' or 'body' (the trunk frame, which turns with the robot)."""
+    """One of FORCE_FRAMES: 'world', 'body' (the trunk frame) or 'heading' (horizontal trunk axes)."""
 
     def __post_init__(self) -> None:
         if self.frame not in FORCE_FRAMES:

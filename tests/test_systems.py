@@ -104,6 +104,20 @@ def test_force_disturbance_timing_and_frames(scene):
     np.testing.assert_allclose(applied.F_Bq_W.rotational(), 0.0)
 
 
+def test_a_heading_frame_force_stays_horizontal_on_a_tilted_trunk(scene):
+    window = ForceWindow(0.0, 1.0, (0.0, 50.0, 0.0), frame="heading")
+    disturbance = ForceDisturbance(scene.trunk.index(), scene.p_BoBcm_B, scene.indexing, windows=(window,))
+    context = disturbance.CreateDefaultContext()
+    yaw, roll = np.pi / 2, 0.4  # facing world +y and rolled: the trunk's own +y axis points partly up or down
+    q_yaw = np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
+    q_roll = np.array([np.cos(roll / 2), np.sin(roll / 2), 0.0, 0.0])
+    w1, v1, w2, v2 = q_yaw[0], q_yaw[1:], q_roll[0], q_roll[1:]
+    quaternion = np.concatenate([[w1 * w2 - v1 @ v2], w1 * v2 + w2 * v1 + np.cross(v1, v2)])
+    disturbance.get_plant_state_input_port().FixValue(context, make_state(scene, quaternion=quaternion))
+    context.SetTime(0.5)
+    np.testing.assert_allclose(disturbance.get_force_W_output_port().Eval(context), [-50.0, 0.0, 0.0], atol=1e-9)
+
+
 def test_random_pushes_are_seeded_and_within_ranges():
     def pushes(seed):
         pushes = RandomPushes(seed=seed, interval=(1.0, 2.0), force=(20.0, 40.0), duration=0.2, start=0.5)

@@ -10,7 +10,7 @@ from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import BasicVector, Context, InputPort, LeafSystem, OutputPort
 
 from paloco_drake.go1_state import Go1StateIndexing, decode_state
-from paloco_drake.rotations import express_in_body, express_in_world
+from paloco_drake.rotations import express_in_body, express_in_world, yaw_from_quaternion
 from paloco_drake.scenarios import ForceWindow
 
 
@@ -74,7 +74,13 @@ class ForceDisturbance(LeafSystem):
         for window in self._windows:
             if window.active(time):
                 force = np.asarray(window.force, dtype=float)
-                force_W += express_in_world(quaternion_WB, force) if window.frame == "body" else force
+                if window.frame == "body":
+                    force = express_in_world(quaternion_WB, force)
+                elif window.frame == "heading":
+                    yaw = float(yaw_from_quaternion(quaternion_WB))
+                    c, s = np.cos(yaw), np.sin(yaw)
+                    force = np.array([c * force[0] - s * force[1], s * force[0] + c * force[1], force[2]])
+                force_W += force
         return force_W
 
     def _quaternion_WB(self, context: Context) -> np.ndarray:

@@ -1,0 +1,352 @@
+"""``python -m paloco_drake.evaluate``: the Drake evaluation protocol, figures comparable with ``training.evaluate``.
+
+Every trial is one closed-loop Drake run: the Go1 stands for 1 s, then walks at the command (default
+1 m/s forward). Protocols:
+
+- ``walk``: no disturbance; trials start walking at different times within 1 s (gait phase only: the
+  Drake simulation has no noise, so trials differ in timing alone).
+- ``lateral_impulse --impulse NS``: the impact protocol of ``training.evaluate``: after 3 s of walking,
+  at a time uniform in [0, 1) s later per trial (hits at every gait phase), a 0.1 s pulse of NS / 0.1 N
+  along the trunk's horizontal +y axis (from the robot's right, pushing it left).
+- ``pendulum --pendulum-mass KG``: the physical pendulum of ``paloco_drake.pendulum`` strikes the trunk's
+  right side; its release is timed so that the bob reaches the bottom of its swing at the trial's hit time
+  (drawn as for the impulse). The delivered impulse is measured from the contact forces.
+- ``constant_force --force FX FY FZ --force-window T0 T1``: a constant force (N, world frame) for
+  T0 <= t - s < T1 of walking time, where each trial's shift s is uniform in [0, 1) s.
+
+Figures, as ``paloco_drake.metrics.impact_trial_metrics`` defines them (the same functions as
+``training.evaluate``): success (no fall within 5 s after the hit; for ``walk``, none in the whole run),
+LO (m, largest lateral excursion along the push direction, fixed at the hit), RT (s), HO (m, trunk
+height above the terrain under it: a fall is judged against the local ground, as in ``simulate``).
+``mean_forward_velocity`` (m/s, v_WB_B x) and ``mean_yaw_rate`` (rad/s) are taken over the upright
+samples from 1 s after walking starts to the end. Samples are at the policy rate (20 ms), as in training.
+Same seed, same numbers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from paloco_drake.cli import OneLineErrorParser
+
+PROTOCOLS = ("walk", "lateral_impulse", "pendulum", "constant_force")
+TERRAINS = ("flat", "slope")
+SLOPE_PITCH = 0.087
+"""rad; the ``slope`` terrain: 5 degrees uphill towards +x."""
+STAND_S = 1.0
+"""s of standing before the command starts."""
+SETTLE_S = 3.0
+"""s of walking before the earliest hit (training.evaluate's IMPACT_SETTLE_S)."""
+HIT_SPREAD_S = 1.0
+"""s over which the hit times are spread (uniformly) after the settling period."""
+PULSE_S = 0.1
+"""s; the impulse protocol's pulse."""
+OUTCOME_S = 5.0
+"""s after the hit within which a fall counts as a failure."""
+SAMPLE_PERIOD = 0.02
+"""s; the log period (the policy rate, training.evaluate's dt)."""
+VELOCITY_FROM_S = 1.0
+"""s after walking starts from which mean_forward_velocity and mean_yaw_rate are taken."""
+MAX_IMPULSE = 100.0
+"""N s; larger lateral impulses are refused (the paper's largest is 35 N s)."""
+MAX_FORCE = 500.0
+"""N; larger constant-force components are refused."""
+MAX_TRIALS = 1000
+
+
+@dataclass(frozen=True)
+class Protocol:
+    """One evaluation protocol with its parameters (checked on construction)."""
+
+    name: str
+    impulse: float | None = None
+    pendulum_mass: float | None = None
+    force: tuple[float, float, float] | None = None
+    force_window: tuple[float, float] | None = None
+    terrain: str = "flat"
+    command: tuple[float, float, float] = (1.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        from paloco_drake.pendulum import PendulumConfig
+        from paloco_drake.scenarios import check_command
+
+        needs = {"lateral_impulse": "impulse", "pendulum": "pendulum_mass", "constant_force": "force"}
+        if self.name not in PROTOCOLS:
+            raise ValueError(f"unknown protocol {self.name!r}; choose one of {', '.join(PROTOCOLS)}")
+        options = {"impulse": self.impulse, "pendulum_mass": self.pendulum_mass, "force": self.force}
+        flags = {"impulse": "--impulse", "pendulum_mass": "--pendulum-mass", "force": "--force"}
+        for option, value in options.items():
+            if value is not None and needs.get(self.name) != option:
+                raise ValueError(f"the {self.name} protocol takes no {flags[option]}")
+        if self.name in needs and options[needs[self.name]] is None:
+            raise ValueError(f"the {self.name} protocol needs {flags[needs[self.name]]}")
+        if (self.force_window is not None) != (self.name == "constant_force"):
+            raise ValueError("--force-window goes with the constant_force protocol, which needs it")
+        if self.terrain not in TERRAINS:
+            raise ValueError(f"unknown terrain {self.terrain!r}; choose one of {', '.join(TERRAINS)}")
+        check_command(self.command)
+        if self.impulse is not None and not (math.isfinite(self.impulse) and 0.0 <= self.impulse <= MAX_IMPULSE):
+            raise ValueError(f"--impulse {self.impulse} N s is outside [0, {MAX_IMPULSE}]")
+        if self.pendulum_mass is not None:
+            PendulumConfig(bob_mass=self.pendulum_mass)  # raises with the reason
+        if self.force is not None and not all(math.isfinite(f) and abs(f) <= MAX_FORCE for f in self.force):
+            raise ValueError(f"--force {list(self.force)} N: each component must be finite and within +-{MAX_FORCE}")
+        if self.force_window is not None:
+            start, end = self.force_window
+            if not (math.isfinite(start) and math.isfinite(end) and 0.0 <= start < end <= 60.0):
+                raise ValueError(f"--force-window {start} {end}: need 0 <= T0 < T1 <= 60 s of walking time")
+
+
+def hit_times(protocol: Protocol, trials: int, seed: int) -> np.ndarray:
+    """s; per trial, the time of the hit (or of the walk's start shift, for walk and constant_force)."""
+    rng = np.random.default_rng(seed)
+    shifts = rng.uniform(0.0, HIT_SPREAD_S, trials)
+    if protocol.name in ("lateral_impulse", "pendulum"):
+        return STAND_S + SETTLE_S + shifts
+    return shifts
+
+
+def trial_scenario(protocol: Protocol, hit_time: float):
+    """The Scenario of one trial."""
+    from paloco_drake.pendulum import PendulumConfig
+    from paloco_drake.scenarios import ForceWindow, PendulumStrike, Scenario
+    from paloco_drake.scene import SceneTerrain
+
+    terrain = SceneTerrain(ground_pitch=SLOPE_PITCH if protocol.terrain == "slope" else 0.0)
+    vx, vy, wz = protocol.command
+    name, windows, pendulum = protocol.name, (), None
+    if protocol.name == "walk":
+        start = STAND_S + hit_time
+        duration = start + 2.0 * OUTCOME_S
+        schedule = ((0.0, 0.0, 0.0, 0.0), (start, vx, vy, wz))
+    else:
+        schedule = ((0.0, 0.0, 0.0, 0.0), (STAND_S, vx, vy, wz))
+        if protocol.name == "constant_force":
+            start, end = (STAND_S + hit_time + t for t in protocol.force_window)
+            windows = (ForceWindow(start, end - start, tuple(float(f) for f in protocol.force), "world"),)
+            duration = end + OUTCOME_S
+        else:
+            duration = hit_time + OUTCOME_S + 0.1
+            if protocol.name == "lateral_impulse":
+                windows = (ForceWindow.from_impulse(hit_time, PULSE_S, (0.0, protocol.impulse, 0.0), "heading"),)
+            else:
+                pendulum = PendulumStrike(hit_time, PendulumConfig(bob_mass=protocol.pendulum_mass))
+    return Scenario(
+        name,
+        f"{name} trial",
+        duration,
+        command_schedule=schedule,
+        force_windows=windows,
+        terrain=terrain,
+        pendulum=pendulum,
+    )
+
+
+def wilson_interval(successes: int, trials: int, z: float = 1.96) -> tuple[float, float]:
+    """The Wilson score interval (95 % by default) of a success rate."""
+    if trials == 0:
+        return (float("nan"), float("nan"))
+    p = successes / trials
+    centre = (p + z * z / (2 * trials)) / (1 + z * z / trials)
+    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / (1 + z * z / trials)
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def run_trial(policy_module, protocol: Protocol, hit_time: float) -> dict:
+    """One trial: the run, its log resampled at SAMPLE_PERIOD, and its figures."""
+    from paloco_drake.evaluation import build_evaluation_diagram, run_scenario
+    from paloco_drake.metrics import RecoveryTolerances, impact_trial_metrics
+    from paloco_drake.rotations import yaw_from_quaternion
+
+    scenario = trial_scenario(protocol, hit_time)
+    log = run_scenario(build_evaluation_diagram(scenario, policy_module, log_period=SAMPLE_PERIOD), scenario)
+    if not (np.all(np.isfinite(log.p_WB)) and np.all(np.isfinite(log.quaternion_WB))):
+        raise RuntimeError(f"the {protocol.name} trial at {hit_time:.3f} s produced a non-finite robot state")
+    walk_start = STAND_S + (hit_time if protocol.name == "walk" else 0.0)
+    fallen = log.fallen
+    upright_walking = (log.time >= walk_start + VELOCITY_FROM_S) & ~fallen
+    trial = {
+        "hit_time": float(hit_time),
+        "mean_forward_velocity": float(log.v_WB_B[upright_walking, 0].mean()) if upright_walking.any() else math.nan,
+        "mean_yaw_rate": float(log.w_WB_B[upright_walking, 2].mean()) if upright_walking.any() else math.nan,
+        "fell": bool(fallen.any()),
+    }
+    if protocol.name == "walk":
+        trial["success"] = not trial["fell"]
+        return trial
+    if protocol.name == "constant_force":
+        hit, pulse = walk_start + protocol.force_window[0], protocol.force_window[1] - protocol.force_window[0]
+    else:
+        hit, pulse = hit_time, PULSE_S
+    hit_index = int(round(hit / SAMPLE_PERIOD))
+    # LO along the trunk's horizontal +y at the hit, fixed in the world from then on (as training.evaluate).
+    yaw = float(yaw_from_quaternion(log.quaternion_WB[hit_index]))
+    push_direction_W = np.array([-np.sin(yaw), np.cos(yaw)])
+    lateral_position = log.p_WB[:, :2] @ push_direction_W
+    figures = impact_trial_metrics(
+        lateral_position[:, None],
+        log.v_WB_B[:, 1][:, None],
+        log.trunk_height_above_ground[:, None],
+        fallen[:, None],
+        np.array([hit_index]),
+        SAMPLE_PERIOD,
+        pulse_duration=pulse,
+        outcome_window=OUTCOME_S,
+        tolerances=RecoveryTolerances(),
+    )
+    trial.update({name: (bool(v[0]) if name == "success" else float(v[0])) for name, v in figures.items()})
+    if log.pendulum is not None:
+        total, strike = log.pendulum.delivered_impulse_W, log.pendulum.first_strike_impulse_W
+        trial["delivered_impulse"] = float(total[:2] @ push_direction_W)
+        trial["delivered_impulse_W"] = [float(value) for value in total]
+        trial["first_strike_impulse"] = float(strike[:2] @ push_direction_W)
+        trial["contact_start_time"] = log.pendulum.contact_start_time
+    return trial
+
+
+def evaluate(policy: str, protocol: Protocol, trials: int, seed: int, show_progress: bool = False) -> dict:
+    """The protocol's figures over `trials` trials (module docstring)."""
+    from paloco_drake.metrics import impact_summary
+    from paloco_drake.policies import load_policy
+
+    module = load_policy(policy)
+    per_trial = []
+    clock = time.perf_counter()
+    for k, hit_time in enumerate(hit_times(protocol, trials, seed)):
+        per_trial.append(run_trial(module, protocol, float(hit_time)))
+        if show_progress:
+            elapsed = time.perf_counter() - clock
+            print(
+                f"\r{protocol.name}: trial {k + 1}/{trials}, {elapsed / (k + 1):.1f} s a trial, "
+                f"ETA {elapsed / (k + 1) * (trials - k - 1):.0f} s",
+                end="" if k + 1 < trials else "\n",
+                file=sys.stderr,
+                flush=True,
+            )
+    success = np.array([trial["success"] for trial in per_trial])
+    if protocol.name == "walk":
+        summary = {"success_rate": float(success.mean())}
+        summary.update({"lateral_offset": math.nan, "recovery_time": math.nan, "height_offset": math.nan})
+    else:
+        arrays = {
+            name: np.array([trial[name] for trial in per_trial])
+            for name in ("success", "lateral_offset", "recovery_time", "height_offset")
+        }
+        summary = impact_summary(arrays)
+
+    def mean(name: str) -> float:
+        values = np.array([trial[name] for trial in per_trial], dtype=float)
+        values = values[np.isfinite(values)]
+        return float(values.mean()) if values.size else math.nan
+
+    figures = {
+        "policy": policy,
+        "protocol": protocol.name,
+        "trials": trials,
+        "seed": seed,
+        "terrain": protocol.terrain,
+        "command": list(protocol.command),
+        **summary,
+        "success_rate_wilson_95": list(wilson_interval(int(success.sum()), trials)),
+        "mean_forward_velocity": mean("mean_forward_velocity"),
+        "mean_yaw_rate": mean("mean_yaw_rate"),
+    }
+    if protocol.name == "lateral_impulse":
+        figures["lateral_impulse"] = protocol.impulse
+    if protocol.name == "constant_force":
+        figures["force_W"], figures["force_window"] = list(protocol.force), list(protocol.force_window)
+    if protocol.name == "pendulum":
+        figures["pendulum_mass"] = protocol.pendulum_mass
+        figures["delivered_impulse"] = mean("delivered_impulse")
+        figures["first_strike_impulse"] = mean("first_strike_impulse")
+    figures["per_trial"] = per_trial
+    return figures
+
+
+def json_line(figures: dict) -> str:
+    """One line of strict JSON: an undefined figure (NaN) is null."""
+
+    def strict(value):
+        if isinstance(value, float) and not math.isfinite(value):
+            return None
+        if isinstance(value, dict):
+            return {key: strict(item) for key, item in value.items()}
+        if isinstance(value, (list, tuple)):
+            return [strict(item) for item in value]
+        return value
+
+    return json.dumps(strict(figures), allow_nan=False)
+
+
+def _arguments(argv: list[str] | None) -> argparse.Namespace:
+    parser = OneLineErrorParser(prog="python -m paloco_drake.evaluate", description=__doc__.splitlines()[0])
+    parser.add_argument("--policy", required=True, help="a shipped policy name or a policy .pt file")
+    parser.add_argument("--protocol", required=True, choices=PROTOCOLS)
+    parser.add_argument("--impulse", type=float, default=None, metavar="NS", help="N s (lateral_impulse)")
+    parser.add_argument("--pendulum-mass", type=float, default=None, metavar="KG", help="kg (pendulum)")
+    parser.add_argument("--force", type=float, nargs=3, default=None, metavar=("FX", "FY", "FZ"), help="N, world")
+    parser.add_argument("--force-window", type=float, nargs=2, default=None, metavar=("T0", "T1"), help="s")
+    parser.add_argument("--terrain", default="flat", choices=TERRAINS)
+    parser.add_argument("--command", type=float, nargs=3, default=(1.0, 0.0, 0.0), metavar=("VX", "VY", "WZ"))
+    parser.add_argument("--trials", type=int, default=20)
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--json", action="store_true", help="print one JSON line instead of a table")
+    return parser.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    arguments = _arguments(argv)
+
+    def fail(message: str) -> int:
+        print(f"error: {message}", file=sys.stderr)
+        return 2
+
+    if not 1 <= arguments.trials <= MAX_TRIALS:
+        return fail(f"--trials must be between 1 and {MAX_TRIALS}, got {arguments.trials}")
+    if not 0 <= arguments.seed < 2**63:
+        return fail(f"--seed must be a non-negative integer below 2**63, got {arguments.seed}")
+    try:
+        protocol = Protocol(
+            arguments.protocol,
+            impulse=arguments.impulse,
+            pendulum_mass=arguments.pendulum_mass,
+            force=tuple(arguments.force) if arguments.force is not None else None,
+            force_window=tuple(arguments.force_window) if arguments.force_window is not None else None,
+            terrain=arguments.terrain,
+            command=tuple(arguments.command),
+        )
+    except ValueError as error:
+        return fail(str(error).replace("takes no command", "takes no --command"))
+    from paloco_drake.policies import PolicyLoadError, load_policy
+    from paloco_drake.simulate import policy_problem
+
+    try:
+        problem = policy_problem(load_policy(arguments.policy))
+    except PolicyLoadError as error:
+        return fail(str(error))
+    except (TypeError, ValueError) as error:
+        return fail(f"policy {arguments.policy!r} cannot be built from its file ({type(error).__name__}: {error})")
+    if problem is not None:
+        return fail(f"policy {arguments.policy!r}: {problem}")
+    try:
+        figures = evaluate(arguments.policy, protocol, arguments.trials, arguments.seed, show_progress=True)
+    except RuntimeError as error:
+        return fail(str(error).splitlines()[0])
+    if arguments.json:
+        print(json_line(figures))
+        return 0
+    for name, value in figures.items():
+        if name != "per_trial":
+            print(f"{name:>24}: {value}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

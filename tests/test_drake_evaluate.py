@@ -1,0 +1,91 @@
+"""``python -m paloco_drake.evaluate``: the protocols, determinism, and clear errors before any work."""
+
+import json
+
+import numpy as np
+import pytest
+
+from paloco_drake.evaluate import Protocol, evaluate, hit_times, main, trial_scenario, wilson_interval
+
+
+def test_same_seed_same_numbers_and_another_seed_other_hits():
+    protocol = Protocol("lateral_impulse", impulse=16.6)
+    first = evaluate("paloco", protocol, trials=1, seed=5)
+    again = evaluate("paloco", protocol, trials=1, seed=5)
+    assert first == again
+    assert first["per_trial"][0]["success"] and first["lateral_offset"] > 0.1  # the hit moved the robot
+    np.testing.assert_array_equal(hit_times(protocol, 3, 5), hit_times(protocol, 3, 5))
+    assert not np.array_equal(hit_times(protocol, 3, 5), hit_times(protocol, 3, 6))
+    times = hit_times(protocol, 200, 0)
+    assert times.min() >= 4.0 and times.max() < 5.0  # 1 s standing, 3 s walking, then a 1 s spread
+
+
+def test_each_protocol_builds_its_trial():
+    walk = trial_scenario(Protocol("walk"), 0.5)
+    assert walk.force_windows == () and walk.pendulum is None and walk.command_schedule[1][0] == 1.5
+    kick = trial_scenario(Protocol("lateral_impulse", impulse=16.6), 4.2)
+    (window,) = kick.force_windows
+    assert (window.start, window.duration, window.frame) == (4.2, 0.1, "heading")
+    np.testing.assert_allclose(window.force, (0.0, 166.0, 0.0))
+    assert kick.duration == pytest.approx(4.2 + 5.1)
+    pendulum = trial_scenario(Protocol("pendulum", pendulum_mass=4.6), 4.5)
+    assert pendulum.pendulum.hit_time == 4.5 and pendulum.pendulum.pendulum.bob_mass == 4.6
+    force = trial_scenario(Protocol("constant_force", force=(0.0, 30.0, 0.0), force_window=(3.0, 6.0)), 0.25)
+    (window,) = force.force_windows
+    assert (window.start, window.duration, window.force) == (4.25, 3.0, (0.0, 30.0, 0.0))
+    slope = trial_scenario(Protocol("walk", terrain="slope"), 0.0)
+    assert slope.terrain.ground_pitch > 0.0
+
+
+def test_the_wilson_interval_by_hand():
+    low, high = wilson_interval(18, 20)
+    assert low == pytest.approx(0.6990, abs=1e-4) and high == pytest.approx(0.9721, abs=1e-4)
+    assert wilson_interval(20, 20)[1] == 1.0
+
+
+@pytest.mark.parametrize(
+    "arguments, message",
+    [
+        (["--protocol", "pendulum"], "the pendulum protocol needs --pendulum-mass"),
+        (["--protocol", "walk", "--impulse", "16.6"], "the walk protocol takes no --impulse"),
+        (["--protocol", "lateral_impulse", "--impulse", "nan"], "--impulse nan N s is outside"),
+        (["--protocol", "lateral_impulse", "--impulse", "1e9"], "is outside [0, 100.0]"),
+        (["--protocol", "pendulum", "--pendulum-mass", "-2"], "bob_mass must be positive"),
+        (["--protocol", "constant_force", "--force", "0", "30", "0"], "--force-window goes with"),
+        (["--protocol", "constant_force", "--force", "0", "inf", "0", "--force-window", "1", "2"], "must be finite"),
+        (["--protocol", "walk", "--command", "nan", "0", "0"], "command vx = nan"),
+        (["--protocol", "walk", "--trials", "0"], "--trials must be between 1"),
+        (["--protocol", "walk", "--seed", "-1"], "--seed must be a non-negative integer"),
+        (["--protocol", "walk", "--policy", "paloco_teacher"], "a teacher policy reads privileged information"),
+        (["--protocol", "walk", "--policy", "/nowhere.pt"], "not found"),
+    ],
+)
+def test_bad_input_is_a_one_line_error_before_any_trial(arguments, message, capsys):
+    if "--policy" not in arguments:
+        arguments = [*arguments, "--policy", "paloco"]
+    assert main(arguments) == 2
+    captured = capsys.readouterr()
+    assert message in captured.err
+    assert len(captured.err.strip().splitlines()) == 1
+    assert "trial 1/" not in captured.err  # no progress line: nothing ran
+
+
+def test_the_pendulum_protocol_reports_the_delivered_impulse(capsys):
+    assert (
+        main(["--policy", "paloco", "--protocol", "pendulum", "--pendulum-mass", "2.2", "--trials", "1", "--json"]) == 0
+    )
+    figures = json.loads(capsys.readouterr().out)
+    for key in (
+        "success_rate",
+        "lateral_offset",
+        "recovery_time",
+        "height_offset",
+        "mean_forward_velocity",
+        "mean_yaw_rate",
+        "delivered_impulse",
+        "per_trial",
+    ):
+        assert key in figures
+    (trial,) = figures["per_trial"]
+    assert 5.0 < trial["delivered_impulse"] < 16.0  # between the free-body inelastic and the wall-elastic bounds
+    assert trial["hit_time"] - 0.05 < trial["contact_start_time"] < trial["hit_time"] + 0.01
