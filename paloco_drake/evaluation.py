@@ -26,6 +26,7 @@ from paloco_drake.controller import PolicyController, add_policy_controller
 from paloco_drake.go1_state import Go1State
 from paloco_drake.models.go1 import constants
 from paloco_drake.pendulum import (
+    PARKED_PIVOT_W,
     BodyMotion,
     ContactForceMeter,
     PendulumConfig,
@@ -403,10 +404,6 @@ class SimulationLog:
         for k, leg in enumerate(constants.LEG_NAMES):
             columns[f"contact_{leg}"] = self.foot_contact[:, k]
         return columns
-
-
-PARKED_PIVOT_W = np.array([0.0, 20.0, 3.0])
-"""m; where the pendulum hangs, locked, before it is aimed (far from the robot)."""
 
 
 def trunk_half_width(scene: Go1Scene) -> float:

@@ -53,6 +53,10 @@ from pydrake.systems.framework import BasicVector, Context, InputPort, LeafSyste
 
 from paloco_drake.scene import ContactParameters, Go1Model, TerrainModel, contact_properties
 
+R_WF = RotationMatrix(np.array([[0.0, -1.0, 0.0], [0.0, 0.0, 1.0], [-1.0, 0.0, 0.0]]))
+"""The pivot frame F in the world: x_F = world down (the hanging rod), y_F = world -x, z_F = world +y."""
+PARKED_PIVOT_W = np.array([0.0, 20.0, 3.0])
+"""m; where the pendulum hangs, locked, before it is aimed (far from the robot)."""
 GRAVITY = 9.81
 """m/s^2; Drake's default gravity magnitude."""
 PENDULUM_MASSES = (2.2, 4.6)
@@ -141,9 +145,10 @@ class PendulumModel:
 
     def hold(self, plant: MultibodyPlant, plant_context: Context, p_W_pivot: np.ndarray) -> None:
         """Places the pivot at p_W_pivot and holds the bob at rest at its release pose (joint locked)."""
-        self.pivot_frame.SetPoseInParentFrame(plant_context, RigidTransform(np.asarray(p_W_pivot, dtype=float)))
-        # Roll about world x by -theta0 puts the bob at -y (the robot's right) of the pivot, rod taut.
-        self.joint.set_angles(plant_context, np.array([-self.config.release_angle, 0.0, 0.0]))
+        self.pivot_frame.SetPoseInParentFrame(plant_context, RigidTransform(R_WF, np.asarray(p_W_pivot, dtype=float)))
+        # The rod's direction in F is (cos p cos y, cos p sin y, -sin p) for pitch p and yaw y: pitch theta0 puts
+        # the bob at world -y of the pivot (the robot's right), theta0 from the vertical, rod taut.
+        self.joint.set_angles(plant_context, np.array([0.0, self.config.release_angle, 0.0]))
         self.joint.set_angular_velocity(plant_context, np.zeros(3))
         self.joint.Lock(plant_context)
 
@@ -166,10 +171,15 @@ def add_pendulum(
         config.bob_mass, np.zeros(3), UnitInertia.SolidSphere(config.bob_radius)
     )  # the rod is massless
     bob = plant.AddRigidBody("bob", instance, inertia)
-    pivot = plant.AddFrame(FixedOffsetFrame("pivot", plant.world_frame(), RigidTransform([0.0, -5.0, 3.0])))
-    # The joint's child frame sits at the pivot, rod_length above the bob's centre.
+    # A BallRpyJoint is singular where its pitch reaches +-90 degrees, i.e. where the rod lies along the joint
+    # frame's z axis. The pivot frame F is turned so that the rod runs along F's x axis (x_F = world down) and
+    # z_F is world y: the singular rod directions are then horizontal and sideways, out of reach of a bob
+    # released 41 degrees from the vertical (it would need more energy than its fall gives it). A pivot frame
+    # with z_F up would put a singularity where the walking robot can drag the bob, along world x.
+    pivot = plant.AddFrame(FixedOffsetFrame("pivot", plant.world_frame(), RigidTransform(R_WF, PARKED_PIVOT_W)))
+    # The joint's child frame M sits at the pivot, rod_length from the bob's centre along M's -x.
     rod_top = plant.AddFrame(
-        FixedOffsetFrame("rod_top", bob.body_frame(), RigidTransform([0.0, 0.0, config.rod_length]))
+        FixedOffsetFrame("rod_top", bob.body_frame(), RigidTransform([-config.rod_length, 0.0, 0.0]))
     )
     joint = plant.AddJoint(BallRpyJoint("pivot_joint", pivot, rod_top))
     bob_material = ContactParameters(
@@ -182,7 +192,7 @@ def add_pendulum(
         bob, RigidTransform(), Sphere(config.bob_radius), "bob", contact_properties(bob_material, config.bob_friction)
     )
     plant.RegisterVisualGeometry(bob, RigidTransform(), Sphere(config.bob_radius), "bob_visual", [0.8, 0.2, 0.2, 1.0])
-    rod_pose = RigidTransform(RotationMatrix(), [0.0, 0.0, 0.5 * config.rod_length])
+    rod_pose = RigidTransform(RotationMatrix.MakeYRotation(np.pi / 2), [-0.5 * config.rod_length, 0.0, 0.0])
     plant.RegisterVisualGeometry(bob, rod_pose, Cylinder(0.005, config.rod_length), "rod_visual", [0.3, 0.3, 0.3, 1.0])
     if terrain is not None:
         scene_graph.collision_filter_manager().Apply(
