@@ -86,16 +86,22 @@ class ForceDisturbance(LeafSystem):
     def _quaternion_WB(self, context: Context) -> np.ndarray:
         return decode_state(self._plant_state.Eval(context), self._indexing).quaternion_WB
 
+    def _context_force_W(self, context: Context) -> np.ndarray:
+        time = context.get_time()
+        # The plant samples this at each of its steps: skip reading the state when no window is on (most steps).
+        if not any(window.active(time) for window in self._windows):
+            return np.zeros(3)
+        return self.force_W_at(time, self._quaternion_WB(context))
+
     def _calc_force_W(self, context: Context, output: BasicVector) -> None:
-        output.SetFromVector(self.force_W_at(context.get_time(), self._quaternion_WB(context)))
+        output.SetFromVector(self._context_force_W(context))
 
     def _calc_force_B(self, context: Context, output: BasicVector) -> None:
-        quaternion_WB = self._quaternion_WB(context)
-        output.SetFromVector(express_in_body(quaternion_WB, self.force_W_at(context.get_time(), quaternion_WB)))
+        output.SetFromVector(express_in_body(self._quaternion_WB(context), self._context_force_W(context)))
 
     def _calc_spatial_forces(self, context: Context, output: Value) -> None:
         applied = ExternallyAppliedSpatialForce_[float]()
         applied.body_index = self._trunk_body_index
         applied.p_BoBq_B = self._p_BoBcm_B
-        applied.F_Bq_W = SpatialForce(np.zeros(3), self.force_W_at(context.get_time(), self._quaternion_WB(context)))
+        applied.F_Bq_W = SpatialForce(np.zeros(3), self._context_force_W(context))
         output.set_value([applied])
