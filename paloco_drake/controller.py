@@ -12,13 +12,17 @@ from dataclasses import dataclass
 
 import torch
 from pydrake.systems.framework import DiagramBuilder, OutputPort
+from pydrake.systems.primitives import Multiplexer
 
+from paloco_drake import privileged
 from paloco_drake.models.go1 import constants
+from paloco_drake.observation import OBSERVATION_SIZE
 from paloco_drake.policies import load_policy
 from paloco_drake.policy.student import ResidualPolicy, StudentPolicy
+from paloco_drake.policy.teacher import MultiEncoder, RobustEncoder, SingleEncoder, TeacherPolicy
 from paloco_drake.systems import ObservationHistory, TorchPolicy
-from paloco_drake.systems.network import MatrixMlp, NetworkFunction, TorchNetwork
-from paloco_drake.systems.student_controller import ActionMixer, HistoryEncoder, Residual, StudentActor
+from paloco_drake.systems.network import MatrixMlp, NetworkFunction, NetworkSystem, TorchNetwork
+from paloco_drake.systems.student_controller import ActionMixer, HistoryEncoder, LatentActor, Residual, StudentActor
 
 NETWORK_BACKENDS = ("matrix", "torch")
 """How the encoder, actor and residual systems evaluate their networks: numpy matrices or the torch modules."""
@@ -26,13 +30,19 @@ NETWORK_BACKENDS = ("matrix", "torch")
 
 @dataclass
 class PolicyController:
-    """The controller systems; `mixer` is the zero-order hold of q* (an ActionMixer, or a TorchPolicy)."""
+    """The controller systems; `mixer` is the zero-order hold of q* (an ActionMixer, or a TorchPolicy).
 
-    history: ObservationHistory
+    A student has `history` and `encoder` (E^H); a teacher has `privileged_encoders` (E^T, E^S, E^F, or
+    SEFA's one encoder) whose latents `latent_mux` concatenates, and no history.
+    """
+
+    history: ObservationHistory | None
     mixer: ActionMixer | TorchPolicy
     encoder: HistoryEncoder | None = None
-    actor: StudentActor | None = None
+    actor: LatentActor | None = None
     residual: Residual | None = None
+    privileged_encoders: dict[str, NetworkSystem] | None = None
+    latent_mux: Multiplexer | None = None
 
     def get_joint_target_output_port(self) -> OutputPort:
         """q*, rad, joint order (held between policy events)."""
@@ -43,7 +53,9 @@ class PolicyController:
         return self.mixer.get_action_output_port()
 
     def get_latent_output_port(self) -> OutputPort:
-        """l_t = E^H(H_t) (not held: evaluated on demand)."""
+        """l_t: E^H(H_t) for a student, the encoders' concatenated latents for a teacher (evaluated on demand)."""
+        if self.latent_mux is not None:
+            return self.latent_mux.get_output_port(0)
         if self.encoder is None:
             raise RuntimeError("this policy runs as one TorchPolicy system and has no latent port")
         return self.encoder.get_latent_output_port()
@@ -114,3 +126,73 @@ def add_policy_controller(
         builder.Connect(encoder.get_latent_output_port(), residual.get_latent_input_port())
         builder.Connect(residual.get_action_output_port(), mixer.get_residual_action_input_port())
     return PolicyController(history=history, mixer=mixer, encoder=encoder, actor=actor, residual=residual)
+
+
+PRIVILEGED_SIZES = {
+    "force": privileged.FORCE_OBSERVATION_SIZE,
+    "terrain": privileged.TERRAIN_OBSERVATION_SIZE,
+    "state": privileged.STATE_OBSERVATION_SIZE,
+}
+
+
+def add_teacher_controller(
+    builder: DiagramBuilder,
+    teacher: TeacherPolicy,
+    observation_port: OutputPort,
+    privileged_ports: dict[str, OutputPort],
+    offset: float,
+    period: float = constants.POLICY_TIME_STEP,
+    name_prefix: str = "",
+    backend: str = "matrix",
+) -> PolicyController:
+    """Adds pi^T(o_t, l) with l from the teacher's encoder systems, reading F_t, T_t, S_t from `privileged_ports`
+    (keys force, terrain, state: e.g. ForceHistory, TerrainScan, PrivilegedState outputs).
+
+    PA-LOCO (MEFA) teachers get E^T, E^S and E^F, Robust E^T and E^S, each a system with its own latent port;
+    SEFA one encoder on (T_t, S_t, F_t). The latent is l = (l^T, l^S[, l^F]), as the torch module concatenates.
+    """
+
+    def add(name: str, system):
+        return builder.AddNamedSystem(f"{name_prefix}{name}", system)
+
+    encoder = teacher.encoder
+    encoders: dict[str, NetworkSystem] = {}
+    if isinstance(encoder, SingleEncoder):
+        order = ("terrain", "state", "force")
+        single = NetworkSystem(
+            _network(encoder.encoder, backend),
+            [(f"{group}_observation", PRIVILEGED_SIZES[group]) for group in order],
+            "latent",
+        )
+        encoders["all"] = add("privileged_encoder", single)
+        for group in order:
+            builder.Connect(privileged_ports[group], single.input_port(f"{group}_observation"))
+        parts = [encoder.latent_dim]
+    elif isinstance(encoder, (MultiEncoder, RobustEncoder)):
+        groups = ("terrain", "state", "force") if isinstance(encoder, MultiEncoder) else ("terrain", "state")
+        parts = []
+        for group in groups:
+            network = _network(getattr(encoder, f"{group}_encoder"), backend)
+            system = add(
+                f"{group}_encoder",
+                NetworkSystem(network, [(f"{group}_observation", PRIVILEGED_SIZES[group])], f"{group}_latent"),
+            )
+            builder.Connect(privileged_ports[group], system.input_port(f"{group}_observation"))
+            encoders[group] = system
+            parts.append(network.output_size)
+    else:
+        raise TypeError(f"no Drake systems for the teacher encoder {type(encoder).__name__}")
+    mux = add("latent", Multiplexer(parts))
+    for k, system in enumerate(encoders.values()):
+        builder.Connect(system.output_port(), mux.get_input_port(k))
+    actor = add("teacher_actor", LatentActor(_network(teacher.actor, backend), encoder.latent_dim, "teacher_action"))
+    mixer = add("action_mixer", ActionMixer(has_residual=False, period=period, offset=offset))
+    builder.Connect(observation_port, actor.get_observation_input_port())
+    builder.Connect(mux.get_output_port(0), actor.get_latent_input_port())
+    builder.Connect(actor.get_action_output_port(), mixer.get_student_action_input_port())
+    if (
+        OBSERVATION_SIZE + encoder.latent_dim
+        != actor.get_observation_input_port().size() + actor.get_latent_input_port().size()
+    ):
+        raise RuntimeError("the teacher's actor does not take (o_t, l)")
+    return PolicyController(history=None, mixer=mixer, actor=actor, privileged_encoders=encoders, latent_mux=mux)

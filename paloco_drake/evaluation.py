@@ -19,10 +19,10 @@ import numpy as np
 import torch
 from pydrake.geometry import Meshcat, MeshcatVisualizer
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
-from paloco_drake.controller import PolicyController, add_policy_controller
+from paloco_drake.controller import PolicyController, add_policy_controller, add_teacher_controller
 from paloco_drake.go1_state import Go1State
 from paloco_drake.models.go1 import constants
 from paloco_drake.pendulum import (
@@ -34,6 +34,8 @@ from paloco_drake.pendulum import (
     add_pendulum,
     bob_energy,
 )
+from paloco_drake.policies import load_policy
+from paloco_drake.policy.teacher import TeacherPolicy
 from paloco_drake.rotations import express_in_body, rotation_matrix_from_quaternion
 from paloco_drake.scenarios import Scenario
 from paloco_drake.scene import (
@@ -58,6 +60,7 @@ from paloco_drake.systems import (
     TorchPolicy,
     VelocityCommandSource,
 )
+from paloco_drake.systems.privileged_observation import ForceHistory, PrivilegedState, TerrainScan
 from paloco_drake.systems.student_controller import ActionMixer
 
 
@@ -75,6 +78,8 @@ class EvaluationSystems:
     loggers: dict[str, VectorLogSink]
     pendulum: PendulumModel | None = None
     """The scenario's pendulum (its bob's contact force on the robot and motion are logged at the plant step)."""
+    privileged: dict | None = None
+    """A teacher's F_t, T_t, S_t systems (keys force, terrain, state); None for a student."""
 
     @property
     def history(self) -> ObservationHistory:
@@ -129,9 +134,45 @@ def add_evaluation_systems(
         ForceDisturbance(scene.trunk.index(), scene.p_BoBcm_B, scene.indexing, windows=scenario.all_force_windows),
     )
     observation = add("proprioceptive_observation", ProprioceptiveObservation(scene.indexing))
-    controller = add_policy_controller(
-        builder, policy_module, observation.get_observation_output_port(), offset, name_prefix=name_prefix
-    )
+    module = load_policy(policy_module) if isinstance(policy_module, str) else policy_module
+    privileged_systems: dict[str, LeafSystem] = {}
+    if isinstance(module, TeacherPolicy):
+        # The teacher reads F_t, T_t and S_t, made from the plant by the privileged-observation systems.
+        force_history = add("force_history", ForceHistory(scene.indexing, offset=offset))
+        terrain_scan = add("terrain_scan", TerrainScan(scene.indexing, scene.terrain))
+        privileged_state = add(
+            "privileged_state",
+            PrivilegedState(
+                scene.indexing,
+                scene.go1.foot_geometry_ids,
+                scene.go1.thigh_geometry_ids,
+                scene.go1.calf_geometry_ids,
+                friction=scene.terrain.ground_friction,
+            ),
+        )
+        state_port = scene.get_go1_state_output_port()
+        builder.Connect(disturbance.get_force_W_output_port(), force_history.get_force_W_input_port())
+        builder.Connect(state_port, force_history.get_plant_state_input_port())
+        builder.Connect(state_port, terrain_scan.get_plant_state_input_port())
+        builder.Connect(state_port, privileged_state.get_plant_state_input_port())
+        builder.Connect(plant.get_contact_results_output_port(), privileged_state.get_contact_results_input_port())
+        privileged_systems = {"force": force_history, "terrain": terrain_scan, "state": privileged_state}
+        controller = add_teacher_controller(
+            builder,
+            module,
+            observation.get_observation_output_port(),
+            {
+                "force": force_history.get_force_observation_output_port(),
+                "terrain": terrain_scan.get_terrain_observation_output_port(),
+                "state": privileged_state.get_state_observation_output_port(),
+            },
+            offset,
+            name_prefix=name_prefix,
+        )
+    else:
+        controller = add_policy_controller(
+            builder, module, observation.get_observation_output_port(), offset, name_prefix=name_prefix
+        )
     policy = controller.mixer
     foot_contacts = add("foot_contact_sensor", FootContactSensor(scene.foot_geometry_ids))
 
@@ -159,7 +200,9 @@ def add_evaluation_systems(
     for name, port in sources.items():
         loggers[name] = LogVectorOutput(port, builder, period)
         loggers[name].set_name(f"{name_prefix}log_{name}")
-    return EvaluationSystems(scene, pd, command, disturbance, observation, controller, foot_contacts, loggers)
+    systems = EvaluationSystems(scene, pd, command, disturbance, observation, controller, foot_contacts, loggers)
+    systems.privileged = privileged_systems
+    return systems
 
 
 def add_pendulum_loggers(

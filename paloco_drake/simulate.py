@@ -87,13 +87,31 @@ def writable_folder_problem(folder: Path) -> str | None:
 
 
 def policy_problem(policy) -> str | None:
-    """Why the Drake Diagram cannot run `policy` (None if it can): teachers need their privileged systems."""
+    """Why the Drake Diagram cannot run `policy` (None if it can).
+
+    Students (``student``), PA-LOCO (``residual``), teachers (``teacher``: their privileged systems are built
+    from the plant) and other history policies all run; a module of unknown kind must take H_t.
+    """
+    from paloco_drake.policy.student import ResidualPolicy, StudentPolicy
     from paloco_drake.policy.teacher import TeacherPolicy
 
-    if isinstance(policy, TeacherPolicy):
+    if isinstance(policy, (TeacherPolicy, StudentPolicy, ResidualPolicy)):
+        return None
+    forward = getattr(policy, "forward", None)
+    if forward is None:
+        return "not a torch module"
+    import inspect
+
+    parameters = [
+        parameter
+        for parameter in inspect.signature(forward).parameters.values()
+        if parameter.default is inspect.Parameter.empty
+        and parameter.kind in (parameter.POSITIONAL_ONLY, parameter.POSITIONAL_OR_KEYWORD)
+    ]
+    if len(parameters) != 1:
         return (
-            "a teacher policy reads privileged information (F_t, T_t, S_t) that the Drake Diagram does not produce "
-            "yet; run its student (e.g. paloco, mefa, sefa, robust) or evaluate the teacher with training.evaluate"
+            f"its forward() takes {len(parameters)} arguments; the Drake controller gives a history policy one "
+            "(H_t), and builds teachers (F_t, T_t, S_t) and students from their policy files"
         )
     return None
 

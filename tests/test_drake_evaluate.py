@@ -56,7 +56,6 @@ def test_the_wilson_interval_by_hand():
         (["--protocol", "walk", "--command", "nan", "0", "0"], "command vx = nan"),
         (["--protocol", "walk", "--trials", "0"], "--trials must be between 1"),
         (["--protocol", "walk", "--seed", "-1"], "--seed must be a non-negative integer"),
-        (["--protocol", "walk", "--policy", "paloco_teacher"], "a teacher policy reads privileged information"),
         (["--protocol", "walk", "--policy", "/nowhere.pt"], "not found"),
     ],
 )

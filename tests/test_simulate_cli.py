@@ -83,7 +83,6 @@ def test_simulate_runs_a_policy_file(tmp_path):
         (["--scenario", "walk", "--pendulum-mass", "2.2"], "the walk scenario takes no --pendulum-mass"),
         (["--scenario", "pendulum", "--pendulum-mass", "0"], "bob_mass must be positive"),
         (["--scenario", "pendulum", "--pendulum-mass", "500"], "beyond the 20.0 kg limit"),
-        (["--policy", "paloco_teacher"], "a teacher policy reads privileged information"),
     ],
 )
 def test_bad_input_gets_a_one_line_error(arguments, message, tmp_path, capsys):
@@ -132,6 +131,12 @@ def test_the_pendulum_scenario_reports_the_delivered_impulse(tmp_path, capsys):
     printed = capsys.readouterr().out
     assert "pendulum (4.6 kg): contact from t = 3.9" in printed
     assert "delivered impulse (N s, world x y z) first strike" in printed
+
+
+@pytest.mark.parametrize("teacher", ["paloco_teacher", "sefa_teacher", "robust_teacher"])
+def test_the_teachers_run_in_drake(teacher, tmp_path, capsys):
+    assert main(["--policy", teacher, "--scenario", "walk", "--duration", "2.0", "--out", str(tmp_path)]) == 0
+    assert "stayed up" in capsys.readouterr().out
 
 
 def test_a_scenario_file_runs_and_a_bad_one_is_named(tmp_path, capsys):
