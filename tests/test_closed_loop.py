@@ -8,7 +8,7 @@ import pytest
 from paloco_drake.evaluation import build_evaluation_diagram, run_scenario
 from paloco_drake.models.go1 import constants
 from paloco_drake.policies import load_policy
-from paloco_drake.scenarios import KICK_TIME, lateral_kick_window, make_scenario
+from paloco_drake.scenarios import lateral_kick_window, make_scenario
 
 
 @pytest.fixture(scope="module")
@@ -47,22 +47,4 @@ def test_a_lateral_impulse_moves_the_trunk_to_its_left():
     assert not log.fell
 
 
-@pytest.fixture(scope="module")
-def paloco_kick_log():
-    scenario = make_scenario("kick")
-    return run_scenario(build_evaluation_diagram(scenario, load_policy("paloco")), scenario)
-
-
-def test_the_shipped_paloco_policy_walks_in_drake_and_recovers_from_the_kick(paloco_kick_log):
-    """The sim-to-sim check of the default policy: trained in MuJoCo, run in the Drake Diagram."""
-    log = paloco_kick_log
-    walking = (log.time > 2.5) & (log.time < KICK_TIME)
-    assert abs(log.v_WB_B[walking, 0].mean() - 1.0) < 0.25
-    assert log.trunk_height[walking].min() > 0.22
-    hit = (log.time >= KICK_TIME) & (log.time < KICK_TIME + 0.1)
-    np.testing.assert_allclose(np.linalg.norm(log.force_W[hit], axis=1), 166.0, rtol=1e-9)  # 16.6 N s in 0.1 s
-    assert log.v_WB_W[(log.time > KICK_TIME) & (log.time < KICK_TIME + 0.3), 1].max() > 0.5
-    assert not log.fell
-    settled = log.time > log.time[-1] - 1.5
-    assert abs(log.v_WB_B[settled, 1].mean()) < 0.3  # the sideways velocity of the hit is gone
-    assert log.v_WB_B[settled, 0].mean() > 0.6  # and it walks on
+# The shipped policies' walk-and-kick regressions, judged over the whole window: tests/test_drake_regressions.py.

@@ -1,0 +1,112 @@
+"""Behaviour regressions of the shipped deployable policies in Drake, judged over the whole window.
+
+Each policy walks 10 s at 1 m/s and takes the 16.6 N s kick at t = 4 s. A run passes only if the robot
+never falls (tilt and height against the local ground), never crouches (trunk above CROUCH_HEIGHT), walks
+within 0.15 m/s of the command over the whole walk and over its last second, sheds the kick's lateral
+velocity, and keeps its yaw rate small. The checker is shown to fail for a policy that stands still, one
+that collapses in the last second, and one that turns.
+"""
+
+import numpy as np
+import pytest
+import torch
+
+from paloco_drake.evaluation import SimulationLog, build_evaluation_diagram, run_scenario
+from paloco_drake.models.go1 import constants
+from paloco_drake.observation import OBSERVATION_SCALES, OBSERVATION_SLICES
+from paloco_drake.policies import DEPLOYABLE_POLICIES, load_policy
+from paloco_drake.scenarios import KICK_IMPULSE, KICK_TIME, make_scenario
+
+DURATION = 11.0
+"""s: 1 s standing, 10 s walking."""
+WALK_START = 1.0
+SPEED_TOLERANCE = 0.15
+"""m/s."""
+CROUCH_HEIGHT = 0.25
+"""m above the terrain; the shipped policies walk at 0.32-0.38 m."""
+MAX_YAW_RATE = 0.1
+"""rad/s, mean over the walk."""
+MAX_SETTLED_LATERAL_SPEED = 0.2
+"""m/s, mean trunk-frame lateral velocity over the last 2 s."""
+
+
+def regression_failures(log: SimulationLog) -> list[str]:
+    failures = []
+    if log.time[-1] < DURATION - 0.01:
+        failures.append(f"the run ended at {log.time[-1]:.2f} s")
+    if log.fell:
+        failures.append(f"fell at {log.time[np.argmax(log.fallen)]:.2f} s")
+    standing_up = log.time > 0.5
+    lowest = log.trunk_height_above_ground[standing_up].min()
+    if lowest < CROUCH_HEIGHT:
+        failures.append(f"crouched to {lowest:.3f} m")
+    walking = log.time >= WALK_START + 1.0
+    last_second = log.time >= log.time[-1] - 1.0
+    for name, window in (("the walk", walking), ("the last second", last_second)):
+        speed = log.v_WB_B[window, 0].mean()
+        if abs(speed - 1.0) > SPEED_TOLERANCE:
+            failures.append(f"walked at {speed:.3f} m/s over {name}")
+    yaw_rate = log.w_WB_B[walking, 2].mean()
+    if abs(yaw_rate) > MAX_YAW_RATE:
+        failures.append(f"turned at {yaw_rate:.3f} rad/s")
+    settled = log.time >= log.time[-1] - 2.0
+    lateral = log.v_WB_B[settled, 1].mean()
+    if abs(lateral) > MAX_SETTLED_LATERAL_SPEED:
+        failures.append(f"still moving sideways at {lateral:.3f} m/s")
+    hit = (log.time >= KICK_TIME) & (log.time < KICK_TIME + 0.1)
+    if not np.allclose(np.linalg.norm(log.force_W[hit], axis=1), KICK_IMPULSE / 0.1, rtol=1e-9):
+        failures.append("the kick was not applied")
+    return failures
+
+
+def kick_run(policy) -> SimulationLog:
+    scenario = make_scenario("kick", duration=DURATION)
+    return run_scenario(build_evaluation_diagram(scenario, policy, log_period=0.02), scenario)
+
+
+@pytest.mark.parametrize("policy", DEPLOYABLE_POLICIES)
+def test_each_shipped_policy_walks_and_survives_the_kick(policy):
+    assert regression_failures(kick_run(policy)) == []
+
+
+class CollapseLate(torch.nn.Module):
+    """A broken policy: the shipped one until `after` s, then it folds its legs (a late collapse)."""
+
+    def __init__(self, module: torch.nn.Module, after: float):
+        super().__init__()
+        self.module, self.after_steps, self.calls = module, int(after / constants.POLICY_TIME_STEP), 0
+        crouch = torch.zeros(1, constants.NUM_JOINTS)
+        crouch[:, 1::3], crouch[:, 2::3] = 3.0, -6.0  # thighs forward, calves folded
+        self.crouch = crouch
+
+    def forward(self, history: torch.Tensor) -> torch.Tensor:
+        self.calls += 1
+        return self.crouch if self.calls > self.after_steps else self.module(history)
+
+
+class Turning(torch.nn.Module):
+    """A broken policy: the shipped one, seeing a yaw-rate command of 0.6 rad/s it was never given."""
+
+    def __init__(self, module: torch.nn.Module):
+        super().__init__()
+        self.module = module
+
+    def forward(self, history: torch.Tensor) -> torch.Tensor:
+        history = history.clone()
+        wz = OBSERVATION_SLICES["command"].start + 2
+        history[..., wz] = 0.6 * float(OBSERVATION_SCALES[wz])
+        return self.module(history)
+
+
+@pytest.mark.parametrize(
+    "broken, expected",
+    [
+        (lambda: load_policy("default_pose"), "walked at"),
+        (lambda: CollapseLate(load_policy("paloco"), after=DURATION - 1.0), "crouched"),
+        (lambda: Turning(load_policy("paloco")), "turned at"),
+    ],
+    ids=["stands_still", "collapses_in_the_last_second", "turns"],
+)
+def test_the_regression_check_fails_for_a_broken_policy(broken, expected):
+    failures = regression_failures(kick_run(broken()))
+    assert any(expected in failure for failure in failures), failures
