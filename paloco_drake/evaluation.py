@@ -17,7 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
-from pydrake.geometry import Meshcat, MeshcatVisualizer
+from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams
+from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
@@ -267,7 +268,9 @@ def build_evaluation_diagram(
         add_pendulum_loggers(builder, scene, pendulum, systems.loggers)
         systems.pendulum = pendulum
     if meshcat is not None:
-        MeshcatVisualizer.AddToBuilder(builder, scene.scene_graph, meshcat)
+        MeshcatVisualizer.AddToBuilder(
+            builder, scene.scene_graph, meshcat, MeshcatVisualizerParams(publish_period=1.0 / REPLAY_FRAMES_PER_SECOND)
+        )
     diagram = builder.Build()
     diagram.set_name("go1_evaluation")
     return EvaluationDiagram(**vars(systems), diagram=diagram)
@@ -455,6 +458,14 @@ def trunk_half_width(scene: Go1Scene) -> float:
     return 0.5 * scene.scene_graph.model_inspector().GetShape(trunk_geometry).depth()
 
 
+REPLAY_FRAMES_PER_SECOND = 25.0
+"""Frames per second of a Meshcat replay (and of its visualizer's publishing)."""
+REPLAY_CAMERA_OFFSET = np.array([-1.2, -2.2, 1.0])
+"""m; the replay camera relative to the point it follows (behind the robot, to its right, above)."""
+REPLAY_CAMERA_TARGET = np.array([0.0, 0.0, 0.3])
+"""m; where it looks, relative to the same point (the trunk's height)."""
+
+
 class ScenarioRun:
     """A Simulator of an evaluation Diagram, started from the scenario's initial Go1 state, advanced in steps.
 
@@ -518,17 +529,35 @@ class ScenarioRun:
         wall_start = time_module.perf_counter()
         if not self._initialized:
             if self.meshcat is not None:
-                self.meshcat.StartRecording()
+                # Live updates only when someone watches at real time; a replay needs the recording alone.
+                self.meshcat.StartRecording(
+                    frames_per_second=REPLAY_FRAMES_PER_SECOND,
+                    set_visualizations_while_recording=self.simulator.get_target_realtime_rate() > 0.0,
+                )
             self.simulator.Initialize()
             self._initialized = True
         self.simulator.AdvanceTo(time)
         self.wall_time += time_module.perf_counter() - wall_start
 
     def finish(self) -> None:
-        """Stops a Meshcat recording and publishes it (replay.html is meshcat.StaticHtml() after this)."""
-        if self.meshcat is not None:
-            self.meshcat.StopRecording()
-            self.meshcat.PublishRecording()
+        """Stops a Meshcat recording and publishes it (replay.html is meshcat.StaticHtml() after this).
+
+        The replay's camera follows the robot: the default camera's frame is animated along the trunk's
+        horizontal path (the orbit controls keep working around it), starting behind and to the right.
+        """
+        if self.meshcat is None:
+            return
+        log = self.log()
+        self.meshcat.SetCameraPose(camera_in_world=REPLAY_CAMERA_OFFSET, target_in_world=REPLAY_CAMERA_TARGET)
+        frame_times = np.arange(0.0, log.time[-1] + 1e-9, 1.0 / REPLAY_FRAMES_PER_SECOND)
+        for frame_time in frame_times:
+            k = min(int(np.searchsorted(log.time, frame_time)), len(log.time) - 1)
+            p_xy = log.p_WB[k, :2]
+            self.meshcat.SetTransform(
+                "/Cameras/default", RigidTransform([p_xy[0], p_xy[1], 0.0]), time_in_recording=float(frame_time)
+            )
+        self.meshcat.StopRecording()
+        self.meshcat.PublishRecording()
 
     def log(self) -> SimulationLog:
         log = simulation_log(self.evaluation, self.context, self.wall_time)

@@ -172,3 +172,15 @@ def test_the_module_entry_point_exits_non_zero_without_a_traceback(tmp_path):
     assert result.returncode == 2
     assert "Traceback" not in result.stderr
     assert "unknown scenario" in result.stderr
+
+
+def test_the_html_replay_follows_the_robot(tmp_path, capsys):
+    import base64
+    import re
+
+    assert main(["--scenario", "walk", "--duration", "1.5", "--html", "--out", str(tmp_path)]) == 0
+    html = (tmp_path / "replay.html").read_text()
+    commands = [base64.b64decode(chunk) for chunk in re.findall(r"base64,([A-Za-z0-9+/=]+)\"", html)]
+    animations = [command for command in commands if b"animation" in command]
+    assert len(animations) == 1
+    assert b"/Cameras/default" in animations[0]  # the camera's frame is animated along the path
