@@ -27,19 +27,6 @@ import numpy as np
 from paloco_drake.cli import OneLineErrorParser
 
 
-def limit_blas_threads() -> bool:
-    """One BLAS thread: a batch-one matrix-vector product gains nothing from threads and loses to contention.
-
-    Uses threadpoolctl where it is installed (it comes with scikit-learn); returns whether it could.
-    """
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:
-        return False
-    threadpool_limits(1, user_api="blas")
-    return True
-
-
 def plant_only_rtf(duration: float) -> float:
     from pydrake.systems.analysis import Simulator
     from pydrake.systems.framework import DiagramBuilder
@@ -156,6 +143,8 @@ def main(argv: list[str] | None = None) -> int:
     if not 1 <= arguments.repeats <= 100:
         print(f"error: --repeats must be in [1, 100], got {arguments.repeats}", file=sys.stderr)
         return 2
+    from paloco_drake.systems.network import limit_blas_threads
+
     blas_limited = limit_blas_threads()
     figures = {
         "plant_only_rtf": max(plant_only_rtf(arguments.duration) for _ in range(arguments.repeats)),

@@ -335,6 +335,9 @@ def main(argv: list[str] | None = None) -> int:
         return fail(f"policy {arguments.policy!r} cannot be built from its file ({type(error).__name__}: {error})")
     if problem is not None:
         return fail(f"policy {arguments.policy!r}: {problem}")
+    from paloco_drake.systems.network import limit_blas_threads
+
+    limit_blas_threads()
     try:
         figures = evaluate(arguments.policy, protocol, arguments.trials, arguments.seed, show_progress=True)
     except RuntimeError as error:

@@ -57,6 +57,7 @@ from paloco_drake.systems import (
     ForceDisturbance,
     ObservationHistory,
     PdController,
+    PrimitivePdController,
     ProprioceptiveObservation,
     TorchPolicy,
     VelocityCommandSource,
@@ -70,7 +71,7 @@ class EvaluationSystems:
     """The evaluation systems that add_evaluation_systems wired into a builder (not built yet)."""
 
     scene: Go1Scene
-    pd_controller: PdController
+    pd_controller: PdController | PrimitivePdController
     command_source: VelocityCommandSource
     disturbance: ForceDisturbance
     observation: ProprioceptiveObservation
@@ -128,7 +129,8 @@ def add_evaluation_systems(
     def add(name: str, system):
         return builder.AddNamedSystem(f"{name_prefix}{name}", system)
 
-    pd = add("pd_controller", PdController(scene.indexing))
+    # The 200 Hz PD from C++ primitives (the law of paloco_drake.action.pd_torque, as PdController).
+    pd = add("pd_controller", PrimitivePdController(scene.indexing))
     command = add("velocity_command", VelocityCommandSource(scenario.command_schedule))
     disturbance = add(
         "force_disturbance",
@@ -182,7 +184,9 @@ def add_evaluation_systems(
     builder.Connect(policy.get_joint_target_output_port(), pd.get_q_desired_input_port())
     builder.Connect(pd.get_joint_torque_output_port(), plant.get_actuation_input_port(scene.model_instance))
     builder.Connect(state_port, disturbance.get_plant_state_input_port())
-    builder.Connect(disturbance.get_spatial_forces_output_port(), plant.get_applied_spatial_force_input_port())
+    if scenario.all_force_windows:
+        # Without windows the disturbance is only read by loggers (and a teacher's F_t), not at every plant step.
+        builder.Connect(disturbance.get_spatial_forces_output_port(), plant.get_applied_spatial_force_input_port())
     builder.Connect(state_port, observation.get_plant_state_input_port())
     builder.Connect(command.get_command_output_port(), observation.get_command_input_port())
     builder.Connect(policy.get_action_output_port(), observation.get_last_action_input_port())

@@ -7,6 +7,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
+from paloco_drake.action import pd_torque
 from paloco_drake.go1_state import Go1State
 from paloco_drake.models.go1 import constants
 from paloco_drake.observation import HISTORY_LENGTH, OBSERVATION_SIZE
@@ -17,6 +18,7 @@ from paloco_drake.systems import (
     ForceDisturbance,
     ObservationHistory,
     PdController,
+    PrimitivePdController,
     ProprioceptiveObservation,
     TorchPolicy,
     VelocityCommandSource,
@@ -56,6 +58,20 @@ def test_pd_controller_torque_by_hand_and_clamping(scene):
     assert torque[0] == pytest.approx(23.7)
     assert torque[2] == pytest.approx(-35.55)
     assert torque[1] == pytest.approx(expected[1])
+
+
+def test_the_primitive_pd_controller_is_the_pd_law(scene):
+    pd = PrimitivePdController(scene.indexing)
+    context = pd.CreateDefaultContext()
+    rng = np.random.default_rng(4)
+    for _ in range(5):
+        q, v = constants.DEFAULT_JOINT_ANGLES + rng.normal(0.0, 0.5, 12), rng.normal(0.0, 5.0, 12)
+        q_desired = constants.DEFAULT_JOINT_ANGLES + rng.normal(0.0, 1.0, 12)  # far enough to saturate some
+        pd.get_plant_state_input_port().FixValue(context, make_state(scene, joint_positions=q, joint_velocities=v))
+        pd.get_q_desired_input_port().FixValue(context, q_desired)
+        expected = pd_torque(q_desired, q, v)
+        np.testing.assert_allclose(pd.get_joint_torque_output_port().Eval(context), expected, rtol=0, atol=1e-12)
+    assert np.any(np.abs(expected) == constants.TORQUE_LIMITS)
 
 
 def test_velocity_command_schedule():

@@ -4,6 +4,10 @@ The network is evaluated as plain matrices (numpy, float32, the weights' precisi
 small batch-one MLPs of the policies this avoids torch's per-call overhead, and it gives the
 torch module's numbers to float32 round-off (tests/test_drake_controller.py). A torch module
 can be run instead (``TorchNetwork``), e.g. for an architecture that is not a plain MLP.
+
+Threads: a batch-one matrix-vector product gains nothing from BLAS threads, and on a busy machine loses
+badly to them (0.33 ms against 0.53 ms for PA-LOCO's three networks, measured with another job running).
+The entry points (simulate, evaluate, bench) call ``limit_blas_threads()``; a script may do the same.
 """
 
 from __future__ import annotations
@@ -15,6 +19,18 @@ import torch
 from pydrake.systems.framework import BasicVector, Context, InputPort, LeafSystem, OutputPort
 
 NetworkFunction = Callable[[np.ndarray], np.ndarray]
+
+
+def limit_blas_threads() -> bool:
+    """Limits this process's BLAS to one thread (with threadpoolctl, installed with scikit-learn); False if absent."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:
+        return False
+    threadpool_limits(1, user_api="blas")
+    return True
+
+
 """Maps one input vector (the concatenated input ports) to one output vector."""
 
 

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, Context, InputPort, LeafSystem, OutputPort
+from pydrake.systems.framework import BasicVector, Context, Diagram, DiagramBuilder, InputPort, LeafSystem, OutputPort
+from pydrake.systems.primitives import Adder, MatrixGain, Saturation
 
 from paloco_drake.action import pd_torque
 from paloco_drake.go1_state import Go1StateIndexing, decode_state
@@ -60,3 +61,55 @@ class PdController(LeafSystem):
             torque_limits=self._torque_limits,
         )
         output.SetFromVector(torque)
+
+
+class PrimitivePdController(Diagram):
+    """The same PD law as PdController, built from Drake's C++ primitives (no Python call at each plant step).
+
+    tau = sat(Kp q* + G x), with G = [-Kp S_q; -Kd S_v] selecting the Go1's joint angles and rates from its
+    state x: Kp (q* - q) - Kd v, clipped to the torque limits. tests/test_systems.py holds it equal to
+    ``paloco_drake.action.pd_torque`` (the one definition of the law); only the order of the sums differs.
+
+    .. pydrake_system::
+        name: PrimitivePdController
+        input_ports:
+        - q_desired        # rad, joint order of the Go1 constants
+        - plant_state      # the Go1's [q, v]
+        output_ports:
+        - joint_torque     # N m, joint order
+    """
+
+    def __init__(
+        self,
+        indexing: Go1StateIndexing,
+        kp: float = constants.KP,
+        kd: float = constants.KD,
+        torque_limits: np.ndarray = constants.TORQUE_LIMITS,
+    ):
+        super().__init__()
+        builder = DiagramBuilder()
+        n = constants.NUM_JOINTS
+        state_gain = np.zeros((n, indexing.state_size))
+        state_gain[np.arange(n), indexing.joint_positions] = -float(kp)
+        state_gain[np.arange(n), indexing.joint_velocities] = -float(kd)
+        target = builder.AddNamedSystem("kp_q_desired", MatrixGain(float(kp) * np.eye(n)))
+        feedback = builder.AddNamedSystem("state_feedback", MatrixGain(state_gain))
+        total = builder.AddNamedSystem("sum", Adder(2, n))
+        limits = np.asarray(torque_limits, dtype=float)
+        saturation = builder.AddNamedSystem("torque_limits", Saturation(-limits, limits))
+        builder.Connect(target.get_output_port(), total.get_input_port(0))
+        builder.Connect(feedback.get_output_port(), total.get_input_port(1))
+        builder.Connect(total.get_output_port(), saturation.get_input_port())
+        self._q_desired = builder.ExportInput(target.get_input_port(), "q_desired")
+        self._plant_state = builder.ExportInput(feedback.get_input_port(), "plant_state")
+        self._joint_torque = builder.ExportOutput(saturation.get_output_port(), "joint_torque")
+        builder.BuildInto(self)
+
+    def get_q_desired_input_port(self) -> InputPort:
+        return self.get_input_port(self._q_desired)
+
+    def get_plant_state_input_port(self) -> InputPort:
+        return self.get_input_port(self._plant_state)
+
+    def get_joint_torque_output_port(self) -> OutputPort:
+        return self.get_output_port(self._joint_torque)
