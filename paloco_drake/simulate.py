@@ -92,9 +92,15 @@ def policy_problem(policy) -> str | None:
     Students (``student``), PA-LOCO (``residual``), teachers (``teacher``: their privileged systems are built
     from the plant) and other history policies all run; a module of unknown kind must take H_t.
     """
+    import torch
+
     from paloco_drake.policy.student import ResidualPolicy, StudentPolicy
     from paloco_drake.policy.teacher import TeacherPolicy
 
+    if isinstance(policy, torch.nn.Module):
+        for name, tensor in list(policy.named_parameters()) + list(policy.named_buffers()):
+            if tensor.is_floating_point() and not bool(torch.isfinite(tensor).all()):
+                return f"its weights are not finite ({name} holds NaN or inf)"
     if isinstance(policy, (TeacherPolicy, StudentPolicy, ResidualPolicy)):
         return None
     forward = getattr(policy, "forward", None)
@@ -177,7 +183,10 @@ def main(argv: list[str] | None = None) -> int:
         meshcat = StartMeshcat()
     print(f"scenario {scenario.name}: {scenario.description}; {scenario.duration:g} s; policy {arguments.policy}")
     evaluation = build_evaluation_diagram(scenario, policy, meshcat=meshcat)
-    log = run_scenario(evaluation, scenario, realtime_rate=1.0 if arguments.meshcat else 0.0, meshcat=meshcat)
+    try:
+        log = run_scenario(evaluation, scenario, realtime_rate=1.0 if arguments.meshcat else 0.0, meshcat=meshcat)
+    except RuntimeError as error:  # e.g. a policy output that is not finite, with where and when
+        return fail(str(error).strip().splitlines()[0])
 
     write_log_csv(log, out / "log.csv")
     plot_simulation_log(log, out / "summary.png", title=f"{scenario.name} ({arguments.policy})")

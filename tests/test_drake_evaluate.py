@@ -69,6 +69,21 @@ def test_bad_input_is_a_one_line_error_before_any_trial(arguments, message, caps
     assert "trial 1/" not in captured.err  # no progress line: nothing ran
 
 
+def test_a_policy_with_nan_weights_is_refused(tmp_path, capsys):
+    import torch
+
+    from paloco_drake.policies import save_policy
+    from paloco_drake.policy import HistoryMlpPolicy
+
+    module = HistoryMlpPolicy(num_observations=1, hidden_dims=(8,))
+    with torch.no_grad():
+        module.mlp[2].bias[3] = float("inf")
+    path = tmp_path / "inf.pt"
+    save_policy(module, "history_mlp", {"num_observations": 1, "hidden_dims": (8,)}, path)
+    assert main(["--policy", str(path), "--protocol", "walk", "--trials", "1"]) == 2
+    assert "its weights are not finite (mlp.2.bias holds NaN or inf)" in capsys.readouterr().err
+
+
 def test_the_pendulum_protocol_reports_the_delivered_impulse(capsys):
     assert (
         main(["--policy", "paloco", "--protocol", "pendulum", "--pendulum-mass", "2.2", "--trials", "1", "--json"]) == 0

@@ -126,6 +126,18 @@ def test_a_policy_file_with_wrong_kwargs_is_a_one_line_error(tmp_path, capsys):
     assert len(error.splitlines()) == 1
 
 
+def test_a_policy_file_with_nan_weights_is_refused_before_the_run(tmp_path, capsys):
+    module = HistoryMlpPolicy(num_observations=1, hidden_dims=(8,))
+    with torch.no_grad():
+        module.mlp[0].weight[0, 0] = float("nan")
+    path = tmp_path / "nan.pt"
+    save_policy(module, "history_mlp", {"num_observations": 1, "hidden_dims": (8,)}, path)
+    assert main(["--policy", str(path), "--out", str(tmp_path), "--duration", "0.1"]) == 2
+    captured = capsys.readouterr()
+    assert "its weights are not finite (mlp.0.weight holds NaN or inf)" in captured.err
+    assert "simulated" not in captured.out
+
+
 def test_the_pendulum_scenario_reports_the_delivered_impulse(tmp_path, capsys):
     assert main(["--scenario", "pendulum", "--pendulum-mass", "4.6", "--duration", "4.1", "--out", str(tmp_path)]) == 0
     printed = capsys.readouterr().out
