@@ -3,7 +3,7 @@
 Figures (this machine, one process, wall clock; the best of --repeats runs, so that another job on the
 machine inflates them less):
 
-- ``plant_only_rtf``: the Go1 plant standing for --duration s, held at q_default by the project's PdController
+- ``plant_only_rtf``: the Go1 plant standing for --duration s, held at q_default by the project's PD (C++ primitives)
   (no policy, observation or other systems): the cost of the physics plus the 200 Hz PD. (Drake's own
   PD-controlled actuators, ``JointActuator.set_controller_gains``, did not hold the Go1 in pydrake 1.51 here:
   the net actuation stayed zero and the robot sagged to the ground, so they are not used.)
@@ -36,12 +36,12 @@ def plant_only_rtf(duration: float) -> float:
     from paloco_drake.models.go1 import constants
     from paloco_drake.scenarios import make_scenario
     from paloco_drake.scene import add_go1_scene, encode_state
-    from paloco_drake.systems import PdController
+    from paloco_drake.systems import PrimitivePdController
 
     builder = DiagramBuilder()
     scene = add_go1_scene(builder)
     plant = scene.plant
-    pd = builder.AddNamedSystem("pd_controller", PdController(scene.indexing))
+    pd = builder.AddNamedSystem("pd_controller", PrimitivePdController(scene.indexing))
     target = builder.AddNamedSystem("q_default", ConstantVectorSource(constants.DEFAULT_JOINT_ANGLES))
     builder.Connect(target.get_output_port(), pd.get_q_desired_input_port())
     builder.Connect(scene.get_go1_state_output_port(), pd.get_plant_state_input_port())
