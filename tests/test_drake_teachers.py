@@ -185,8 +185,8 @@ def test_the_privileged_state_of_a_standing_robot_is_the_mujoco_envs(mujoco_env)
     assert mujoco_feet[:, 2].sum() == pytest.approx(weight + added_mass * 9.81, rel=0.05)
     # Measured on 2026-12-16: per-foot vertical forces within 2.2 N of each other, horizontal within 2.4 N
     # (the env's world has -0.53 kg added and friction 0.79; Drake's is the nominal Go1 on friction 1.0).
-    np.testing.assert_allclose(drake_feet[:, 2], mujoco_feet[:, 2], atol=10.0)
-    np.testing.assert_allclose(drake_feet[:, :2], mujoco_feet[:, :2], atol=5.0)
+    np.testing.assert_allclose(drake_feet[:, 2], mujoco_feet[:, 2], atol=5.0)
+    np.testing.assert_allclose(drake_feet[:, :2], mujoco_feet[:, :2], atol=4.0)
     # No thigh or calf touches the ground in either.
     np.testing.assert_array_equal(drake_S[slices["thigh_calf_contacts"]], 0.0)
     np.testing.assert_array_equal(mujoco_S[slices["thigh_calf_contacts"]], 0.0)
