@@ -130,3 +130,23 @@ def test_the_command_limits_are_the_trained_ranges():
     trained = CommandConfig()
     for limit, (low, high) in zip(COMMAND_LIMITS, (trained.lin_vel_x, trained.lin_vel_y, trained.ang_vel_z)):
         assert (low, high) == (-limit, limit)
+
+
+def test_walking_down_a_slope_is_not_a_fall_and_a_collapse_on_it_is():
+    """On a 15 degree slope the trunk ends 1 m below the start: only a fall test against the local ground passes."""
+    from dataclasses import replace
+
+    from drake_broken_policies import CollapseLate
+
+    from paloco_drake.evaluation import build_evaluation_diagram, run_scenario
+    from paloco_drake.policies import load_policy
+
+    scenario = replace(make_scenario("walk", duration=6.0), terrain=SceneTerrain(ground_pitch=np.deg2rad(-15.0)))
+    log = run_scenario(build_evaluation_diagram(scenario, "paloco", log_period=0.02), scenario)
+    assert log.p_WB[-1, 2] < -0.8  # well below the old fall threshold of a world height of 0.12 m
+    assert not log.fell
+    assert log.trunk_height_above_ground[log.time > 0.5].min() > 0.3
+    collapsed = run_scenario(
+        build_evaluation_diagram(scenario, CollapseLate(load_policy("paloco"), after=4.0), log_period=0.02), scenario
+    )
+    assert collapsed.fell and 4.0 < collapsed.time[np.argmax(collapsed.fallen)] < 5.0
