@@ -37,9 +37,25 @@ import numpy as np
 from paloco_drake.cli import OneLineErrorParser
 
 PROTOCOLS = ("walk", "lateral_impulse", "pendulum", "constant_force")
-TERRAINS = ("flat", "slope")
+TERRAINS = ("flat", "slope", "stairs")
 SLOPE_PITCH = 0.087
 """rad; the ``slope`` terrain: 5 degrees uphill towards +x."""
+STAIR_STEP = (0.04, 0.31)
+"""m; the ``stairs`` terrain's step height and tread: 12 steps up from x = 2.5 m (reached about 2 s into the
+walk, before the earliest hit), then a platform, 4 m wide."""
+
+
+def stairs_terrain():
+    from paloco_drake.scene import SceneTerrain, TerrainBox, stairs
+
+    height, depth = STAIR_STEP
+    steps = stairs(height, depth, 12, start_x=2.5, width=4.0)
+    top = 12 * height
+    platform_start = 2.5 + 12 * depth
+    platform = TerrainBox("platform", (30.0, 4.0, top), (platform_start + 15.0, 0.0, top / 2.0))
+    return SceneTerrain(boxes=(*steps, platform))
+
+
 STAND_S = 1.0
 """s of standing before the command starts."""
 SETTLE_S = 3.0
@@ -119,7 +135,10 @@ def trial_scenario(protocol: Protocol, hit_time: float):
     from paloco_drake.scenarios import ForceWindow, PendulumStrike, Scenario
     from paloco_drake.scene import SceneTerrain
 
-    terrain = SceneTerrain(ground_pitch=SLOPE_PITCH if protocol.terrain == "slope" else 0.0)
+    if protocol.terrain == "stairs":
+        terrain = stairs_terrain()
+    else:
+        terrain = SceneTerrain(ground_pitch=SLOPE_PITCH if protocol.terrain == "slope" else 0.0)
     vx, vy, wz = protocol.command
     name, windows, pendulum = protocol.name, (), None
     if protocol.name == "walk":

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from paloco_drake.evaluate import Protocol, evaluate, hit_times, main, trial_scenario, wilson_interval
+from paloco_drake.scene import terrain_height_and_normal
 
 
 def test_same_seed_same_numbers_and_another_seed_other_hits():
@@ -35,6 +36,11 @@ def test_each_protocol_builds_its_trial():
     assert (window.start, window.duration, window.force) == (4.25, 3.0, (0.0, 30.0, 0.0))
     slope = trial_scenario(Protocol("walk", terrain="slope"), 0.0)
     assert slope.terrain.ground_pitch > 0.0
+    steps = trial_scenario(Protocol("walk", terrain="stairs"), 0.0).terrain
+    heights, _ = terrain_height_and_normal(
+        steps, np.array([[2.0, 0.0], [2.6, 0.0], [5.0, 0.0], [6.5, 0.0], [20.0, 1.9]])
+    )
+    np.testing.assert_allclose(heights, [0.0, 0.04, 0.36, 0.48, 0.48], atol=1e-9)  # 12 steps up to a platform
 
 
 def test_the_wilson_interval_by_hand():
