@@ -11,56 +11,223 @@ step at t already uses a_k. The first action is computed at initialization.
 
 from __future__ import annotations
 
-import time
+import time as time_module
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import torch
-from pydrake.geometry import Meshcat, MeshcatVisualizer
+from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams
+from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
+from paloco_drake.controller import PolicyController, add_policy_controller, add_teacher_controller
 from paloco_drake.go1_state import Go1State
 from paloco_drake.models.go1 import constants
+from paloco_drake.pendulum import (
+    PARKED_PIVOT_W,
+    BodyMotion,
+    ContactForceMeter,
+    PendulumConfig,
+    PendulumModel,
+    add_pendulum,
+    bob_energy,
+)
+from paloco_drake.policies import load_policy
+from paloco_drake.policy.teacher import TeacherPolicy
 from paloco_drake.rotations import express_in_body, rotation_matrix_from_quaternion
 from paloco_drake.scenarios import Scenario
 from paloco_drake.scene import (
     Go1Scene,
     PlantConfig,
+    add_go1,
     add_go1_scene,
+    add_plant,
+    add_terrain,
     encode_state,
     loaded_standing_pose,
+    make_go1_scene,
     standing_trunk_height,
+    terrain_height_and_normal,
 )
 from paloco_drake.systems import (
     FootContactSensor,
     ForceDisturbance,
     ObservationHistory,
     PdController,
+    PrimitivePdController,
     ProprioceptiveObservation,
     TorchPolicy,
     VelocityCommandSource,
 )
+from paloco_drake.systems.privileged_observation import ForceHistory, PrivilegedState, TerrainScan
+from paloco_drake.systems.student_controller import ActionMixer
 
 
 @dataclass
-class EvaluationDiagram:
-    diagram: Diagram
+class EvaluationSystems:
+    """The evaluation systems that add_evaluation_systems wired into a builder (not built yet)."""
+
     scene: Go1Scene
-    pd_controller: PdController
+    pd_controller: PdController | PrimitivePdController
     command_source: VelocityCommandSource
     disturbance: ForceDisturbance
     observation: ProprioceptiveObservation
-    history: ObservationHistory
-    policy: TorchPolicy
+    controller: PolicyController
     foot_contacts: FootContactSensor
     loggers: dict[str, VectorLogSink]
+    pendulum: PendulumModel | None = None
+    """The scenario's pendulum (its bob's contact force on the robot and motion are logged at the plant step)."""
+    privileged: dict | None = None
+    """A teacher's F_t, T_t, S_t systems (keys force, terrain, state); None for a student."""
+
+    @property
+    def history(self) -> ObservationHistory:
+        return self.controller.history
+
+    @property
+    def policy(self) -> ActionMixer | TorchPolicy:
+        """The system that holds q* and the action (the controller's zero-order hold)."""
+        return self.controller.mixer
+
+
+@dataclass
+class EvaluationDiagram(EvaluationSystems):
+    """The built Diagram and the handles of its systems."""
+
+    diagram: Diagram = None  # type: ignore[assignment]
 
 
 def policy_event_offset(plant_time_step: float, policy_period: float = constants.POLICY_TIME_STEP) -> float:
     """Offset of the 50 Hz events: half a plant step before each policy instant (module docstring)."""
     return policy_period - 0.5 * plant_time_step
+
+
+def add_evaluation_systems(
+    builder: DiagramBuilder,
+    scene: Go1Scene,
+    scenario: Scenario,
+    policy_module: torch.nn.Module | str,
+    log_period: float | None = None,
+    policy_offset: float | None = None,
+    name_prefix: str = "",
+) -> EvaluationSystems:
+    """Adds the PD, command, disturbance, observation, history, policy and loggers for the Go1 of `scene`.
+
+    `scene` is a finalized plant already in `builder` (make_go1_scene or add_go1_scene); the systems
+    read the Go1 through its own model instance's state port, so the plant may hold other models.
+    `name_prefix` keeps the system names distinct when two robots share one Diagram.
+    The disturbance's spatial forces go to the plant's one applied-force input: a caller that
+    has forces of its own combines them (e.g. with a concatenating system) before that port.
+    """
+    plant = scene.plant
+    time_step = plant.time_step()
+    offset = policy_offset if policy_offset is not None else policy_event_offset(time_step)
+
+    def add(name: str, system):
+        return builder.AddNamedSystem(f"{name_prefix}{name}", system)
+
+    # The 200 Hz PD from C++ primitives (the law of paloco_drake.action.pd_torque, as PdController).
+    pd = add("pd_controller", PrimitivePdController(scene.indexing))
+    command = add("velocity_command", VelocityCommandSource(scenario.command_schedule))
+    disturbance = add(
+        "force_disturbance",
+        ForceDisturbance(scene.trunk.index(), scene.p_BoBcm_B, scene.indexing, windows=scenario.all_force_windows),
+    )
+    observation = add("proprioceptive_observation", ProprioceptiveObservation(scene.indexing))
+    module = load_policy(policy_module) if isinstance(policy_module, str) else policy_module
+    privileged_systems: dict[str, LeafSystem] = {}
+    if isinstance(module, TeacherPolicy):
+        # The teacher reads F_t, T_t and S_t, made from the plant by the privileged-observation systems.
+        force_history = add("force_history", ForceHistory(scene.indexing, offset=offset))
+        terrain_scan = add("terrain_scan", TerrainScan(scene.indexing, scene.terrain))
+        privileged_state = add(
+            "privileged_state",
+            PrivilegedState(
+                scene.indexing,
+                scene.go1.foot_geometry_ids,
+                scene.go1.thigh_geometry_ids,
+                scene.go1.calf_geometry_ids,
+                friction=scene.terrain.ground_friction,
+            ),
+        )
+        state_port = scene.get_go1_state_output_port()
+        builder.Connect(disturbance.get_force_W_output_port(), force_history.get_force_W_input_port())
+        builder.Connect(state_port, force_history.get_plant_state_input_port())
+        builder.Connect(state_port, terrain_scan.get_plant_state_input_port())
+        builder.Connect(state_port, privileged_state.get_plant_state_input_port())
+        builder.Connect(plant.get_contact_results_output_port(), privileged_state.get_contact_results_input_port())
+        privileged_systems = {"force": force_history, "terrain": terrain_scan, "state": privileged_state}
+        controller = add_teacher_controller(
+            builder,
+            module,
+            observation.get_observation_output_port(),
+            {
+                "force": force_history.get_force_observation_output_port(),
+                "terrain": terrain_scan.get_terrain_observation_output_port(),
+                "state": privileged_state.get_state_observation_output_port(),
+            },
+            offset,
+            name_prefix=name_prefix,
+        )
+    else:
+        controller = add_policy_controller(
+            builder, module, observation.get_observation_output_port(), offset, name_prefix=name_prefix
+        )
+    policy = controller.mixer
+    foot_contacts = add("foot_contact_sensor", FootContactSensor(scene.foot_geometry_ids))
+
+    state_port = scene.get_go1_state_output_port()
+    builder.Connect(state_port, pd.get_plant_state_input_port())
+    builder.Connect(policy.get_joint_target_output_port(), pd.get_q_desired_input_port())
+    builder.Connect(pd.get_joint_torque_output_port(), plant.get_actuation_input_port(scene.model_instance))
+    builder.Connect(state_port, disturbance.get_plant_state_input_port())
+    if scenario.all_force_windows:
+        # Without windows the disturbance is only read by loggers (and a teacher's F_t), not at every plant step.
+        builder.Connect(disturbance.get_spatial_forces_output_port(), plant.get_applied_spatial_force_input_port())
+    builder.Connect(state_port, observation.get_plant_state_input_port())
+    builder.Connect(command.get_command_output_port(), observation.get_command_input_port())
+    builder.Connect(policy.get_action_output_port(), observation.get_last_action_input_port())
+    builder.Connect(plant.get_contact_results_output_port(), foot_contacts.get_contact_results_input_port())
+
+    period = log_period if log_period is not None else time_step
+    sources = {
+        "state": state_port,
+        "joint_torque": pd.get_joint_torque_output_port(),
+        "force_W": disturbance.get_force_W_output_port(),
+        "command": command.get_command_output_port(),
+        "foot_contact": foot_contacts.get_foot_contact_output_port(),
+        "joint_target": policy.get_joint_target_output_port(),
+    }
+    loggers = {}
+    for name, port in sources.items():
+        loggers[name] = LogVectorOutput(port, builder, period)
+        loggers[name].set_name(f"{name_prefix}log_{name}")
+    systems = EvaluationSystems(scene, pd, command, disturbance, observation, controller, foot_contacts, loggers)
+    systems.privileged = privileged_systems
+    return systems
+
+
+def add_pendulum_loggers(
+    builder: DiagramBuilder, scene: Go1Scene, pendulum: PendulumModel, loggers: dict[str, VectorLogSink]
+) -> None:
+    """Logs, at every plant step, the bob's contact force on the robot and the bob's motion."""
+    plant = scene.plant
+    meter = builder.AddNamedSystem(
+        "pendulum_contact_force", ContactForceMeter((pendulum.bob_geometry_id,), scene.robot_geometry_ids)
+    )
+    builder.Connect(plant.get_contact_results_output_port(), meter.get_contact_results_input_port())
+    motion = builder.AddNamedSystem("bob_motion", BodyMotion(pendulum.bob))
+    builder.Connect(plant.get_body_poses_output_port(), motion.get_body_poses_input_port())
+    builder.Connect(plant.get_body_spatial_velocities_output_port(), motion.get_body_spatial_velocities_input_port())
+    for name, port in (
+        ("pendulum_force", meter.get_force_on_B_W_output_port()),
+        ("bob_motion", motion.get_motion_output_port()),
+    ):
+        loggers[name] = LogVectorOutput(port, builder, plant.time_step())
+        loggers[name].set_name(f"log_{name}")
 
 
 def build_evaluation_diagram(
@@ -70,66 +237,51 @@ def build_evaluation_diagram(
     meshcat: Meshcat | None = None,
     log_period: float | None = None,
     policy_offset: float | None = None,
+    builder: DiagramBuilder | None = None,
+    scene: Go1Scene | None = None,
 ) -> EvaluationDiagram:
     """Wires the Go1 scene and the evaluation systems for `scenario`, with loggers on the signals of interest.
 
+    With `builder` and `scene` given (a finalized plant the caller composed, e.g. with an extra body),
+    the systems are added to that builder; otherwise a new builder gets add_go1_scene(scenario.terrain).
     `policy_offset` (s) overrides the offset of the 50 Hz events (default: policy_event_offset),
     e.g. 0.0 to study the one-plant-step latency that training does not have.
     """
-    plant_config = plant_config if plant_config is not None else PlantConfig()
-    builder = DiagramBuilder()
-    scene = add_go1_scene(builder, plant_config, scenario.terrain)
-    plant = scene.plant
-    offset = policy_offset if policy_offset is not None else policy_event_offset(plant_config.time_step)
-
-    pd = builder.AddSystem(PdController(scene.indexing))
-    command = builder.AddSystem(VelocityCommandSource(scenario.command_schedule))
-    disturbance = builder.AddSystem(
-        ForceDisturbance(
-            scene.trunk.index(),
-            scene.p_BoBcm_B,
-            scene.indexing,
-            windows=scenario.force_windows,
-            random_pushes=scenario.random_pushes,
-        )
-    )
-    observation = builder.AddSystem(ProprioceptiveObservation(scene.indexing))
-    history = builder.AddSystem(ObservationHistory(offset=offset))
-    policy = builder.AddSystem(TorchPolicy(policy_module, offset=offset))
-    foot_contacts = builder.AddSystem(FootContactSensor(scene.foot_geometry_ids))
-
-    state_port = plant.get_state_output_port(scene.model_instance)
-    builder.Connect(state_port, pd.get_plant_state_input_port())
-    builder.Connect(policy.get_joint_target_output_port(), pd.get_q_desired_input_port())
-    builder.Connect(pd.get_joint_torque_output_port(), plant.get_actuation_input_port(scene.model_instance))
-    builder.Connect(state_port, disturbance.get_plant_state_input_port())
-    builder.Connect(disturbance.get_spatial_forces_output_port(), plant.get_applied_spatial_force_input_port())
-    builder.Connect(state_port, observation.get_plant_state_input_port())
-    builder.Connect(command.get_command_output_port(), observation.get_command_input_port())
-    builder.Connect(policy.get_action_output_port(), observation.get_last_action_input_port())
-    builder.Connect(observation.get_observation_output_port(), history.get_observation_input_port())
-    builder.Connect(history.get_history_output_port(), policy.get_observation_history_input_port())
-    builder.Connect(plant.get_contact_results_output_port(), foot_contacts.get_contact_results_input_port())
-
-    period = log_period if log_period is not None else plant_config.time_step
-    loggers = {
-        "state": LogVectorOutput(state_port, builder, period),
-        "joint_torque": LogVectorOutput(pd.get_joint_torque_output_port(), builder, period),
-        "force_W": LogVectorOutput(disturbance.get_force_W_output_port(), builder, period),
-        "command": LogVectorOutput(command.get_command_output_port(), builder, period),
-        "foot_contact": LogVectorOutput(foot_contacts.get_foot_contact_output_port(), builder, period),
-        "joint_target": LogVectorOutput(policy.get_joint_target_output_port(), builder, period),
-    }
-    for name, logger in loggers.items():
-        logger.set_name(f"log_{name}")
+    if (builder is None) != (scene is None):
+        raise ValueError("give both builder and scene (a prebuilt scene in that builder), or neither")
+    pendulum = None
+    if builder is None:
+        builder = DiagramBuilder()
+        if scenario.pendulum is None:
+            scene = add_go1_scene(builder, plant_config, scenario.terrain)
+        else:
+            # The composition of the README: the Go1, the terrain and the pendulum in one plant.
+            plant_config = plant_config if plant_config is not None else PlantConfig()
+            plant, scene_graph = add_plant(builder, plant_config)
+            go1 = add_go1(plant, scene_graph, plant_config.contact)
+            terrain = add_terrain(plant, scenario.terrain, plant_config.contact)
+            pendulum = add_pendulum(plant, scene_graph, scenario.pendulum.pendulum, go1, terrain, plant_config.contact)
+            plant.Finalize()
+            scene = make_go1_scene(plant, scene_graph, go1, terrain)
+    elif plant_config is not None:
+        raise ValueError("plant_config has no effect on a prebuilt scene")
+    elif scenario.pendulum is not None:
+        raise ValueError("a prebuilt scene brings its own bodies: add the pendulum with paloco_drake.pendulum yourself")
+    systems = add_evaluation_systems(builder, scene, scenario, policy_module, log_period, policy_offset)
+    if pendulum is not None:
+        add_pendulum_loggers(builder, scene, pendulum, systems.loggers)
+        systems.pendulum = pendulum
     if meshcat is not None:
-        MeshcatVisualizer.AddToBuilder(builder, scene.scene_graph, meshcat)
-
+        MeshcatVisualizer.AddToBuilder(
+            builder, scene.scene_graph, meshcat, MeshcatVisualizerParams(publish_period=1.0 / REPLAY_FRAMES_PER_SECOND)
+        )
     diagram = builder.Build()
     diagram.set_name("go1_evaluation")
-    return EvaluationDiagram(
-        diagram, scene, pd, command, disturbance, observation, history, policy, foot_contacts, loggers
-    )
+    return EvaluationDiagram(**vars(systems), diagram=diagram)
+
+
+FOOTPRINT_HALF_LENGTH = 0.25
+"""m; half the length of the box around the standing Go1's feet (they sit at about x = +-0.19 m, y = +-0.13 m)."""
 
 
 def initial_go1_state(scenario: Scenario) -> Go1State:
@@ -140,7 +292,10 @@ def initial_go1_state(scenario: Scenario) -> Go1State:
         joint_positions = np.asarray(scenario.initial_joint_positions, dtype=float)
     height = scenario.initial_trunk_height
     if height is None:
-        height = standing_trunk_height(joint_positions, clearance=0.001)
+        # On sloped or stepped terrain, the trunk starts high enough for the highest point under its feet.
+        footprint = np.array([[x, y] for x in (-FOOTPRINT_HALF_LENGTH, FOOTPRINT_HALF_LENGTH) for y in (-0.15, 0.15)])
+        terrain_top = max(0.0, float(terrain_height_and_normal(scenario.terrain, footprint)[0].max()))
+        height = terrain_top + standing_trunk_height(joint_positions, clearance=0.001)
     return Go1State(
         quaternion_WB=np.array([1.0, 0.0, 0.0, 0.0]),
         p_WB=np.array([0.0, 0.0, height]),
@@ -149,6 +304,79 @@ def initial_go1_state(scenario: Scenario) -> Go1State:
         joint_positions=joint_positions,
         joint_velocities=np.zeros(constants.NUM_JOINTS),
     )
+
+
+@dataclass
+class PendulumLog:
+    """The pendulum's side of a run, sampled at every plant step."""
+
+    config: PendulumConfig
+    time: np.ndarray
+    force_on_robot_W: np.ndarray
+    """N; the bob's contact force on the robot, world frame (T, 3)."""
+    bob_motion: np.ndarray
+    """[p_WBcm, v_WBcm_W, w_WB_W] of the bob (T, 9)."""
+    pivot_W: np.ndarray
+    """m; where the pivot was placed at release."""
+    release_time: float
+    time_step: float
+    """s; the plant step over which each logged contact force acts."""
+
+    @property
+    def delivered_impulse_W(self) -> np.ndarray:
+        """N s; the impulse the bob delivered to the robot: the sum over plant steps of force times step."""
+        return self.force_on_robot_W.sum(axis=0) * self.time_step
+
+    @property
+    def in_contact(self) -> np.ndarray:
+        return np.linalg.norm(self.force_on_robot_W, axis=1) > 0.0
+
+    @property
+    def first_strike(self) -> slice:
+        """Samples of the first contact episode: from the first contact to the first plant step without one.
+
+        After it the bob, slowed but still swinging towards the robot, may touch it again (legs walking into it,
+        the bob following the trunk); delivered_impulse_W counts those contacts too.
+        """
+        if not self.in_contact.any():
+            return slice(0, 0)
+        start = int(np.argmax(self.in_contact))
+        length = (
+            int(np.argmin(self.in_contact[start:])) if not self.in_contact[start:].all() else len(self.time) - start
+        )
+        return slice(start, start + length)
+
+    @property
+    def first_strike_impulse_W(self) -> np.ndarray:
+        """N s; the impulse of the first contact episode alone."""
+        return self.force_on_robot_W[self.first_strike].sum(axis=0) * self.time_step
+
+    @property
+    def contact_start_time(self) -> float:
+        """s; the first plant step with bob-robot contact (NaN if it never touched)."""
+        return float(self.time[np.argmax(self.in_contact)]) if self.in_contact.any() else float("nan")
+
+    @property
+    def bob_energy(self) -> np.ndarray:
+        """J; the bob's kinetic plus potential energy (zero at the bottom of the swing)."""
+        return bob_energy(self.config, self.bob_motion, self.pivot_W[2])
+
+    @property
+    def bob_speed(self) -> np.ndarray:
+        return np.linalg.norm(self.bob_motion[:, 3:6], axis=1)
+
+
+FALL_TILT_COSINE = 0.5
+"""cos(60 deg): a trunk whose z axis is further than this from the local ground's normal has fallen."""
+FALL_HEIGHT = 0.12
+"""m; a trunk origin this close above the terrain under it has fallen."""
+
+
+def has_fallen(quaternion_WB: np.ndarray, height_above_ground: np.ndarray, ground_normal_W: np.ndarray) -> np.ndarray:
+    """Per sample, whether the trunk is tilted past 60 deg from the local ground normal or within 0.12 m of it."""
+    z_B_W = rotation_matrix_from_quaternion(quaternion_WB)[..., :, 2]
+    tilt_cosine = np.sum(z_B_W * ground_normal_W, axis=-1)
+    return (tilt_cosine < FALL_TILT_COSINE) | (np.asarray(height_above_ground) < FALL_HEIGHT)
 
 
 @dataclass
@@ -168,8 +396,13 @@ class SimulationLog:
     force_W: np.ndarray
     command: np.ndarray
     foot_contact: np.ndarray
+    ground_height: np.ndarray
+    """m; the terrain's height under the trunk (at p_WB's x, y)."""
+    ground_normal_W: np.ndarray
+    """The terrain's upward unit normal under the trunk, world frame."""
     wall_time: float
     """s of wall clock spent in the simulator."""
+    pendulum: PendulumLog | None = None
 
     @property
     def real_time_factor(self) -> float:
@@ -180,10 +413,21 @@ class SimulationLog:
         return self.p_WB[:, 2]
 
     @property
+    def trunk_height_above_ground(self) -> np.ndarray:
+        """m; trunk height above the terrain under it."""
+        return self.p_WB[:, 2] - self.ground_height
+
+    @property
+    def fallen(self) -> np.ndarray:
+        """(T,) True from the first sample at which the robot had fallen (see has_fallen) on."""
+        return np.maximum.accumulate(
+            has_fallen(self.quaternion_WB, self.trunk_height_above_ground, self.ground_normal_W)
+        )
+
+    @property
     def fell(self) -> bool:
-        """True if the trunk ever tilted past 60 degrees or dropped below 0.12 m."""
-        R = rotation_matrix_from_quaternion(self.quaternion_WB)
-        return bool(np.any(R[:, 2, 2] < 0.5) or np.any(self.p_WB[:, 2] < 0.12))
+        """True if the trunk ever tilted past 60 degrees from the local ground's normal or came within 0.12 m of it."""
+        return bool(self.fallen.any())
 
     def columns(self) -> dict[str, np.ndarray]:
         """Flat, named columns (for CSV)."""
@@ -212,30 +456,134 @@ class SimulationLog:
         return columns
 
 
-def run_scenario(
-    evaluation: EvaluationDiagram,
-    scenario: Scenario,
-    realtime_rate: float = 0.0,
-    meshcat: Meshcat | None = None,
-) -> SimulationLog:
-    """Simulates `scenario` from its initial state and returns the log."""
-    diagram, scene = evaluation.diagram, evaluation.scene
-    context = diagram.CreateDefaultContext()
-    plant_context = scene.plant.GetMyMutableContextFromRoot(context)
-    x0 = encode_state(initial_go1_state(scenario), scene.indexing)
-    scene.plant.SetPositionsAndVelocities(plant_context, scene.model_instance, x0)
+def trunk_half_width(scene: Go1Scene) -> float:
+    """m; half the width (y) of the trunk's collision box."""
+    (trunk_geometry,) = scene.trunk_geometry_ids
+    return 0.5 * scene.scene_graph.model_inspector().GetShape(trunk_geometry).depth()
 
-    simulator = Simulator(diagram, context)
-    simulator.set_target_realtime_rate(realtime_rate)
-    if meshcat is not None:
-        meshcat.StartRecording()
-    wall_start = time.perf_counter()
-    simulator.Initialize()
-    simulator.AdvanceTo(scenario.duration)
-    wall_time = time.perf_counter() - wall_start
-    if meshcat is not None:
-        meshcat.StopRecording()
-        meshcat.PublishRecording()
+
+REPLAY_FRAMES_PER_SECOND = 25.0
+"""Frames per second of a Meshcat replay (and of its visualizer's publishing)."""
+REPLAY_CAMERA_OFFSET = np.array([-1.2, -2.2, 1.0])
+"""m; the replay camera relative to the point it follows (behind the robot, to its right, above)."""
+REPLAY_CAMERA_TARGET = np.array([0.0, 0.0, 0.3])
+"""m; where it looks, relative to the same point (the trunk's height)."""
+
+
+class ScenarioRun:
+    """A Simulator of an evaluation Diagram, started from the scenario's initial Go1 state, advanced in steps.
+
+    ``advance_to(t)`` runs to t; between calls a script may act on ``context`` (release a body,
+    change a parameter); ``log()`` gathers what the loggers recorded so far. run_scenario is this
+    with a list of timed events.
+    """
+
+    def __init__(
+        self,
+        evaluation: EvaluationDiagram,
+        scenario: Scenario,
+        realtime_rate: float = 0.0,
+        meshcat: Meshcat | None = None,
+    ):
+        self.evaluation, self.scenario, self.meshcat = evaluation, scenario, meshcat
+        scene = evaluation.scene
+        self.context = evaluation.diagram.CreateDefaultContext()
+        self.plant_context = scene.plant.GetMyMutableContextFromRoot(self.context)
+        x0 = encode_state(initial_go1_state(scenario), scene.indexing)
+        scene.plant.SetPositionsAndVelocities(self.plant_context, scene.model_instance, x0)
+        self.simulator = Simulator(evaluation.diagram, self.context)
+        self.simulator.set_target_realtime_rate(realtime_rate)
+        self.wall_time = 0.0
+        """s of wall clock spent in the simulator so far."""
+        self._initialized = False
+        self.pivot_W: np.ndarray | None = None
+        if evaluation.pendulum is not None:
+            # Held out of the way until it is aimed and released (pendulum_events).
+            evaluation.pendulum.hold(scene.plant, self.plant_context, PARKED_PIVOT_W)
+
+    def pendulum_events(self) -> list[ScenarioEvent]:
+        """The scenario's pendulum release: aim the pivot at where the robot will be, and let go."""
+        if self.evaluation.pendulum is None or self.scenario.pendulum is None:
+            return []
+        return [(self.scenario.pendulum.release_time, ScenarioRun.aim_and_release_pendulum)]
+
+    def aim_and_release_pendulum(self) -> None:
+        """Places the pivot so that the bob meets the trunk's right side at the scenario's hit time, and releases it.
+
+        The robot's position at the hit is predicted from its mean velocity and height over the last second.
+        """
+        pendulum, scene, strike = self.evaluation.pendulum, self.evaluation.scene, self.scenario.pendulum
+        log = self.evaluation.loggers["state"].FindLog(self.context)
+        times, states = log.sample_times(), log.data().T
+        recent = times >= self.time - 1.0
+        p_WB_now = states[-1, scene.indexing.position]
+        v_WB_W = states[recent][:, scene.indexing.linear_velocity].mean(axis=0)
+        p_WB_hit = p_WB_now + v_WB_W * (strike.hit_time - self.time)
+        p_WB_hit[2] = states[recent][:, scene.indexing.position[2]].mean()
+        self.pivot_W = pendulum.pivot_for_strike(p_WB_hit, trunk_half_width(scene))
+        pendulum.hold(scene.plant, self.plant_context, self.pivot_W)
+        pendulum.release(self.plant_context)
+
+    @property
+    def time(self) -> float:
+        return self.context.get_time()
+
+    def advance_to(self, time: float) -> None:
+        """Simulates up to `time` (s); the first call initializes the Diagram (and starts a Meshcat recording)."""
+        wall_start = time_module.perf_counter()
+        if not self._initialized:
+            if self.meshcat is not None:
+                # Live updates only when someone watches at real time; a replay needs the recording alone.
+                self.meshcat.StartRecording(
+                    frames_per_second=REPLAY_FRAMES_PER_SECOND,
+                    set_visualizations_while_recording=self.simulator.get_target_realtime_rate() > 0.0,
+                )
+            self.simulator.Initialize()
+            self._initialized = True
+        self.simulator.AdvanceTo(time)
+        self.wall_time += time_module.perf_counter() - wall_start
+
+    def finish(self) -> None:
+        """Stops a Meshcat recording and publishes it (replay.html is meshcat.StaticHtml() after this).
+
+        The replay's camera follows the robot: the default camera's frame is animated along the trunk's
+        horizontal path (the orbit controls keep working around it), starting behind and to the right.
+        """
+        if self.meshcat is None:
+            return
+        log = self.log()
+        self.meshcat.SetCameraPose(camera_in_world=REPLAY_CAMERA_OFFSET, target_in_world=REPLAY_CAMERA_TARGET)
+        frame_times = np.arange(0.0, log.time[-1] + 1e-9, 1.0 / REPLAY_FRAMES_PER_SECOND)
+        for frame_time in frame_times:
+            k = min(int(np.searchsorted(log.time, frame_time)), len(log.time) - 1)
+            p_xy = log.p_WB[k, :2]
+            self.meshcat.SetTransform(
+                "/Cameras/default", RigidTransform([p_xy[0], p_xy[1], 0.0]), time_in_recording=float(frame_time)
+            )
+        self.meshcat.StopRecording()
+        self.meshcat.PublishRecording()
+
+    def log(self) -> SimulationLog:
+        log = simulation_log(self.evaluation, self.context, self.wall_time)
+        if self.evaluation.pendulum is not None:
+            force = self.evaluation.loggers["pendulum_force"].FindLog(self.context)
+            motion = self.evaluation.loggers["bob_motion"].FindLog(self.context)
+            strike = self.scenario.pendulum
+            log.pendulum = PendulumLog(
+                config=self.evaluation.pendulum.config,
+                time=force.sample_times(),
+                force_on_robot_W=force.data().T,
+                bob_motion=motion.data().T,
+                pivot_W=self.pivot_W if self.pivot_W is not None else PARKED_PIVOT_W,
+                release_time=strike.release_time if strike is not None else float("nan"),
+                time_step=self.evaluation.scene.plant.time_step(),
+            )
+        return log
+
+
+def simulation_log(evaluation: EvaluationSystems, context, wall_time: float) -> SimulationLog:
+    """The SimulationLog of what `evaluation`'s loggers hold in the root `context`."""
+    scene = evaluation.scene
 
     def logged(name: str) -> tuple[np.ndarray, np.ndarray]:
         log = evaluation.loggers[name].FindLog(context)
@@ -244,10 +592,12 @@ def run_scenario(
     times, states = logged("state")
     indexing = scene.indexing
     quaternion = states[:, indexing.quaternion]
+    p_WB = states[:, indexing.position]
     v_WB_W = states[:, indexing.linear_velocity]
+    ground_height, ground_normal_W = terrain_height_and_normal(scene.terrain, p_WB[:, :2])
     return SimulationLog(
         time=times,
-        p_WB=states[:, indexing.position],
+        p_WB=p_WB,
         quaternion_WB=quaternion,
         v_WB_W=v_WB_W,
         v_WB_B=express_in_body(quaternion, v_WB_W),
@@ -259,5 +609,31 @@ def run_scenario(
         force_W=logged("force_W")[1],
         command=logged("command")[1],
         foot_contact=logged("foot_contact")[1],
+        ground_height=ground_height,
+        ground_normal_W=ground_normal_W,
         wall_time=wall_time,
     )
+
+
+ScenarioEvent = tuple[float, Callable[[ScenarioRun], None]]
+"""(t s, action): the run advances to t, then calls action(run)."""
+
+
+def run_scenario(
+    evaluation: EvaluationDiagram,
+    scenario: Scenario,
+    realtime_rate: float = 0.0,
+    meshcat: Meshcat | None = None,
+    events: Sequence[ScenarioEvent] = (),
+) -> SimulationLog:
+    """Simulates `scenario` from its initial state, calling each event at its time, and returns the log."""
+    run = ScenarioRun(evaluation, scenario, realtime_rate, meshcat)
+    run.advance_to(0.0)
+    for event_time, action in sorted([*events, *run.pendulum_events()], key=lambda event: event[0]):
+        if event_time > scenario.duration:
+            break
+        run.advance_to(event_time)
+        action(run)
+    run.advance_to(scenario.duration)
+    run.finish()
+    return run.log()

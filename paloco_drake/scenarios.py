@@ -1,14 +1,132 @@
-"""Closed-loop evaluation scenarios: what the robot is asked to do and what pushes it."""
+"""Closed-loop evaluation scenarios: what the robot is asked to do and what pushes it.
+
+A scenario is a frozen dataclass made in code (``make_scenario``, the factories in
+``SCENARIOS``) or loaded from YAML (``load_scenario``; unknown keys and wrong types are
+one-line errors that name the field), e.g.::
+
+    name: push_on_slope
+    description: walk down a 0.1 rad slope and take a push from the right
+    duration: 6.0
+    command_schedule: [[0.0, 0.0, 0.0, 0.0], [1.0, 1.0, 0.0, 0.0]]
+    force_windows:
+      - {start: 3.0, duration: 0.1, force: [0.0, 166.0, 0.0], frame: body}
+    terrain: {ground_pitch: -0.1}
+"""
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 
-from paloco_drake.scene import TerrainConfig
-from paloco_drake.systems.force_disturbance import ForceWindow, RandomPushes
+import numpy as np
+
+from paloco_drake.pendulum import PendulumConfig
+from paloco_drake.scene import SceneTerrain
+from paloco_drake.typed_yaml import from_plain, load_yaml
 
 Command = tuple[float, float, float]
+FORCE_FRAMES = ("world", "body", "heading")
+"""How a window's force is expressed: the world frame; the trunk frame (turns and tilts with the trunk); or the
+trunk's heading frame (x, y the trunk's axes projected on the horizontal, z world up)."""
+COMMAND_LIMITS = (1.0, 1.0, 1.0)
+"""|vx| m/s, |vy| m/s, |wz| rad/s: the ranges the policies were trained on (training's CommandConfig defaults;
+tests/test_drake_scenarios.py holds the two equal). A command outside them is refused."""
+
+
+def check_command(command: Command) -> Command:
+    """The command as floats, or a ValueError naming the entry that is not finite or outside COMMAND_LIMITS."""
+    values = tuple(float(value) for value in command)
+    for name, value, limit, unit in zip(("vx", "vy", "wz"), values, COMMAND_LIMITS, ("m/s", "m/s", "rad/s")):
+        if not np.isfinite(value) or abs(value) > limit:
+            raise ValueError(f"command {name} = {value} is outside the trained range [-{limit}, {limit}] {unit}")
+    return values
+
+
+@dataclass(frozen=True)
+class ForceWindow:
+    """A constant force on the trunk for start <= t < start + duration.
+
+    An impulse of J N s over a short duration d is ForceWindow.from_impulse(J, d, ...),
+    i.e. a force of J / d N.
+    """
+
+    start: float
+    """s."""
+    duration: float
+    """s."""
+    force: tuple[float, float, float]
+    """N, expressed in `frame`."""
+    frame: str = "world"
+    """One of FORCE_FRAMES: 'world', 'body' (the trunk frame) or 'heading' (horizontal trunk axes)."""
+
+    def __post_init__(self) -> None:
+        if self.frame not in FORCE_FRAMES:
+            raise ValueError(f"force frame must be one of {FORCE_FRAMES}, got {self.frame!r}")
+        if not self.duration > 0.0:
+            raise ValueError(f"a force window needs a positive duration, got {self.duration}")
+
+    @staticmethod
+    def from_impulse(start: float, duration: float, impulse: tuple[float, float, float], frame: str = "world"):
+        """A pulse of the given impulse (N s) spread evenly over `duration` (s)."""
+        return ForceWindow(start, duration, tuple(float(j) / duration for j in impulse), frame)
+
+    def active(self, time: float) -> bool:
+        return self.start <= time < self.start + self.duration
+
+
+@dataclass(frozen=True)
+class RandomPushes:
+    """Horizontal pushes in the world frame at random times, from a seeded generator.
+
+    The gap between pushes is uniform in `interval`, the magnitude uniform in `force`,
+    the direction uniform on the horizontal circle; each push lasts `duration`. The draws
+    are made up front (``windows_until``), so a run's pushes depend on the seed alone.
+    """
+
+    seed: int = 0
+    interval: tuple[float, float] = (2.0, 4.0)
+    """s; gap between the end of one push and the start of the next."""
+    force: tuple[float, float] = (20.0, 60.0)
+    """N; push magnitude range."""
+    duration: float = 0.1
+    """s."""
+    start: float = 1.0
+    """s; no push before this time."""
+
+    def windows_until(self, end: float) -> tuple[ForceWindow, ...]:
+        """The pushes that start before `end` (s), the same for the same seed."""
+        rng = np.random.default_rng(self.seed)
+        windows = []
+        next_start = self.start
+        while next_start < end:
+            angle = rng.uniform(-np.pi, np.pi)
+            magnitude = rng.uniform(*self.force)
+            force = (float(magnitude * np.cos(angle)), float(magnitude * np.sin(angle)), 0.0)
+            windows.append(ForceWindow(next_start, self.duration, force, "world"))
+            next_start += self.duration + rng.uniform(*self.interval)
+        return tuple(windows)
+
+
+@dataclass(frozen=True)
+class PendulumStrike:
+    """A physical pendulum released so that its bob reaches the bottom of its swing at the trunk's right at hit_time."""
+
+    hit_time: float = 4.0
+    """s; when the bob reaches the bottom of its swing (it is released a quarter period before)."""
+    pendulum: PendulumConfig = field(default_factory=PendulumConfig)
+
+    def __post_init__(self) -> None:
+        if not self.hit_time - self.pendulum.quarter_period > 1.0:
+            raise ValueError(
+                f"the pendulum is released {self.pendulum.quarter_period:.2f} s before the hit, and the robot needs "
+                f"1 s of walking to aim at: hit_time must be after {1.0 + self.pendulum.quarter_period:.2f} s, "
+                f"got {self.hit_time}"
+            )
+
+    @property
+    def release_time(self) -> float:
+        return self.hit_time - self.pendulum.quarter_period
 
 
 @dataclass(frozen=True)
@@ -21,15 +139,23 @@ class Scenario:
     """(t s, vx m/s, vy m/s, wz rad/s): each command holds until the next."""
     force_windows: tuple[ForceWindow, ...] = ()
     random_pushes: RandomPushes | None = None
-    terrain: TerrainConfig = field(default_factory=TerrainConfig)
+    terrain: SceneTerrain = field(default_factory=SceneTerrain)
     initial_trunk_height: float | None = None
     """m; None starts the robot standing on the ground at the default pose."""
     initial_joint_positions: tuple[float, ...] | None = None
     """rad, joint order; None starts at the pose where the PD holding q_default carries the weight."""
+    pendulum: PendulumStrike | None = None
+    """A physical pendulum in the plant, released to strike the trunk (paloco_drake.pendulum)."""
 
     def __post_init__(self) -> None:
-        if not self.duration > 0.0:
-            raise ValueError(f"scenario {self.name!r}: the duration must be positive, got {self.duration}")
+        if not (self.duration > 0.0 and np.isfinite(self.duration)):
+            raise ValueError(f"scenario {self.name!r}: the duration must be positive and finite, got {self.duration}")
+
+    @property
+    def all_force_windows(self) -> tuple[ForceWindow, ...]:
+        """The scheduled windows and the random pushes drawn for the whole run."""
+        pushes = self.random_pushes.windows_until(self.duration) if self.random_pushes is not None else ()
+        return (*self.force_windows, *pushes)
 
 
 KICK_IMPULSE = 16.6
@@ -41,7 +167,7 @@ KICK_DURATION = 0.1
 """s."""
 
 
-def stand(duration: float = 5.0, command: Command | None = None) -> Scenario:
+def stand(duration: float = 5.0) -> Scenario:
     return Scenario("stand", "stand still with a zero command", duration)
 
 
@@ -78,21 +204,63 @@ def random_pushes(duration: float = 20.0, command: Command | None = None) -> Sce
     )
 
 
+PENDULUM_HIT_TIME = 4.0
+"""s; the pendulum scenario's hit, 3 s into the walk like the kick."""
+
+
+def pendulum(duration: float = 8.0, command: Command | None = None, bob_mass: float = 2.2) -> Scenario:
+    vx, vy, wz = command if command is not None else (1.0, 0.0, 0.0)
+    strike = PendulumStrike(PENDULUM_HIT_TIME, PendulumConfig(bob_mass=bob_mass))
+    config = strike.pendulum
+    return Scenario(
+        "pendulum",
+        f"stand for 1 s, walk with the command (vx {vx} m/s, vy {vy} m/s, wz {wz} rad/s); a {bob_mass} kg bob on a "
+        f"{config.rod_length} m ball-jointed rod, released {config.release_offset} m to the right at "
+        f"t = {strike.release_time:.2f} s, strikes the trunk's right side at {config.bottom_speed:.2f} m/s "
+        f"near t = {PENDULUM_HIT_TIME} s",
+        duration,
+        command_schedule=((0.0, 0.0, 0.0, 0.0), (1.0, vx, vy, wz)),
+        pendulum=strike,
+    )
+
+
 SCENARIOS: dict[str, Callable[..., Scenario]] = {
     "stand": stand,
     "walk": walk,
     "kick": kick,
     "random_pushes": random_pushes,
+    "pendulum": pendulum,
 }
+SCENARIO_OPTIONS: dict[str, tuple[str, ...]] = {
+    "stand": (),
+    "walk": ("command",),
+    "kick": ("command",),
+    "random_pushes": ("command",),
+    "pendulum": ("command", "bob_mass"),
+}
+"""The options each scenario factory uses (beyond duration): any other is an error, not silently dropped."""
 DEFAULT_SCENARIO = "kick"
 
 
-def make_scenario(name: str, duration: float | None = None, command: Command | None = None) -> Scenario:
-    """The named scenario, with its default duration unless one is given."""
+def make_scenario(name: str, duration: float | None = None, command: Command | None = None, **options) -> Scenario:
+    """The named scenario, with its default duration unless one is given.
+
+    An option that the scenario does not use (e.g. a command for ``stand``), a non-finite or
+    out-of-range command, or a non-finite or non-positive duration is a ValueError.
+    """
     if name not in SCENARIOS:
         raise KeyError(f"unknown scenario {name!r}; choose one of {', '.join(SCENARIOS)}")
-    factory = SCENARIOS[name]
-    return factory(command=command) if duration is None else factory(duration=float(duration), command=command)
+    given = {key: value for key, value in {"command": command, **options}.items() if value is not None}
+    unused = [key for key in given if key not in SCENARIO_OPTIONS[name]]
+    if unused:
+        raise ValueError(
+            f"the {name} scenario takes no {unused[0]} (its options: {', '.join(SCENARIO_OPTIONS[name]) or 'none'})"
+        )
+    if "command" in given:
+        given["command"] = check_command(given["command"])
+    if duration is not None:
+        given["duration"] = float(duration)
+    return SCENARIOS[name](**given)
 
 
 def lateral_kick_window(impulse: float, start: float, duration: float = KICK_DURATION) -> ForceWindow:
@@ -100,4 +268,25 @@ def lateral_kick_window(impulse: float, start: float, duration: float = KICK_DUR
     return ForceWindow.from_impulse(start, duration, (0.0, float(impulse), 0.0), frame="body")
 
 
-__all__ = ["Scenario", "SCENARIOS", "DEFAULT_SCENARIO", "make_scenario", "lateral_kick_window"]
+def scenario_from_dict(data: dict) -> Scenario:
+    """A Scenario from plain values (what a YAML file holds); raises TypedYamlError naming a bad field."""
+    return from_plain(Scenario, data, "scenario")
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """A Scenario from a YAML file; raises TypedYamlError naming a bad field."""
+    return load_yaml(Scenario, path=path)
+
+
+__all__ = [
+    "DEFAULT_SCENARIO",
+    "ForceWindow",
+    "PendulumStrike",
+    "RandomPushes",
+    "SCENARIOS",
+    "Scenario",
+    "lateral_kick_window",
+    "load_scenario",
+    "make_scenario",
+    "scenario_from_dict",
+]

@@ -74,11 +74,22 @@ def test_simulate_runs_a_policy_file(tmp_path):
         (["--scenario", "moonwalk"], "unknown scenario 'moonwalk'"),
         (["--policy", "/nowhere/policy.pt"], "not found"),
         (["--duration", "0"], "--duration must be positive"),
+        (["--duration", "inf"], "--duration must be positive and finite, got inf"),
+        (["--duration", "1e7"], "longer than the 3600 s a run may take"),
+        (["--command", "nan", "0", "0"], "command vx = nan is outside the trained range"),
+        (["--command", "1e9", "0", "0"], "command vx = 1000000000.0 is outside the trained range [-1.0, 1.0] m/s"),
+        (["--command", "0", "0", "-1.5"], "command wz = -1.5 is outside"),
+        (["--scenario", "stand", "--command", "1", "0", "0"], "the stand scenario takes no --command"),
+        (["--scenario", "walk", "--pendulum-mass", "2.2"], "the walk scenario takes no --pendulum-mass"),
+        (["--scenario", "pendulum", "--pendulum-mass", "0"], "bob_mass must be positive"),
+        (["--scenario", "pendulum", "--pendulum-mass", "500"], "beyond the 20.0 kg limit"),
     ],
 )
 def test_bad_input_gets_a_one_line_error(arguments, message, tmp_path, capsys):
     assert main([*arguments, "--out", str(tmp_path)]) == 2
-    error = capsys.readouterr().err.strip()
+    captured = capsys.readouterr()
+    assert "simulated" not in captured.out  # refused before any work
+    error = captured.err.strip()
     assert message in error
     assert len(error.splitlines()) == 1
 
@@ -91,6 +102,65 @@ def test_malformed_arguments_get_a_one_line_error(arguments, capsys):
     error = capsys.readouterr().err.strip()
     assert error.startswith("error: ")
     assert len(error.splitlines()) == 1
+
+
+def test_an_output_folder_that_cannot_be_written_is_refused_before_the_run(tmp_path, capsys):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    assert main(["--out", str(blocker / "out"), "--duration", "0.1"]) == 2
+    assert "cannot create the output folder" in capsys.readouterr().err
+    if not __import__("os").access("/sys", __import__("os").W_OK):
+        assert main(["--out", "/sys", "--duration", "0.1"]) == 2  # a read-only folder that exists
+        error = capsys.readouterr()
+        assert "cannot write to the output folder '/sys'" in error.err
+        assert "simulated" not in error.out  # refused before any simulation
+
+
+def test_a_policy_file_with_wrong_kwargs_is_a_one_line_error(tmp_path, capsys):
+    module = HistoryMlpPolicy(num_observations=1, hidden_dims=(8,))
+    path = tmp_path / "wrong_kwargs.pt"
+    save_policy(module, "history_mlp", {"num_observations": 1, "hidden_dims": (8,), "dropout": 0.5}, path)
+    assert main(["--policy", str(path), "--out", str(tmp_path), "--duration", "0.1"]) == 2
+    error = capsys.readouterr().err.strip()
+    assert "cannot be built from its file" in error and "dropout" in error
+    assert len(error.splitlines()) == 1
+
+
+def test_a_policy_file_with_nan_weights_is_refused_before_the_run(tmp_path, capsys):
+    module = HistoryMlpPolicy(num_observations=1, hidden_dims=(8,))
+    with torch.no_grad():
+        module.mlp[0].weight[0, 0] = float("nan")
+    path = tmp_path / "nan.pt"
+    save_policy(module, "history_mlp", {"num_observations": 1, "hidden_dims": (8,)}, path)
+    assert main(["--policy", str(path), "--out", str(tmp_path), "--duration", "0.1"]) == 2
+    captured = capsys.readouterr()
+    assert "its weights are not finite (mlp.0.weight holds NaN or inf)" in captured.err
+    assert "simulated" not in captured.out
+
+
+def test_the_pendulum_scenario_reports_the_delivered_impulse(tmp_path, capsys):
+    assert main(["--scenario", "pendulum", "--pendulum-mass", "4.6", "--duration", "4.1", "--out", str(tmp_path)]) == 0
+    printed = capsys.readouterr().out
+    assert "pendulum (4.6 kg): contact from t = 3.9" in printed
+    assert "delivered impulse (N s, world x y z) first strike" in printed
+
+
+@pytest.mark.parametrize("teacher", ["paloco_teacher", "sefa_teacher", "robust_teacher"])
+def test_the_teachers_run_in_drake(teacher, tmp_path, capsys):
+    assert main(["--policy", teacher, "--scenario", "walk", "--duration", "2.0", "--out", str(tmp_path)]) == 0
+    assert "stayed up" in capsys.readouterr().out
+
+
+def test_a_scenario_file_runs_and_a_bad_one_is_named(tmp_path, capsys):
+    good = tmp_path / "good.yaml"
+    good.write_text("name: short_walk\ndescription: walk\nduration: 0.3\ncommand_schedule: [[0.0, 0.5, 0.0, 0.0]]\n")
+    assert main(["--scenario-file", str(good), "--out", str(tmp_path / "out")]) == 0
+    assert "scenario short_walk" in capsys.readouterr().out
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: x\ndescription: y\nduration: 0.3\nterrain: {slope: 0.1}\n")
+    assert main(["--scenario-file", str(bad), "--out", str(tmp_path / "out")]) == 2
+    error = capsys.readouterr().err.strip()
+    assert "terrain: unknown key 'slope'" in error and len(error.splitlines()) == 1
 
 
 def test_a_file_that_is_not_a_policy_is_refused(tmp_path, capsys):
@@ -114,3 +184,15 @@ def test_the_module_entry_point_exits_non_zero_without_a_traceback(tmp_path):
     assert result.returncode == 2
     assert "Traceback" not in result.stderr
     assert "unknown scenario" in result.stderr
+
+
+def test_the_html_replay_follows_the_robot(tmp_path, capsys):
+    import base64
+    import re
+
+    assert main(["--scenario", "walk", "--duration", "1.5", "--html", "--out", str(tmp_path)]) == 0
+    html = (tmp_path / "replay.html").read_text()
+    commands = [base64.b64decode(chunk) for chunk in re.findall(r"base64,([A-Za-z0-9+/=]+)\"", html)]
+    animations = [command for command in commands if b"animation" in command]
+    assert len(animations) == 1
+    assert b"/Cameras/default" in animations[0]  # the camera's frame is animated along the path

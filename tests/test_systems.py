@@ -7,18 +7,19 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
+from paloco_drake.action import pd_torque
 from paloco_drake.go1_state import Go1State
 from paloco_drake.models.go1 import constants
 from paloco_drake.observation import HISTORY_LENGTH, OBSERVATION_SIZE
 from paloco_drake.rotations import express_in_world
+from paloco_drake.scenarios import ForceWindow, RandomPushes
 from paloco_drake.scene import add_go1_scene, encode_state
 from paloco_drake.systems import (
     ForceDisturbance,
-    ForceWindow,
     ObservationHistory,
     PdController,
+    PrimitivePdController,
     ProprioceptiveObservation,
-    RandomPushes,
     TorchPolicy,
     VelocityCommandSource,
 )
@@ -57,6 +58,20 @@ def test_pd_controller_torque_by_hand_and_clamping(scene):
     assert torque[0] == pytest.approx(23.7)
     assert torque[2] == pytest.approx(-35.55)
     assert torque[1] == pytest.approx(expected[1])
+
+
+def test_the_primitive_pd_controller_is_the_pd_law(scene):
+    pd = PrimitivePdController(scene.indexing)
+    context = pd.CreateDefaultContext()
+    rng = np.random.default_rng(4)
+    for _ in range(5):
+        q, v = constants.DEFAULT_JOINT_ANGLES + rng.normal(0.0, 0.5, 12), rng.normal(0.0, 5.0, 12)
+        q_desired = constants.DEFAULT_JOINT_ANGLES + rng.normal(0.0, 1.0, 12)  # far enough to saturate some
+        pd.get_plant_state_input_port().FixValue(context, make_state(scene, joint_positions=q, joint_velocities=v))
+        pd.get_q_desired_input_port().FixValue(context, q_desired)
+        expected = pd_torque(q_desired, q, v)
+        np.testing.assert_allclose(pd.get_joint_torque_output_port().Eval(context), expected, rtol=0, atol=1e-12)
+    assert np.any(np.abs(expected) == constants.TORQUE_LIMITS)
 
 
 def test_velocity_command_schedule():
@@ -105,11 +120,24 @@ def test_force_disturbance_timing_and_frames(scene):
     np.testing.assert_allclose(applied.F_Bq_W.rotational(), 0.0)
 
 
-def test_random_pushes_are_seeded_and_within_ranges(scene):
+def test_a_heading_frame_force_stays_horizontal_on_a_tilted_trunk(scene):
+    window = ForceWindow(0.0, 1.0, (0.0, 50.0, 0.0), frame="heading")
+    disturbance = ForceDisturbance(scene.trunk.index(), scene.p_BoBcm_B, scene.indexing, windows=(window,))
+    context = disturbance.CreateDefaultContext()
+    yaw, roll = np.pi / 2, 0.4  # facing world +y and rolled: the trunk's own +y axis points partly up or down
+    q_yaw = np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
+    q_roll = np.array([np.cos(roll / 2), np.sin(roll / 2), 0.0, 0.0])
+    w1, v1, w2, v2 = q_yaw[0], q_yaw[1:], q_roll[0], q_roll[1:]
+    quaternion = np.concatenate([[w1 * w2 - v1 @ v2], w1 * v2 + w2 * v1 + np.cross(v1, v2)])
+    disturbance.get_plant_state_input_port().FixValue(context, make_state(scene, quaternion=quaternion))
+    context.SetTime(0.5)
+    np.testing.assert_allclose(disturbance.get_force_W_output_port().Eval(context), [-50.0, 0.0, 0.0], atol=1e-9)
+
+
+def test_random_pushes_are_seeded_and_within_ranges():
     def pushes(seed):
         pushes = RandomPushes(seed=seed, interval=(1.0, 2.0), force=(20.0, 40.0), duration=0.2, start=0.5)
-        disturbance = ForceDisturbance(scene.trunk.index(), scene.p_BoBcm_B, scene.indexing, random_pushes=pushes)
-        return disturbance.random_windows_until(30.0)
+        return pushes.windows_until(30.0)
 
     first, again, other = pushes(3), pushes(3), pushes(4)
     assert first == again
@@ -120,6 +148,7 @@ def test_random_pushes_are_seeded_and_within_ranges(scene):
     magnitudes = [np.linalg.norm(window.force) for window in first]
     assert np.all((np.array(magnitudes) >= 20.0) & (np.array(magnitudes) <= 40.0))
     assert all(window.force[2] == 0.0 for window in first)
+    assert first[-1].start < 30.0 and first[-1].start + 0.2 + 2.0 >= 30.0  # drawn up to the end, no further
 
 
 def test_proprioceptive_observation_system_layout(scene):
