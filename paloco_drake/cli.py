@@ -9,13 +9,12 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
+import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
-TRAINED_COMMAND_LIMITS = (1.0, 1.0, 1.0)
-"""|vx| (m/s), |vy| (m/s), |wz| (rad/s) at most: the command ranges the policies are trained on (the paper's,
-training.env.config.CommandConfig's defaults); an entry point refuses commands beyond them."""
+from paloco_drake.observation import TRAINED_COMMAND_LIMITS
+
 SEED_LIMIT = 2**32
 """Seeds are in [0, 2^32): what numpy's and torch's generators both take."""
 
@@ -75,8 +74,9 @@ def check_command(parser: argparse.ArgumentParser, command: Sequence[float] | No
 
 
 def output_folder_problem(path: Path) -> str | None:
-    """Why path cannot take output files (None: it can): it is a file, or the folder (or, when it does not exist
-    yet, its nearest existing parent, where it would be made) is not writable."""
+    """Why output files cannot be written in folder `path` (None: they can), found by writing a temporary file
+    in it or, when it does not exist yet, in its nearest existing parent where it would be made (an access check
+    alone would pass for root on a read-only file system). Leaves nothing behind."""
     path = Path(path)
     if path.exists() and not path.is_dir():
         return f"{str(path)!r} is a file, not a folder"
@@ -84,9 +84,12 @@ def output_folder_problem(path: Path) -> str | None:
     while not existing.exists() and existing != existing.parent:
         existing = existing.parent
     if not existing.is_dir():
-        return f"{str(existing)!r} is a file, not a folder"
-    if not os.access(existing, os.W_OK | os.X_OK):
-        return f"{str(existing)!r} is not writable"
+        return f"cannot create the output folder {str(path)!r}: {str(existing)!r} is a file"
+    try:
+        with tempfile.NamedTemporaryFile(dir=existing, prefix=".write_check_"):
+            pass
+    except OSError as error:
+        return f"cannot write to the output folder {str(path)!r}: {error.strerror}"
     return None
 
 

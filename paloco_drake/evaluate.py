@@ -350,8 +350,6 @@ def main(argv: list[str] | None = None) -> int:
         problem = policy_problem(load_policy(arguments.policy))
     except PolicyLoadError as error:
         return fail(str(error))
-    except (TypeError, ValueError) as error:
-        return fail(f"policy {arguments.policy!r} cannot be built from its file ({type(error).__name__}: {error})")
     if problem is not None:
         return fail(f"policy {arguments.policy!r}: {problem}")
     from paloco_drake.systems.network import limit_blas_threads

@@ -60,6 +60,10 @@ def _slices(terms: tuple[ObservationTerm, ...]) -> dict[str, slice]:
 
 OBSERVATION_SLICES: dict[str, slice] = _slices(PROPRIOCEPTIVE_TERMS)
 OBSERVATION_SIZE = sum(term.size for term in PROPRIOCEPTIVE_TERMS)
+TRAINED_COMMAND_LIMITS = (1.0, 1.0, 1.0)
+"""|vx| (m/s), |vy| (m/s), |wz| (rad/s) at most: the command ranges the policies are trained on (the paper's;
+training.env.config.CommandConfig's defaults are made from these). Entry points of both simulators refuse a
+command beyond them."""
 OBSERVATION_SCALES = np.concatenate([np.asarray(term.scale) for term in PROPRIOCEPTIVE_TERMS])
 OBSERVATION_NOISE = np.concatenate(
     [np.full(term.size, term.noise) * np.asarray(term.scale) for term in PROPRIOCEPTIVE_TERMS]

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from paloco_drake.observation import TRAINED_COMMAND_LIMITS
 from paloco_drake.pendulum import PendulumConfig
 from paloco_drake.scene import SceneTerrain
 from paloco_drake.typed_yaml import from_plain, load_yaml
@@ -29,15 +30,13 @@ Command = tuple[float, float, float]
 FORCE_FRAMES = ("world", "body", "heading")
 """How a window's force is expressed: the world frame; the trunk frame (turns and tilts with the trunk); or the
 trunk's heading frame (x, y the trunk's axes projected on the horizontal, z world up)."""
-COMMAND_LIMITS = (1.0, 1.0, 1.0)
-"""|vx| m/s, |vy| m/s, |wz| rad/s: the ranges the policies were trained on (training's CommandConfig defaults;
-tests/test_drake_scenarios.py holds the two equal). A command outside them is refused."""
 
 
 def check_command(command: Command) -> Command:
-    """The command as floats, or a ValueError naming the entry that is not finite or outside COMMAND_LIMITS."""
+    """The command as floats, or a ValueError naming the entry that is not finite or outside the trained range
+    (paloco_drake.observation.TRAINED_COMMAND_LIMITS)."""
     values = tuple(float(value) for value in command)
-    for name, value, limit, unit in zip(("vx", "vy", "wz"), values, COMMAND_LIMITS, ("m/s", "m/s", "rad/s")):
+    for name, value, limit, unit in zip(("vx", "vy", "wz"), values, TRAINED_COMMAND_LIMITS, ("m/s", "m/s", "rad/s")):
         if not np.isfinite(value) or abs(value) > limit:
             raise ValueError(f"command {name} = {value} is outside the trained range [-{limit}, {limit}] {unit}")
     return values

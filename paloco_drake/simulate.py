@@ -11,13 +11,12 @@ from __future__ import annotations
 import argparse
 import csv
 import sys
-import tempfile
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
-from paloco_drake.cli import OneLineErrorParser
+from paloco_drake.cli import OneLineErrorParser, output_folder_problem
 
 
 def _parse_arguments(argv: list[str] | None) -> argparse.Namespace:
@@ -72,20 +71,6 @@ MAX_DURATION = 3600.0
 """s; the longest simulated run simulate accepts."""
 
 
-def writable_folder_problem(folder: Path) -> str | None:
-    """None if `folder` exists or can be made and a file can be written in it, else a one-line reason."""
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        return f"cannot create the output folder {str(folder)!r}: {error.strerror}"
-    try:
-        with tempfile.NamedTemporaryFile(dir=folder, prefix=".write_check_"):
-            pass
-    except OSError as error:
-        return f"cannot write to the output folder {str(folder)!r}: {error.strerror}"
-    return None
-
-
 def policy_problem(policy) -> str | None:
     """Why the Drake Diagram cannot run `policy` (None if it can).
 
@@ -94,13 +79,14 @@ def policy_problem(policy) -> str | None:
     """
     import torch
 
+    from paloco_drake.policies import non_finite_weights
     from paloco_drake.policy.student import ResidualPolicy, StudentPolicy
     from paloco_drake.policy.teacher import TeacherPolicy
 
     if isinstance(policy, torch.nn.Module):
-        for name, tensor in list(policy.named_parameters()) + list(policy.named_buffers()):
-            if tensor.is_floating_point() and not bool(torch.isfinite(tensor).all()):
-                return f"its weights are not finite ({name} holds NaN or inf)"
+        bad = non_finite_weights(policy.state_dict())
+        if bad:
+            return f"its weights are not finite ({bad[0]} holds NaN or inf)"
     if isinstance(policy, (TeacherPolicy, StudentPolicy, ResidualPolicy)):
         return None
     forward = getattr(policy, "forward", None)
@@ -159,14 +145,11 @@ def main(argv: list[str] | None = None) -> int:
         policy = load_policy(arguments.policy)
     except PolicyLoadError as error:
         return fail(str(error))
-    except (TypeError, ValueError) as error:
-        # A policy file whose kwargs do not fit its architecture.
-        return fail(f"policy {arguments.policy!r} cannot be built from its file ({type(error).__name__}: {error})")
     problem = policy_problem(policy)
     if problem is not None:
         return fail(f"policy {arguments.policy!r}: {problem}")
     out = arguments.out if arguments.out is not None else Path("runs") / "simulate" / scenario.name
-    problem = writable_folder_problem(out)
+    problem = output_folder_problem(out)
     if problem is not None:
         return fail(problem)
 
@@ -188,6 +171,7 @@ def main(argv: list[str] | None = None) -> int:
     except RuntimeError as error:  # e.g. a policy output that is not finite, with where and when
         return fail(str(error).strip().splitlines()[0])
 
+    out.mkdir(parents=True, exist_ok=True)
     write_log_csv(log, out / "log.csv")
     plot_simulation_log(log, out / "summary.png", title=f"{scenario.name} ({arguments.policy})")
     if arguments.html:

@@ -1,4 +1,5 @@
-"""Deliberately broken history policies, to prove that behaviour tests fail when the robot misbehaves.
+"""Deliberately broken history policies (fixtures, not tests), to prove that the behaviour tests in MuJoCo and in
+Drake fail when the robot misbehaves.
 
 Each wraps a working policy (H_t -> action) and breaks it in one way, counting its calls as policy steps
 (one call per step of all worlds, as the MuJoCo evaluation and the Drake controller both call it):
@@ -16,14 +17,12 @@ import torch
 from paloco_drake.models.go1 import constants
 from paloco_drake.observation import OBSERVATION_SCALES, OBSERVATION_SLICES
 
-POLICY_TIME_STEP = constants.SIMULATION_TIME_STEP * constants.POLICY_DECIMATION
-
 
 class LateCollapse(torch.nn.Module):
     def __init__(self, policy: torch.nn.Module, collapse_after_s: float):
         super().__init__()
         self.policy = policy
-        self.collapse_step = int(round(collapse_after_s / POLICY_TIME_STEP))
+        self.collapse_step = int(round(collapse_after_s / constants.POLICY_TIME_STEP))
         self.calls = 0
 
     def forward(self, observation_history: torch.Tensor) -> torch.Tensor:

@@ -79,15 +79,16 @@ def test_a_policy_with_nan_weights_is_refused(tmp_path, capsys):
     import torch
 
     from paloco_drake.policies import save_policy
-    from paloco_drake.policy import HistoryMlpPolicy
+    from paloco_drake.policy.student import StudentPolicy
 
-    module = HistoryMlpPolicy(num_observations=1, hidden_dims=(8,))
-    with torch.no_grad():
-        module.mlp[2].bias[3] = float("inf")
+    module = StudentPolicy(latent_dim=4, history_hidden=(8,), actor_hidden=(8,))
     path = tmp_path / "inf.pt"
-    save_policy(module, "history_mlp", {"num_observations": 1, "hidden_dims": (8,)}, path)
+    save_policy(module, "student", module.policy_kwargs(), path)
+    payload = torch.load(path, weights_only=True)  # made around save_policy, which refuses non-finite weights
+    payload["state_dict"]["actor.2.bias"][3] = float("inf")
+    torch.save(payload, path)
     assert main(["--policy", str(path), "--protocol", "walk", "--trials", "1"]) == 2
-    assert "its weights are not finite (mlp.2.bias holds NaN or inf)" in capsys.readouterr().err
+    assert "weights actor.2.bias hold NaN or infinite values" in capsys.readouterr().err
 
 
 def test_the_pendulum_protocol_reports_the_delivered_impulse(capsys):

@@ -9,7 +9,7 @@ that collapses in the last second, and one that turns.
 
 import numpy as np
 import pytest
-from drake_broken_policies import CollapseLate, Turning
+from broken_policies import LateCollapse, Turn
 
 from paloco_drake.evaluation import SimulationLog, build_evaluation_diagram, run_scenario
 from paloco_drake.policies import DEPLOYABLE_POLICIES, load_policy
@@ -71,8 +71,8 @@ def test_each_shipped_policy_walks_and_survives_the_kick(policy):
     "broken, expected",
     [
         (lambda: load_policy("default_pose"), "walked at"),
-        (lambda: CollapseLate(load_policy("paloco"), after=DURATION - 1.0), "crouched"),
-        (lambda: Turning(load_policy("paloco")), "turned at"),
+        (lambda: LateCollapse(load_policy("paloco"), collapse_after_s=DURATION - 1.0), "crouched"),
+        (lambda: Turn(load_policy("paloco"), yaw_rate=0.6), "turned at"),
     ],
     ids=["stands_still", "collapses_in_the_last_second", "turns"],
 )

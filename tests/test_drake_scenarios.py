@@ -123,20 +123,11 @@ def test_a_robot_on_a_slope_has_not_fallen_and_a_real_fall_is_reported():
         assert has_fallen(rolled, height_above, level)[0] == fallen
 
 
-def test_the_command_limits_are_the_trained_ranges():
-    from paloco_drake.scenarios import COMMAND_LIMITS
-    from training.config import CommandConfig
-
-    trained = CommandConfig()
-    for limit, (low, high) in zip(COMMAND_LIMITS, (trained.lin_vel_x, trained.lin_vel_y, trained.ang_vel_z)):
-        assert (low, high) == (-limit, limit)
-
-
 def test_walking_down_a_slope_is_not_a_fall_and_a_collapse_on_it_is():
     """On a 15 degree slope the trunk ends 1 m below the start: only a fall test against the local ground passes."""
     from dataclasses import replace
 
-    from drake_broken_policies import CollapseLate
+    from broken_policies import LateCollapse
 
     from paloco_drake.evaluation import build_evaluation_diagram, run_scenario
     from paloco_drake.policies import load_policy
@@ -147,6 +138,7 @@ def test_walking_down_a_slope_is_not_a_fall_and_a_collapse_on_it_is():
     assert not log.fell
     assert log.trunk_height_above_ground[log.time > 0.5].min() > 0.3
     collapsed = run_scenario(
-        build_evaluation_diagram(scenario, CollapseLate(load_policy("paloco"), after=4.0), log_period=0.02), scenario
+        build_evaluation_diagram(scenario, LateCollapse(load_policy("paloco"), collapse_after_s=4.0), log_period=0.02),
+        scenario,
     )
     assert collapsed.fell and 4.0 < collapsed.time[np.argmax(collapsed.fallen)] < 5.0

@@ -25,10 +25,10 @@ from paloco_drake.scenarios import make_scenario
 from paloco_drake.scene import SceneTerrain, add_go1_scene, encode_state, stairs, terrain_height_and_normal
 from paloco_drake.systems import PdController
 from paloco_drake.systems.privileged_observation import ForceHistory, PrivilegedState, TerrainScan
-from training.config import load_env_config
-from training.env import Go1MujocoEnv
-from training.evaluate import evaluation_env_config
-from training.terrain import TerrainMap, sample_heights
+from training.env.config import load_env_config
+from training.env.go1_env import Go1MujocoEnv
+from training.env.terrain import TerrainMap, sample_heights
+from training.evaluation.protocols import evaluation_env_config
 
 TEACHERS = ("paloco_teacher", "sefa_teacher", "robust_teacher")
 RNG = np.random.default_rng(21)

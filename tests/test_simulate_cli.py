@@ -1,6 +1,7 @@
 """`python -m paloco_drake.simulate`: outputs, and clear errors for bad input."""
 
 import csv
+import os
 import subprocess
 import sys
 
@@ -109,32 +110,36 @@ def test_an_output_folder_that_cannot_be_written_is_refused_before_the_run(tmp_p
     blocker.write_text("")
     assert main(["--out", str(blocker / "out"), "--duration", "0.1"]) == 2
     assert "cannot create the output folder" in capsys.readouterr().err
-    if not __import__("os").access("/sys", __import__("os").W_OK):
+    if not os.access("/sys", os.W_OK):
         assert main(["--out", "/sys", "--duration", "0.1"]) == 2  # a read-only folder that exists
         error = capsys.readouterr()
         assert "cannot write to the output folder '/sys'" in error.err
         assert "simulated" not in error.out  # refused before any simulation
 
 
+def _tiny_student_file(path, kwargs_extra=None, nan=False):
+    module = StudentPolicy(latent_dim=4, history_hidden=(8,), actor_hidden=(8,))
+    save_policy(module, "student", {**module.policy_kwargs(), **(kwargs_extra or {})}, path)
+    if nan:  # written around save_policy, which refuses non-finite weights itself
+        payload = torch.load(path, weights_only=True)
+        payload["state_dict"]["history_encoder.0.weight"][0, 0] = float("nan")
+        torch.save(payload, path)
+    return path
+
+
 def test_a_policy_file_with_wrong_kwargs_is_a_one_line_error(tmp_path, capsys):
-    module = HistoryMlpPolicy(num_observations=1, hidden_dims=(8,))
-    path = tmp_path / "wrong_kwargs.pt"
-    save_policy(module, "history_mlp", {"num_observations": 1, "hidden_dims": (8,), "dropout": 0.5}, path)
+    path = _tiny_student_file(tmp_path / "wrong_kwargs.pt", {"dropout": 0.5})
     assert main(["--policy", str(path), "--out", str(tmp_path), "--duration", "0.1"]) == 2
     error = capsys.readouterr().err.strip()
-    assert "cannot be built from its file" in error and "dropout" in error
+    assert "its kwargs do not build architecture 'student'" in error and "dropout" in error
     assert len(error.splitlines()) == 1
 
 
 def test_a_policy_file_with_nan_weights_is_refused_before_the_run(tmp_path, capsys):
-    module = HistoryMlpPolicy(num_observations=1, hidden_dims=(8,))
-    with torch.no_grad():
-        module.mlp[0].weight[0, 0] = float("nan")
-    path = tmp_path / "nan.pt"
-    save_policy(module, "history_mlp", {"num_observations": 1, "hidden_dims": (8,)}, path)
+    path = _tiny_student_file(tmp_path / "nan.pt", nan=True)
     assert main(["--policy", str(path), "--out", str(tmp_path), "--duration", "0.1"]) == 2
     captured = capsys.readouterr()
-    assert "its weights are not finite (mlp.0.weight holds NaN or inf)" in captured.err
+    assert "weights history_encoder.0.weight hold NaN or infinite values" in captured.err
     assert "simulated" not in captured.out
 
 

@@ -21,7 +21,7 @@ Besides its means, a walk reports figures of its whole window, so that a late st
 --settle) and ``max_lateral_drift`` (m, the largest |y| from spawn of a world still up at the end; spawns face +x).
 
 Every number given is checked before any work: finite, counts and durations within the MAX_* limits below,
-commands within the trained range (paloco_drake.cli.TRAINED_COMMAND_LIMITS), seeds in [0, 2^32). A policy file
+commands within the trained range (paloco_drake.observation.TRAINED_COMMAND_LIMITS), seeds in [0, 2^32). A policy file
 with NaN or infinite weights is refused; a non-finite action or simulation state during the run stops it with
 an error naming the worlds and the time, never a figure made of it.
 """

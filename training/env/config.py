@@ -16,8 +16,9 @@ from pathlib import Path
 from typing import Any
 
 from paloco_drake import privileged
-from paloco_drake.cli import SEED_LIMIT, TRAINED_COMMAND_LIMITS
+from paloco_drake.cli import SEED_LIMIT
 from paloco_drake.models.go1 import constants
+from paloco_drake.observation import TRAINED_COMMAND_LIMITS
 from training.typed_config import (
     ConfigError,
     config_from_dict,
@@ -81,7 +82,7 @@ class PhysicsConfig:
 @dataclass(frozen=True)
 class CommandConfig:
     lin_vel_x: tuple[float, float] = (-TRAINED_COMMAND_LIMITS[0], TRAINED_COMMAND_LIMITS[0])
-    """m/s; range of the forward velocity command (the paper's; paloco_drake.cli.TRAINED_COMMAND_LIMITS)."""
+    """m/s; range of the forward velocity command (the paper's; paloco_drake.observation.TRAINED_COMMAND_LIMITS)."""
     lin_vel_y: tuple[float, float] = (-TRAINED_COMMAND_LIMITS[1], TRAINED_COMMAND_LIMITS[1])
     """m/s; range of the lateral velocity command."""
     ang_vel_z: tuple[float, float] = (-TRAINED_COMMAND_LIMITS[2], TRAINED_COMMAND_LIMITS[2])
