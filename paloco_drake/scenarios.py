@@ -268,12 +268,12 @@ def lateral_kick_window(impulse: float, start: float, duration: float = KICK_DUR
 
 
 def scenario_from_dict(data: dict) -> Scenario:
-    """A Scenario from plain values (what a YAML file holds); raises TypedYamlError naming a bad field."""
+    """A Scenario from plain values (what a YAML file holds); raises ConfigError naming a bad field."""
     return from_plain(Scenario, data, "scenario")
 
 
 def load_scenario(path: str | Path) -> Scenario:
-    """A Scenario from a YAML file; raises TypedYamlError naming a bad field."""
+    """A Scenario from a YAML file; raises ConfigError naming a bad field."""
     return load_yaml(Scenario, path=path)
 
 

@@ -117,7 +117,7 @@ def main(argv: list[str] | None = None) -> int:
 
     from paloco_drake.policies import PolicyLoadError, load_policy
     from paloco_drake.scenarios import load_scenario, make_scenario
-    from paloco_drake.typed_yaml import TypedYamlError
+    from paloco_drake.typed_yaml import ConfigError
 
     # Every input is checked before any work: duration, command, scenario options, policy, output folder.
     if arguments.duration is not None and not (np.isfinite(arguments.duration) and arguments.duration > 0.0):
@@ -137,7 +137,7 @@ def main(argv: list[str] | None = None) -> int:
             )
     except KeyError as error:
         return fail(error.args[0])
-    except (ValueError, TypedYamlError) as error:
+    except (ValueError, ConfigError) as error:
         return fail(
             str(error).replace("takes no command", "takes no --command").replace("no bob_mass", "no --pendulum-mass")
         )

@@ -7,7 +7,7 @@ import yaml
 from paloco_drake.evaluation import has_fallen
 from paloco_drake.scenarios import SCENARIOS, load_scenario, make_scenario, scenario_from_dict
 from paloco_drake.scene import SceneTerrain, TerrainBox, stairs, terrain_height_and_normal
-from paloco_drake.typed_yaml import TypedYamlError, to_plain
+from paloco_drake.typed_yaml import ConfigError, to_plain
 
 SLOPE_YAML = """
 name: push_on_slope
@@ -50,7 +50,7 @@ def test_every_coded_scenario_round_trips_through_yaml(name):
 @pytest.mark.parametrize(
     "edit, message",
     [
-        (lambda d: d.update(durration=3.0), "scenario: unknown key 'durration'"),
+        (lambda d: d.update(durration=3.0), "unknown key scenario.durration in Scenario"),
         (lambda d: d.update(duration="long"), "scenario.duration: expected a number, got 'long' (str)"),
         (lambda d: d.update(duration=float("nan")), "scenario.duration: expected a finite number"),
         (lambda d: d.update(duration=-1.0), "the duration must be positive"),
@@ -59,26 +59,26 @@ def test_every_coded_scenario_round_trips_through_yaml(name):
             lambda d: d["force_windows"][0].update(force=[1.0, 2.0]),
             "scenario.force_windows[0].force: expected a list of 3",
         ),
-        (lambda d: d["terrain"].update(pitch=0.1), "scenario.terrain: unknown key 'pitch'"),
+        (lambda d: d["terrain"].update(pitch=0.1), "unknown key scenario.terrain.pitch"),
         (lambda d: d["terrain"]["boxes"][0].update(size=[1, 2, True]), "scenario.terrain.boxes[0].size[2]"),
         (lambda d: d["random_pushes"].update(seed=1.5), "scenario.random_pushes.seed: expected an integer"),
-        (lambda d: d.pop("duration"), "scenario: missing key 'duration'"),
+        (lambda d: d.pop("duration"), "missing key scenario.duration in Scenario"),
     ],
 )
 def test_bad_yaml_is_a_one_line_error_naming_the_field(edit, message):
     data = yaml.safe_load(SLOPE_YAML)
     edit(data)
-    with pytest.raises(TypedYamlError) as error:
+    with pytest.raises(ConfigError) as error:
         scenario_from_dict(data)
     assert message in str(error.value)
     assert len(str(error.value).splitlines()) == 1
 
 
 def test_unreadable_or_malformed_files_are_named(tmp_path):
-    with pytest.raises(TypedYamlError, match="cannot read"):
+    with pytest.raises(ConfigError, match="cannot read"):
         load_scenario(tmp_path / "missing.yaml")
     (tmp_path / "bad.yaml").write_text("name: [unclosed")
-    with pytest.raises(TypedYamlError, match="not valid YAML"):
+    with pytest.raises(ConfigError, match="not valid YAML"):
         load_scenario(tmp_path / "bad.yaml")
 
 

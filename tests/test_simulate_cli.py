@@ -165,7 +165,7 @@ def test_a_scenario_file_runs_and_a_bad_one_is_named(tmp_path, capsys):
     bad.write_text("name: x\ndescription: y\nduration: 0.3\nterrain: {slope: 0.1}\n")
     assert main(["--scenario-file", str(bad), "--out", str(tmp_path / "out")]) == 2
     error = capsys.readouterr().err.strip()
-    assert "terrain: unknown key 'slope'" in error and len(error.splitlines()) == 1
+    assert "unknown key terrain.slope" in error and len(error.splitlines()) == 1
 
 
 def test_a_file_that_is_not_a_policy_is_refused(tmp_path, capsys):

@@ -30,9 +30,9 @@ import torch
 from paloco_drake.action import joint_targets_from_action
 from paloco_drake.cli import OneLineErrorParser, check_range, check_seed, finite_float
 from paloco_drake.models.go1 import constants
+from paloco_drake.typed_yaml import ConfigError
 from training.env.config import load_env_config
 from training.env.go1_env import TIMING_SECTIONS, Go1MujocoEnv
-from training.typed_config import ConfigError
 
 SETTLE_POLICY_STEPS = 75
 """1.5 s: the spawned robots land and come to rest before the standing-limit timings."""

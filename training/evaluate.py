@@ -117,6 +117,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
 
     from paloco_drake.policies import PolicyLoadError, load_policy
+    from paloco_drake.typed_yaml import ConfigError
     from training.env.config import load_env_config
     from training.evaluation.protocols import (
         NonFiniteError,
@@ -128,7 +129,6 @@ def main(argv: list[str] | None = None) -> int:
         json_line,
         with_joint_losses,
     )
-    from training.typed_config import ConfigError
 
     try:
         policy = load_policy(arguments.policy)

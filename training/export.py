@@ -34,10 +34,10 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--checkpoint goes with --run")
 
     from paloco_drake.policies import PolicyLoadError, save_policy
+    from paloco_drake.typed_yaml import ConfigError
     from training.stages.checkpoints import CheckpointError
     from training.stages.export import export_policy
     from training.stages.run_folder import open_run, policy_from_checkpoint
-    from training.typed_config import ConfigError
 
     try:
         if arguments.run is not None:

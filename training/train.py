@@ -87,9 +87,9 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
 def main(argv: list[str] | None = None) -> int:
     arguments = _arguments(argv)
     from paloco_drake.policies import PolicyLoadError
+    from paloco_drake.typed_yaml import ConfigError
     from training.stages.checkpoints import CheckpointError
     from training.stages.launch import StageOptions
-    from training.typed_config import ConfigError
 
     try:
         options = StageOptions(

@@ -19,11 +19,10 @@ from paloco_drake import privileged
 from paloco_drake.cli import SEED_LIMIT
 from paloco_drake.models.go1 import constants
 from paloco_drake.observation import TRAINED_COMMAND_LIMITS
-from training.typed_config import (
+from paloco_drake.typed_yaml import (
     ConfigError,
-    config_from_dict,
+    from_plain,
     merge_overrides,
-    read_preset,
     require,
     require_fraction,
     require_non_negative,
@@ -31,6 +30,7 @@ from training.typed_config import (
     require_ordered,
     require_positive,
 )
+from training.typed_config import read_preset
 
 TERRAIN_MODES = ("flat", "curriculum", "flat_then_curriculum")
 
@@ -388,8 +388,8 @@ def load_env_config(preset_or_path: str | Path = "paper", overrides: dict[str, A
     path, document = read_preset(preset_or_path)
     data = document.get("env") or {}
     if overrides:
-        data = merge_overrides(data, overrides)
+        data = merge_overrides(data, overrides, replaced=("weights",))
     try:
-        return config_from_dict(EnvConfig, data)
+        return from_plain(EnvConfig, data)
     except ConfigError as error:
         raise ConfigError(f"{path}: {error}") from None

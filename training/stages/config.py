@@ -11,12 +11,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from paloco_drake.variants import TEACHER_VARIANTS
-from training.env.config import EnvConfig, load_env_config
-from training.typed_config import (
+from paloco_drake.typed_yaml import (
     ConfigError,
-    config_from_dict,
-    read_preset,
+    from_plain,
     require,
     require_fraction,
     require_layers,
@@ -24,6 +21,9 @@ from training.typed_config import (
     require_one_of,
     require_positive,
 )
+from paloco_drake.variants import TEACHER_VARIANTS
+from training.env.config import EnvConfig, load_env_config
+from training.typed_config import read_preset
 
 
 @dataclass(frozen=True)
@@ -180,7 +180,7 @@ def load_stage_config(stage: str, preset_or_path: str | Path) -> tuple[EnvConfig
     """(env config, stage config) of a preset's ``env:`` and ``<stage>:`` sections."""
     path, document = read_preset(preset_or_path)
     try:
-        stage_config = config_from_dict(STAGE_CONFIGS[stage], document.get(stage) or {}, stage)
+        stage_config = from_plain(STAGE_CONFIGS[stage], document.get(stage) or {}, stage)
     except ConfigError as error:
         raise ConfigError(f"{path}: {error}") from None
     return load_env_config(path), stage_config

@@ -13,11 +13,11 @@ from typing import Any
 
 from paloco_drake.cli import SEED_LIMIT
 from paloco_drake.policies import save_policy
+from paloco_drake.typed_yaml import ConfigError
 from training.env.config import EnvConfig
 from training.stages.checkpoints import CheckpointError
 from training.stages.config import load_stage_config
 from training.stages.run_folder import POLICY_FILE, RunFolder, newest_checkpoint, open_run, policy_from_checkpoint
-from training.typed_config import ConfigError
 
 INTERRUPTED_EXIT_STATUS = 130
 

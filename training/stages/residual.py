@@ -11,6 +11,7 @@ from pathlib import Path
 
 import torch
 
+from paloco_drake.typed_yaml import ConfigError
 from training.env.go1_env import Go1MujocoEnv
 from training.stages.config import rsl_rl_residual_config
 from training.stages.launch import (
@@ -24,7 +25,6 @@ from training.stages.launch import (
 from training.stages.run_folder import ResidualRunConfig
 from training.stages.runner import TrainingRunner
 from training.stages.sources import StudentSource, resolve_student, teacher_critic, teacher_run_reference
-from training.typed_config import ConfigError
 
 RESIDUAL_OBSERVATION_GROUPS = ("history", "critic")
 

@@ -23,6 +23,7 @@ from paloco_drake import privileged
 from paloco_drake.models.go1 import constants
 from paloco_drake.observation import OBSERVATION_SIZE
 from paloco_drake.policy.student import ResidualPolicy, StudentPolicy
+from paloco_drake.typed_yaml import ConfigError, from_plain, to_plain
 from training.env.config import EnvConfig
 from training.modules.teacher import TeacherActorModel
 from training.stages.checkpoints import CheckpointError, load_checkpoint
@@ -33,7 +34,6 @@ from training.stages.config import (
     check_teacher_variant,
     rsl_rl_teacher_config,
 )
-from training.typed_config import ConfigError, config_from_dict, config_to_dict
 
 CONFIG_FILE = "config.yaml"
 POLICY_FILE = "policy.pt"
@@ -174,7 +174,7 @@ class RunFolder:
 
     def write_config(self) -> None:
         """Writes config.yaml atomically (a crash never leaves a half-written one)."""
-        document = {"stage": self.stage, **config_to_dict(self.config)}
+        document = {"stage": self.stage, **to_plain(self.config)}
         temporary = self.path / f".{CONFIG_FILE}.tmp"
         temporary.write_text(yaml.safe_dump(document, sort_keys=False))
         os.replace(temporary, self.path / CONFIG_FILE)
@@ -252,7 +252,7 @@ def open_run(path: str | Path, stage: str | None = None, role: str = "") -> RunF
     if stage is not None and found != stage:
         raise ConfigError(f"{where} is a {found!r} run, not {expected}")
     try:
-        config = config_from_dict(RUN_CONFIGS[found], document)
+        config = from_plain(RUN_CONFIGS[found], document)
     except ConfigError as error:
         raise ConfigError(f"{config_file}: {error}") from None
     return RunFolder(path=path, stage=found, config=config)

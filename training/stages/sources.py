@@ -17,8 +17,8 @@ import torch
 from paloco_drake.policies import PolicyLoadError, load_policy, read_policy_payload
 from paloco_drake.policy.student import StudentPolicy
 from paloco_drake.policy.teacher import ENCODERS, TeacherPolicy
+from paloco_drake.typed_yaml import ConfigError
 from training.stages.run_folder import RunFolder, is_run_checkpoint, open_run, student_policy, teacher_actor
-from training.typed_config import ConfigError
 
 
 @dataclass

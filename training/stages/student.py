@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import torch
 
+from paloco_drake.typed_yaml import ConfigError
 from training.env.go1_env import Go1MujocoEnv
 from training.stages.config import rsl_rl_student_config
 from training.stages.launch import (
@@ -22,7 +23,6 @@ from training.stages.launch import (
 from training.stages.run_folder import StudentRunConfig
 from training.stages.runner import TrainingRunner
 from training.stages.sources import TeacherSource, resolve_teacher
-from training.typed_config import ConfigError
 
 STUDENT_OBSERVATION_GROUPS = ("policy", "history", "force", "terrain", "state")
 """The teacher reads the privileged groups, the student H_t; no critic in distillation."""

@@ -14,6 +14,7 @@ from pathlib import Path
 import torch
 
 from paloco_drake.policy.teacher import TeacherPolicy
+from paloco_drake.typed_yaml import ConfigError
 from training.env.go1_env import Go1MujocoEnv
 from training.stages.checkpoints import CheckpointError, load_checkpoint
 from training.stages.config import rsl_rl_teacher_config
@@ -21,7 +22,6 @@ from training.stages.launch import StageOptions, new_run_folder, new_stage_confi
 from training.stages.run_folder import TeacherRunConfig, is_run_checkpoint, open_run
 from training.stages.runner import TrainingRunner
 from training.stages.sources import resolve_teacher
-from training.typed_config import ConfigError
 
 DEFAULT_CRITIC_WARMUP_ITERATIONS = 20
 DEFAULT_FINETUNE_NOISE_STD = 0.3

@@ -7,10 +7,10 @@ import pytest
 import torch
 
 from paloco_drake.models.go1 import constants
+from paloco_drake.typed_yaml import ConfigError
 from training.env.config import ActuatorRandomizationConfig, load_env_config
 from training.env.go1_env import Go1MujocoEnv
 from training.env.randomization import ABDUCTION_JOINTS
-from training.typed_config import ConfigError
 
 ALL_RANDOMIZED = {
     "joint_damping": [0.0, 2.5],

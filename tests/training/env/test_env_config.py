@@ -4,8 +4,8 @@ from pathlib import Path
 
 import pytest
 
+from paloco_drake.typed_yaml import ConfigError, from_plain, to_plain
 from training.env.config import EnvConfig, load_env_config
-from training.typed_config import ConfigError, config_from_dict, config_to_dict
 
 
 @pytest.mark.parametrize("preset", ["paper", "cpu", "smoke"])
@@ -23,16 +23,16 @@ def test_preset_sizes():
 
 def test_unknown_key_is_named():
     with pytest.raises(ConfigError, match="perturbation.max_forse"):
-        config_from_dict(EnvConfig, {"perturbation": {"max_forse": 3.0}})
+        from_plain(EnvConfig, {"perturbation": {"max_forse": 3.0}})
 
 
 def test_wrong_type_is_named():
     with pytest.raises(ConfigError, match="num_envs"):
-        config_from_dict(EnvConfig, {"num_envs": "many"})
+        from_plain(EnvConfig, {"num_envs": "many"})
     with pytest.raises(ConfigError, match="terrain.spawn_jitter"):
-        config_from_dict(EnvConfig, {"terrain": {"spawn_jitter": True}})
+        from_plain(EnvConfig, {"terrain": {"spawn_jitter": True}})
     with pytest.raises(ConfigError, match="commands.lin_vel_x"):
-        config_from_dict(EnvConfig, {"commands": {"lin_vel_x": [1.0]}})
+        from_plain(EnvConfig, {"commands": {"lin_vel_x": [1.0]}})
 
 
 def test_unknown_reward_weight_fails_at_env_start():
@@ -48,5 +48,5 @@ def test_yaml_round_trip(tmp_path: Path):
 
     config = load_env_config("cpu")
     path = tmp_path / "config.yaml"
-    path.write_text(yaml.safe_dump({"env": config_to_dict(config)}))
+    path.write_text(yaml.safe_dump({"env": to_plain(config)}))
     assert load_env_config(path) == config

@@ -4,6 +4,7 @@ the newest readable checkpoint, and a resume that trains to the run's saved iter
 import pytest
 import yaml
 
+from paloco_drake.typed_yaml import ConfigError
 from training import train
 from training.stages.checkpoints import CheckpointError, load_checkpoint, save_checkpoint
 from training.stages.config import load_stage_config
@@ -16,7 +17,6 @@ from training.stages.run_folder import (
     newest_checkpoint,
     open_run,
 )
-from training.typed_config import ConfigError
 
 
 def _configs() -> dict:

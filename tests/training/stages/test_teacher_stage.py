@@ -211,8 +211,8 @@ def test_evaluate_runs_a_teacher_and_prints_json(tmp_path, capsys):
 
 
 def test_stage_config_rejects_unknown_keys_and_wrong_types(tmp_path):
+    from paloco_drake.typed_yaml import ConfigError
     from training.stages.config import load_stage_config
-    from training.typed_config import ConfigError
 
     bad_key = tmp_path / "bad_key.yaml"
     bad_key.write_text("env:\n  num_envs: 8\nteacher:\n  ppo:\n    epochs: 3\n")
