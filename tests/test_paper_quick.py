@@ -52,6 +52,7 @@ def quick_out(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 def test_quick_writes_every_file(quick_out):
     missing = [name for name in EXPECTED_FILES if not (quick_out / name).is_file()]
     assert not missing
@@ -62,6 +63,7 @@ def test_quick_writes_every_file(quick_out):
             assert (quick_out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
 
 
+@pytest.mark.slow
 def test_results_has_a_section_and_a_verdict_per_experiment(quick_out):
     text = (quick_out / "RESULTS.md").read_text()
     assert "Not run into this folder yet" not in text
@@ -71,6 +73,7 @@ def test_results_has_a_section_and_a_verdict_per_experiment(quick_out):
         assert re.match(r"(reproduced|partly reproduced|not reproduced)\b", verdict), verdict[:80]
 
 
+@pytest.mark.slow
 def test_table5_has_the_four_policies_and_both_masses(quick_out):
     table = rows(quick_out / "table5.csv")
     drake = {(r["policy"], r["hit"]) for r in table if r["simulator"] == "drake"}
@@ -88,6 +91,7 @@ def test_table5_has_the_four_policies_and_both_masses(quick_out):
     assert all(float(r["delivered_impulse"]) > 5.0 for r in table if r["simulator"] == "drake")
 
 
+@pytest.mark.slow
 def test_the_other_tables_have_the_four_policies(quick_out):
     assert {r["policy"] for r in rows(quick_out / "sweep.csv")} == POLICIES
     assert {r["policy"] for r in rows(quick_out / "sweep_thresholds.csv")} == POLICIES
@@ -100,6 +104,7 @@ def test_the_other_tables_have_the_four_policies(quick_out):
     assert {r["component"] for r in rows(quick_out / "heatmap_signs.csv")} == {"l^F_1", "l^F_2", "l^F_3"}
 
 
+@pytest.mark.slow
 def test_one_experiment_alone_keeps_the_others_sections(quick_out):
     from analysis.paper.__main__ import main
 

@@ -66,8 +66,8 @@ def mujoco_cell(run: Run, policy: str, impulse: float, bar) -> list[dict]:
 
     def compute():
         from paloco_drake.policies import load_policy
-        from training.config import load_env_config
-        from training.evaluate import evaluate_impacts, impact_env_config
+        from training.env.config import load_env_config
+        from training.evaluation.protocols import evaluate_impacts, impact_env_config
 
         config = impact_env_config(load_env_config(MUJOCO_PRESET), trials, (1.0, 0.0, 0.0), run.seed)
         return evaluate_impacts(load_policy(policy), config, impulse, run.seed, show_progress=False)["per_trial"]
