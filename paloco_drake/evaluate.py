@@ -178,11 +178,35 @@ def wilson_interval(successes: int, trials: int, z: float = 1.96) -> tuple[float
     return (max(0.0, centre - half), min(1.0, centre + half))
 
 
+def hit_figures(log, hit_time: float, pulse: float) -> tuple[dict, np.ndarray]:
+    """(figures, push direction) of a hit at `hit_time` (s, on the log's clock) lasting `pulse` (s): success,
+    lateral_offset (m), recovery_time (s), height_offset (m) as paloco_drake.metrics defines them, with LO along
+    the trunk's horizontal +y at the hit, fixed in the world from then on (as training.evaluate); the push
+    direction as a (2,) world-frame unit vector."""
+    from paloco_drake.metrics import RecoveryTolerances, impact_trial_metrics
+    from paloco_drake.rotations import yaw_from_quaternion
+
+    hit_index = int(round(hit_time / SAMPLE_PERIOD))
+    yaw = float(yaw_from_quaternion(log.quaternion_WB[hit_index]))
+    push_direction_W = np.array([-np.sin(yaw), np.cos(yaw)])
+    lateral_position = log.p_WB[:, :2] @ push_direction_W
+    figures = impact_trial_metrics(
+        lateral_position[:, None],
+        log.v_WB_B[:, 1][:, None],
+        log.trunk_height_above_ground[:, None],
+        log.fallen[:, None],
+        np.array([hit_index]),
+        SAMPLE_PERIOD,
+        pulse_duration=pulse,
+        outcome_window=OUTCOME_S,
+        tolerances=RecoveryTolerances(),
+    )
+    return {name: (bool(v[0]) if name == "success" else float(v[0])) for name, v in figures.items()}, push_direction_W
+
+
 def run_trial(policy_module, protocol: Protocol, hit_time: float) -> dict:
     """One trial: the run, its log resampled at SAMPLE_PERIOD, and its figures."""
     from paloco_drake.evaluation import build_evaluation_diagram, run_scenario
-    from paloco_drake.metrics import RecoveryTolerances, impact_trial_metrics
-    from paloco_drake.rotations import yaw_from_quaternion
 
     scenario = trial_scenario(protocol, hit_time)
     log = run_scenario(build_evaluation_diagram(scenario, policy_module, log_period=SAMPLE_PERIOD), scenario)
@@ -204,23 +228,8 @@ def run_trial(policy_module, protocol: Protocol, hit_time: float) -> dict:
         hit, pulse = walk_start + protocol.force_window[0], protocol.force_window[1] - protocol.force_window[0]
     else:
         hit, pulse = hit_time, PULSE_S
-    hit_index = int(round(hit / SAMPLE_PERIOD))
-    # LO along the trunk's horizontal +y at the hit, fixed in the world from then on (as training.evaluate).
-    yaw = float(yaw_from_quaternion(log.quaternion_WB[hit_index]))
-    push_direction_W = np.array([-np.sin(yaw), np.cos(yaw)])
-    lateral_position = log.p_WB[:, :2] @ push_direction_W
-    figures = impact_trial_metrics(
-        lateral_position[:, None],
-        log.v_WB_B[:, 1][:, None],
-        log.trunk_height_above_ground[:, None],
-        fallen[:, None],
-        np.array([hit_index]),
-        SAMPLE_PERIOD,
-        pulse_duration=pulse,
-        outcome_window=OUTCOME_S,
-        tolerances=RecoveryTolerances(),
-    )
-    trial.update({name: (bool(v[0]) if name == "success" else float(v[0])) for name, v in figures.items()})
+    figures, push_direction_W = hit_figures(log, hit, pulse)
+    trial.update(figures)
     if log.pendulum is not None:
         total, strike = log.pendulum.delivered_impulse_W, log.pendulum.first_strike_impulse_W
         trial["delivered_impulse"] = float(total[:2] @ push_direction_W)

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from paloco_drake.evaluate import OUTCOME_S, PULSE_S, SAMPLE_PERIOD, STAND_S, VELOCITY_FROM_S
+from paloco_drake.evaluate import PULSE_S, SAMPLE_PERIOD, STAND_S, VELOCITY_FROM_S
 
 VELOCITY_JUMP_WINDOW_S = 0.5
 """s after the hit within which the lateral velocity jump (its peak against the pre-hit mean) is taken."""
@@ -116,27 +116,12 @@ def impact_figures(log, hit_time: float, pulse: float = PULSE_S, walk_start: flo
     before; height_after (m): mean trunk height above the ground over HEIGHT_AFTER_WINDOW_S after the hit
     (NaN after a fall in it); delivered_impulse (N s, along the push direction) for a pendulum run.
     """
-    from paloco_drake.metrics import RecoveryTolerances, impact_trial_metrics
-    from paloco_drake.rotations import yaw_from_quaternion
+    from paloco_drake.evaluate import hit_figures
 
     fallen = log.fallen
     upright_walking = (log.time >= walk_start + VELOCITY_FROM_S) & ~fallen
     hit_index = int(round(hit_time / SAMPLE_PERIOD))
-    yaw = float(yaw_from_quaternion(log.quaternion_WB[hit_index]))
-    push_direction_W = np.array([-np.sin(yaw), np.cos(yaw)])
-    lateral_position = log.p_WB[:, :2] @ push_direction_W
-    figures = impact_trial_metrics(
-        lateral_position[:, None],
-        log.v_WB_B[:, 1][:, None],
-        log.trunk_height_above_ground[:, None],
-        fallen[:, None],
-        np.array([hit_index]),
-        SAMPLE_PERIOD,
-        pulse_duration=pulse,
-        outcome_window=OUTCOME_S,
-        tolerances=RecoveryTolerances(),
-    )
-    trial = {name: (bool(v[0]) if name == "success" else float(v[0])) for name, v in figures.items()}
+    trial, push_direction_W = hit_figures(log, hit_time, pulse)
     trial["hit_time"] = float(hit_time)
     trial["mean_forward_velocity"] = float(log.v_WB_B[upright_walking, 0].mean()) if upright_walking.any() else math.nan
     reference = slice(max(hit_index - int(round(1.0 / SAMPLE_PERIOD)), 0), hit_index)
