@@ -89,10 +89,15 @@ class CommandConfig:
     """rad/s; range of the yaw rate command."""
     resampling_time: float = 10.0
     """s; a world draws a new command this often (and at each reset)."""
+    zero_yaw_rate_probability: float = 0.0
+    """Chance that a drawn command's yaw rate is exactly 0 (its velocities still drawn): walking straight is the
+    most common command a user gives, and a policy that only ever sees a continuum of yaw rates learns no
+    special care for 0, so it keeps a small turning bias there."""
 
     def __post_init__(self) -> None:
         require_ordered(self, "lin_vel_x", "lin_vel_y", "ang_vel_z")
         require_positive(self, "resampling_time")
+        require_fraction(self, "zero_yaw_rate_probability")
 
 
 @dataclass(frozen=True)
@@ -311,6 +316,9 @@ class RewardConfig:
     paper's table are in the presets."""
     tracking_sigma: float = 0.25
     """(m/s)^2 and (rad/s)^2; the tracking terms are exp(-err^2 / sigma)."""
+    yaw_rate_tracking_sigma: float | None = None
+    """(rad/s)^2; tracking_ang_vel's own sigma (None: tracking_sigma, the paper's). A narrower kernel pays more
+    for the last few hundredths of a rad/s, which at 0.25 cost under 2 % of the term."""
     base_height_target: float = 0.28
     """m; trunk height above the terrain below it (the authors' code; the paper's plots show 0.29-0.30 m)."""
     feet_air_time_target: float = 0.5
@@ -330,6 +338,12 @@ class RewardConfig:
 
     def __post_init__(self) -> None:
         require_positive(self, "tracking_sigma", "foot_end_sigma", "duty_factor_time_constant")
+        require(
+            self.yaw_rate_tracking_sigma is None or self.yaw_rate_tracking_sigma > 0,
+            "yaw_rate_tracking_sigma",
+            self.yaw_rate_tracking_sigma,
+            "must be positive (or null for tracking_sigma)",
+        )
         require_non_negative(self, "base_height_target", "feet_air_time_target", "contact_force_threshold")
         require_fraction(self, "duty_factor_floor")
         require(

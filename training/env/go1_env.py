@@ -128,6 +128,11 @@ class Go1MujocoEnv(VecEnv):
         self._reward_parameters = RewardParameters(
             policy_time_step=self.dt,
             tracking_sigma=config.rewards.tracking_sigma,
+            yaw_rate_tracking_sigma=(
+                config.rewards.tracking_sigma
+                if config.rewards.yaw_rate_tracking_sigma is None
+                else config.rewards.yaw_rate_tracking_sigma
+            ),
             base_height_target=config.rewards.base_height_target,
             feet_air_time_target=config.rewards.feet_air_time_target,
             foot_end_sigma=config.rewards.foot_end_sigma,
@@ -438,6 +443,9 @@ class Go1MujocoEnv(VecEnv):
         self.commands[ids, 0] = self._rng.uniform(*commands.lin_vel_x, size=ids.size)
         self.commands[ids, 1] = self._rng.uniform(*commands.lin_vel_y, size=ids.size)
         self.commands[ids, 2] = self._rng.uniform(*commands.ang_vel_z, size=ids.size)
+        if commands.zero_yaw_rate_probability > 0:
+            straight = self._rng.random(ids.size) < commands.zero_yaw_rate_probability
+            self.commands[ids[straight], 2] = 0.0
 
     def _reset_worlds(self, ids: np.ndarray) -> None:
         """Spawns worlds ids in the air at the default pose, on their terrain tile, with fresh episode draws."""

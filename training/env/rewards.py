@@ -158,6 +158,7 @@ class RewardInputs:
 class RewardParameters:
     policy_time_step: float
     tracking_sigma: float
+    yaw_rate_tracking_sigma: float
     base_height_target: float
     feet_air_time_target: float
     foot_end_sigma: float
@@ -169,7 +170,7 @@ RewardFunction = Callable[[RewardInputs, RewardParameters], np.ndarray]
 
 REWARD_TERMS: dict[str, RewardFunction] = {
     "tracking_lin_vel": lambda x, p: tracking_lin_vel(x.command[:, :2], x.v_WB_B[:, :2], p.tracking_sigma),
-    "tracking_ang_vel": lambda x, p: tracking_ang_vel(x.command[:, 2], x.w_WB_B[:, 2], p.tracking_sigma),
+    "tracking_ang_vel": lambda x, p: tracking_ang_vel(x.command[:, 2], x.w_WB_B[:, 2], p.yaw_rate_tracking_sigma),
     "lin_vel_z": lambda x, p: lin_vel_z(x.v_WB_B[:, 2]),
     "ang_vel_xy": lambda x, p: ang_vel_xy(x.w_WB_B[:, :2]),
     "orientation": lambda x, p: orientation(x.projected_gravity[:, :2]),

@@ -16,6 +16,22 @@
 #   20 s interval is one decision per ~40 iterations.
 env:
   num_envs: 1024
+  commands:
+    # Issue 13's straight walking: a quarter of the commands ask for a zero yaw rate exactly, and the yaw
+    # rate term's kernel is narrower (0.1 instead of 0.25 (rad/s)^2); the first cpu policies turned at
+    # -0.056 rad/s under a zero yaw command, which cost them under 2 % of the term.
+    zero_yaw_rate_probability: 0.25
+  domain_randomization:
+    # Joints and motors as a real Go1's (issue 13): published Go1 models carry 1-2 N m s/rad of damping and
+    # 0.2 N m of friction loss, and policies trained without them fell within seconds on such a model.
+    actuators:
+      joint_damping: [0.0, 2.5]
+      joint_friction: [0.0, 0.3]
+      armature: [0.005, 0.02]
+      kp_factor: [0.8, 1.2]
+      kd_factor: [0.8, 1.2]
+      motor_strength: [0.85, 1.15]
+      action_delay_probability: 0.5
   perturbation:
     tracking_threshold: 0.6
     curriculum_interval: 10.0
@@ -31,8 +47,12 @@ env:
   terrain:
     num_levels: 6
     num_columns: 12
+    # The student and the residual take the teacher's terrain levels; for their first 60 s of simulated time
+    # (~125 student iterations) no world is demoted, so the new policy's early falls do not undo them.
+    warm_start_hold: 60.0
   rewards:
     base_height_target: 0.30
+    yaw_rate_tracking_sigma: 0.1
     feet_air_time_target: 0.25
     weights:
       tracking_lin_vel: 1.0

@@ -1,5 +1,7 @@
 """Each reward term against a hand computation, and the registry's rules."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -101,6 +103,7 @@ def _inputs(num_worlds: int = 2) -> rewards.RewardInputs:
 PARAMETERS = rewards.RewardParameters(
     policy_time_step=0.02,
     tracking_sigma=0.25,
+    yaw_rate_tracking_sigma=0.1,
     base_height_target=0.28,
     feet_air_time_target=0.5,
     foot_end_sigma=0.02,
@@ -137,3 +140,11 @@ def test_weights_times_dt_and_negative_totals_clipped():
 def test_unknown_weight_is_an_error():
     with pytest.raises(ValueError, match="tracking_lin_vell"):
         rewards.check_reward_weights({"tracking_lin_vell": 1.0})
+
+
+def test_the_yaw_rate_term_uses_its_own_sigma_and_the_linear_term_the_shared_one():
+    inputs = dataclasses.replace(
+        _inputs(1), command=np.array([[1.0, 0.0, 0.5]]), v_WB_B=np.zeros((1, 3)), w_WB_B=np.zeros((1, 3))
+    )
+    np.testing.assert_allclose(rewards.REWARD_TERMS["tracking_ang_vel"](inputs, PARAMETERS), [np.exp(-0.25 / 0.1)])
+    np.testing.assert_allclose(rewards.REWARD_TERMS["tracking_lin_vel"](inputs, PARAMETERS), [np.exp(-1.0 / 0.25)])

@@ -6,6 +6,7 @@ import pytest
 import torch
 
 from paloco_drake.models.go1 import constants
+from paloco_drake.typed_yaml import ConfigError
 from training.env import perturbation
 from training.env.config import PerturbationConfig, PhysicsConfig, TerrainCurriculumConfig, load_env_config
 from training.env.go1_env import Go1MujocoEnv
@@ -437,3 +438,13 @@ def test_linear_kicks_change_the_horizontal_trunk_velocity():
     # One 20 ms step after the kick: the feet have braked some of it, most of it is still there.
     assert np.median(speed_change) > 0.3
     np.testing.assert_allclose(pushed.qvel[~due], plain.qvel[~due], atol=1e-12)
+
+
+def test_a_share_of_commands_walks_straight_and_none_does_by_default():
+    env = _smoke(num_envs=400, commands={"zero_yaw_rate_probability": 0.3})
+    straight = env.commands[:, 2] == 0.0
+    assert 0.2 < straight.mean() < 0.4
+    assert np.count_nonzero(env.commands[straight, 0]) == np.count_nonzero(straight)  # velocities still drawn
+    assert np.count_nonzero(_smoke(num_envs=400).commands[:, 2] == 0.0) == 0
+    with pytest.raises(ConfigError, match="zero_yaw_rate_probability"):
+        _smoke(commands={"zero_yaw_rate_probability": 1.5})
