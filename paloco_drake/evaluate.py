@@ -21,6 +21,12 @@ height above the terrain under it: a fall is judged against the local ground, as
 ``mean_forward_velocity`` (m/s, v_WB_B x) and ``mean_yaw_rate`` (rad/s) are taken over the upright
 samples from 1 s after walking starts to the end. Samples are at the policy rate (20 ms), as in training.
 Same seed, same numbers.
+
+Terrains: ``flat``; ``slope`` (``--slope-degrees``, default 5, negative downhill; the whole ground tilted along
+the walk); ``stairs`` (10 steps of ``--step-height`` m, default 0.05, 0.30 m treads from x = 2.5 m, then a
+platform), where a trial also reports ``reached_top`` (upright at the end, trunk 0.5 m past the last step) and
+the summary ``reached_top_rate``. ``--joint-damping NMS`` gives the thigh and calf joints viscous damping (the
+abduction joints half), as ``training.evaluate --joint-damping`` does in MuJoCo; Drake has no dry joint friction.
 """
 
 from __future__ import annotations
@@ -38,22 +44,35 @@ from paloco_drake.cli import OneLineErrorParser
 
 PROTOCOLS = ("walk", "lateral_impulse", "pendulum", "constant_force")
 TERRAINS = ("flat", "slope", "stairs")
-SLOPE_PITCH = 0.087
-"""rad; the ``slope`` terrain: 5 degrees uphill towards +x."""
-STAIR_STEP = (0.04, 0.31)
-"""m; the ``stairs`` terrain's step height and tread: 12 steps up from x = 2.5 m (reached about 2 s into the
-walk, before the earliest hit), then a platform, 4 m wide."""
+SLOPE_DEGREES = 5.0
+"""degrees; the ``slope`` terrain's default incline, uphill towards +x (``--slope-degrees``, negative: downhill)."""
+MAX_SLOPE_DEGREES = 30.0
+STAIR_STEP_HEIGHT = 0.05
+"""m; the ``stairs`` terrain's default step height (``--step-height``)."""
+STAIR_TREAD = 0.30
+"""m; tread depth of every step."""
+STAIR_COUNT = 10
+STAIR_START_X = 2.5
+"""m; the first step's front edge, reached about 1.5 s into the walk (before the earliest hit). The stairs are
+4 m wide and end in a 30 m platform at the top."""
+MAX_STEP_HEIGHT = 0.25
+REACHED_TOP_MARGIN = 0.5
+"""m; a stairs trial reached the top if its trunk ends this far beyond the last step's back edge, upright."""
 
 
-def stairs_terrain():
+def stairs_terrain(step_height: float = STAIR_STEP_HEIGHT):
     from paloco_drake.scene import SceneTerrain, TerrainBox, stairs
 
-    height, depth = STAIR_STEP
-    steps = stairs(height, depth, 12, start_x=2.5, width=4.0)
-    top = 12 * height
-    platform_start = 2.5 + 12 * depth
+    steps = stairs(step_height, STAIR_TREAD, STAIR_COUNT, start_x=STAIR_START_X, width=4.0)
+    top = STAIR_COUNT * step_height
+    platform_start = STAIR_START_X + STAIR_COUNT * STAIR_TREAD
     platform = TerrainBox("platform", (30.0, 4.0, top), (platform_start + 15.0, 0.0, top / 2.0))
     return SceneTerrain(boxes=(*steps, platform))
+
+
+def stairs_end_x() -> float:
+    """m; the back edge of the last step, where the top platform starts."""
+    return STAIR_START_X + STAIR_COUNT * STAIR_TREAD
 
 
 STAND_S = 1.0
@@ -75,6 +94,8 @@ MAX_IMPULSE = 100.0
 MAX_FORCE = 500.0
 """N; larger constant-force components are refused."""
 MAX_TRIALS = 1000
+MAX_JOINT_DAMPING = 10.0
+"""N m s/rad (training.evaluate's limit too)."""
 
 
 @dataclass(frozen=True)
@@ -88,6 +109,12 @@ class Protocol:
     force_window: tuple[float, float] | None = None
     terrain: str = "flat"
     command: tuple[float, float, float] = (1.0, 0.0, 0.0)
+    step_height: float | None = None
+    """m; stairs only (None: STAIR_STEP_HEIGHT)."""
+    slope_degrees: float | None = None
+    """degrees; slope only, uphill towards +x when positive (None: SLOPE_DEGREES)."""
+    joint_damping: float = 0.0
+    """N m s/rad on the thigh and calf joints, abduction at constants.ABDUCTION_DAMPING_FACTOR of it (Scenario)."""
 
     def __post_init__(self) -> None:
         from paloco_drake.pendulum import PendulumConfig
@@ -108,6 +135,20 @@ class Protocol:
         if self.terrain not in TERRAINS:
             raise ValueError(f"unknown terrain {self.terrain!r}; choose one of {', '.join(TERRAINS)}")
         check_command(self.command)
+        if self.step_height is not None:
+            if self.terrain != "stairs":
+                raise ValueError("--step-height goes with --terrain stairs")
+            if not (math.isfinite(self.step_height) and 0.0 < self.step_height <= MAX_STEP_HEIGHT):
+                raise ValueError(f"--step-height {self.step_height} m is outside (0, {MAX_STEP_HEIGHT}]")
+        if self.slope_degrees is not None:
+            if self.terrain != "slope":
+                raise ValueError("--slope-degrees goes with --terrain slope")
+            if not (math.isfinite(self.slope_degrees) and abs(self.slope_degrees) <= MAX_SLOPE_DEGREES):
+                raise ValueError(
+                    f"--slope-degrees {self.slope_degrees} is outside [-{MAX_SLOPE_DEGREES}, {MAX_SLOPE_DEGREES}]"
+                )
+        if not (math.isfinite(self.joint_damping) and 0.0 <= self.joint_damping <= MAX_JOINT_DAMPING):
+            raise ValueError(f"--joint-damping {self.joint_damping} N m s/rad is outside [0, {MAX_JOINT_DAMPING}]")
         if self.impulse is not None and not (math.isfinite(self.impulse) and 0.0 <= self.impulse <= MAX_IMPULSE):
             raise ValueError(f"--impulse {self.impulse} N s is outside [0, {MAX_IMPULSE}]")
         if self.pendulum_mass is not None:
@@ -136,9 +177,12 @@ def trial_scenario(protocol: Protocol, hit_time: float):
     from paloco_drake.scene import SceneTerrain
 
     if protocol.terrain == "stairs":
-        terrain = stairs_terrain()
+        terrain = stairs_terrain(protocol.step_height if protocol.step_height is not None else STAIR_STEP_HEIGHT)
+    elif protocol.terrain == "slope":
+        degrees = protocol.slope_degrees if protocol.slope_degrees is not None else SLOPE_DEGREES
+        terrain = SceneTerrain(ground_pitch=math.radians(degrees))
     else:
-        terrain = SceneTerrain(ground_pitch=SLOPE_PITCH if protocol.terrain == "slope" else 0.0)
+        terrain = SceneTerrain()
     vx, vy, wz = protocol.command
     name, windows, pendulum = protocol.name, (), None
     if protocol.name == "walk":
@@ -165,6 +209,7 @@ def trial_scenario(protocol: Protocol, hit_time: float):
         force_windows=windows,
         terrain=terrain,
         pendulum=pendulum,
+        joint_damping=protocol.joint_damping,
     )
 
 
@@ -220,7 +265,10 @@ def run_trial(policy_module, protocol: Protocol, hit_time: float) -> dict:
         "mean_forward_velocity": float(log.v_WB_B[upright_walking, 0].mean()) if upright_walking.any() else math.nan,
         "mean_yaw_rate": float(log.w_WB_B[upright_walking, 2].mean()) if upright_walking.any() else math.nan,
         "fell": bool(fallen.any()),
+        "final_x": float(log.p_WB[-1, 0]),
     }
+    if protocol.terrain == "stairs":
+        trial["reached_top"] = bool(not trial["fell"] and trial["final_x"] > stairs_end_x() + REACHED_TOP_MARGIN)
     if protocol.name == "walk":
         trial["success"] = not trial["fell"]
         return trial
@@ -286,6 +334,13 @@ def evaluate(policy: str, protocol: Protocol, trials: int, seed: int, show_progr
         "mean_forward_velocity": mean("mean_forward_velocity"),
         "mean_yaw_rate": mean("mean_yaw_rate"),
     }
+    if protocol.terrain == "stairs":
+        figures["step_height"] = protocol.step_height if protocol.step_height is not None else STAIR_STEP_HEIGHT
+        figures["reached_top_rate"] = float(np.mean([trial["reached_top"] for trial in per_trial]))
+    if protocol.terrain == "slope":
+        figures["slope_degrees"] = protocol.slope_degrees if protocol.slope_degrees is not None else SLOPE_DEGREES
+    if protocol.joint_damping:
+        figures["joint_damping"] = protocol.joint_damping
     if protocol.name == "lateral_impulse":
         figures["lateral_impulse"] = protocol.impulse
     if protocol.name == "constant_force":
@@ -322,6 +377,28 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--force", type=float, nargs=3, default=None, metavar=("FX", "FY", "FZ"), help="N, world")
     parser.add_argument("--force-window", type=float, nargs=2, default=None, metavar=("T0", "T1"), help="s")
     parser.add_argument("--terrain", default="flat", choices=TERRAINS)
+    parser.add_argument(
+        "--step-height",
+        type=float,
+        default=None,
+        metavar="M",
+        help=f"m; stairs: {STAIR_COUNT} steps of this height, {STAIR_TREAD} m treads (default {STAIR_STEP_HEIGHT})",
+    )
+    parser.add_argument(
+        "--slope-degrees",
+        type=float,
+        default=None,
+        metavar="DEG",
+        help=f"slope: incline along the walk, negative downhill (default {SLOPE_DEGREES})",
+    )
+    parser.add_argument(
+        "--joint-damping",
+        type=float,
+        default=0.0,
+        metavar="NMS",
+        help="N m s/rad of viscous damping on every thigh and calf joint (abduction: half); Drake has no dry joint "
+        "friction, so the friction cases are training.evaluate's (--joint-friction)",
+    )
     parser.add_argument("--command", type=float, nargs=3, default=(1.0, 0.0, 0.0), metavar=("VX", "VY", "WZ"))
     parser.add_argument("--trials", type=int, default=20)
     parser.add_argument("--seed", type=int, default=1)
@@ -349,6 +426,9 @@ def main(argv: list[str] | None = None) -> int:
             force_window=tuple(arguments.force_window) if arguments.force_window is not None else None,
             terrain=arguments.terrain,
             command=tuple(arguments.command),
+            step_height=arguments.step_height,
+            slope_degrees=arguments.slope_degrees,
+            joint_damping=arguments.joint_damping,
         )
     except ValueError as error:
         return fail(str(error).replace("takes no command", "takes no --command"))

@@ -49,6 +49,7 @@ from paloco_drake.scene import (
     encode_state,
     loaded_standing_pose,
     make_go1_scene,
+    set_joint_damping,
     standing_trunk_height,
     terrain_height_and_normal,
 )
@@ -491,6 +492,7 @@ class ScenarioRun:
         self.plant_context = scene.plant.GetMyMutableContextFromRoot(self.context)
         x0 = encode_state(initial_go1_state(scenario), scene.indexing)
         scene.plant.SetPositionsAndVelocities(self.plant_context, scene.model_instance, x0)
+        set_joint_damping(scene.plant, self.plant_context, scene.model_instance, scenario.joint_damping)
         self.simulator = Simulator(evaluation.diagram, self.context)
         self.simulator.set_target_realtime_rate(realtime_rate)
         self.wall_time = 0.0

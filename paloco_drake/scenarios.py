@@ -145,10 +145,18 @@ class Scenario:
     """rad, joint order; None starts at the pose where the PD holding q_default carries the weight."""
     pendulum: PendulumStrike | None = None
     """A physical pendulum in the plant, released to strike the trunk (paloco_drake.pendulum)."""
+    joint_damping: float = 0.0
+    """N m s/rad; viscous damping of every thigh and calf joint, the abduction joints at
+    constants.ABDUCTION_DAMPING_FACTOR of it (the training env's joint_damping draw, set at its value). Set in
+    the plant's context when a run starts (paloco_drake.scene.set_joint_damping). Drake's MultibodyPlant has
+    no dry (Coulomb) joint friction, so a Drake scenario has none: the friction cases are measured in MuJoCo
+    (``training.evaluate --joint-friction``)."""
 
     def __post_init__(self) -> None:
         if not (self.duration > 0.0 and np.isfinite(self.duration)):
             raise ValueError(f"scenario {self.name!r}: the duration must be positive and finite, got {self.duration}")
+        if not (np.isfinite(self.joint_damping) and self.joint_damping >= 0.0):
+            raise ValueError(f"scenario {self.name!r}: joint_damping must be >= 0 and finite, got {self.joint_damping}")
 
     @property
     def all_force_windows(self) -> tuple[ForceWindow, ...]:

@@ -48,7 +48,7 @@ from pydrake.multibody.plant import (
     MultibodyPlantConfig,
 )
 from pydrake.multibody.tree import Body, JacobianWrtVariable, ModelInstanceIndex
-from pydrake.systems.framework import DiagramBuilder, OutputPort
+from pydrake.systems.framework import Context, DiagramBuilder, OutputPort
 
 from paloco_drake.go1_state import Go1State, Go1StateIndexing, decode_state, encode_state
 from paloco_drake.models.go1 import constants
@@ -253,6 +253,17 @@ def contact_properties(parameters: ContactParameters, friction: float) -> Proxim
     properties = ProximityProperties()
     set_contact_material(properties, parameters, friction)
     return properties
+
+
+def set_joint_damping(
+    plant: MultibodyPlant, context: Context, model_instance: ModelInstanceIndex, damping: float
+) -> None:
+    """Sets, in `context`, the viscous damping of the Go1's joints: `damping` (N m s/rad) on thigh and calf,
+    constants.ABDUCTION_DAMPING_FACTOR of it on hip abduction. Joints found by name."""
+    for name in constants.JOINT_NAMES:
+        joint = plant.GetJointByName(name, model_instance)
+        factor = constants.ABDUCTION_DAMPING_FACTOR if name.endswith("_hip_joint") else 1.0
+        joint.SetDampingVector(context, np.array([factor * damping]))
 
 
 def go1_state_indexing(plant: MultibodyPlant, model_instance: ModelInstanceIndex) -> Go1StateIndexing:

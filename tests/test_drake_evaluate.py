@@ -35,12 +35,18 @@ def test_each_protocol_builds_its_trial():
     (window,) = force.force_windows
     assert (window.start, window.duration, window.force) == (4.25, 3.0, (0.0, 30.0, 0.0))
     slope = trial_scenario(Protocol("walk", terrain="slope"), 0.0)
-    assert slope.terrain.ground_pitch > 0.0
+    assert slope.terrain.ground_pitch == pytest.approx(np.radians(5.0))
+    down = trial_scenario(Protocol("walk", terrain="slope", slope_degrees=-20.0), 0.0)
+    assert down.terrain.ground_pitch == pytest.approx(np.radians(-20.0))
     steps = trial_scenario(Protocol("walk", terrain="stairs"), 0.0).terrain
     heights, _ = terrain_height_and_normal(
         steps, np.array([[2.0, 0.0], [2.6, 0.0], [5.0, 0.0], [6.5, 0.0], [20.0, 1.9]])
     )
-    np.testing.assert_allclose(heights, [0.0, 0.04, 0.36, 0.48, 0.48], atol=1e-9)  # 12 steps up to a platform
+    np.testing.assert_allclose(heights, [0.0, 0.05, 0.45, 0.5, 0.5], atol=1e-9)  # 10 steps up to a platform
+    tall = trial_scenario(Protocol("walk", terrain="stairs", step_height=0.08), 0.0).terrain
+    np.testing.assert_allclose(terrain_height_and_normal(tall, np.array([[5.45, 0.0]]))[0], [0.8], atol=1e-9)
+    damped = trial_scenario(Protocol("walk", joint_damping=2.0), 0.0)
+    assert damped.joint_damping == 2.0
 
 
 def test_the_wilson_interval_by_hand():
@@ -63,6 +69,11 @@ def test_the_wilson_interval_by_hand():
         (["--protocol", "walk", "--trials", "0"], "--trials must be between 1"),
         (["--protocol", "walk", "--seed", "-1"], "--seed must be a non-negative integer"),
         (["--protocol", "walk", "--policy", "/nowhere.pt"], "not found"),
+        (["--protocol", "walk", "--step-height", "0.05"], "--step-height goes with --terrain stairs"),
+        (["--protocol", "walk", "--terrain", "stairs", "--step-height", "nan"], "--step-height nan m is outside"),
+        (["--protocol", "walk", "--terrain", "slope", "--slope-degrees", "60"], "--slope-degrees 60.0 is outside"),
+        (["--protocol", "walk", "--slope-degrees", "10"], "--slope-degrees goes with --terrain slope"),
+        (["--protocol", "walk", "--joint-damping", "-1"], "--joint-damping -1.0 N m s/rad is outside"),
     ],
 )
 def test_bad_input_is_a_one_line_error_before_any_trial(arguments, message, capsys):
@@ -110,3 +121,14 @@ def test_the_pendulum_protocol_reports_the_delivered_impulse(capsys):
     (trial,) = figures["per_trial"]
     assert 5.0 < trial["delivered_impulse"] < 16.0  # between the free-body inelastic and the wall-elastic bounds
     assert trial["hit_time"] - 0.05 < trial["contact_start_time"] < trial["hit_time"] + 0.01
+
+
+def test_a_stairs_trial_reports_whether_the_robot_reached_the_top():
+    from paloco_drake.evaluate import run_trial
+    from paloco_drake.policies import load_policy
+
+    protocol = Protocol("walk", terrain="stairs", step_height=0.03)
+    climbed = run_trial(load_policy("paloco"), protocol, 0.0)
+    assert climbed["reached_top"] and not climbed["fell"] and climbed["final_x"] > 6.0
+    stood = run_trial(load_policy("default_pose"), protocol, 0.0)
+    assert not stood["reached_top"] and stood["final_x"] < 1.0

@@ -2,7 +2,8 @@
 
 Every world walks one episode of --duration seconds on flat ground with the training-time domain
 randomization and observation noise (seeded, so a run is repeatable), a fixed command, no angular
-kicks and no curriculum force. ``--constant-force FX FY FZ --force-window T0 T1`` adds a constant
+kicks and no curriculum force. The joints and motors are the model's unless ``--actuators`` says otherwise
+(``training.evaluation.protocols.ACTUATOR_MODES``: the preset's random ranges, their ends, or the weakest corner). ``--constant-force FX FY FZ --force-window T0 T1`` adds a constant
 force (N, world frame; worlds spawn facing +x, so FY > 0 pushes a robot walking forward to its left)
 on the trunk for T0 <= t < T1. Figures are taken after --settle seconds, over the worlds that
 have not fallen yet; a world survives if its trunk never touched the ground.
@@ -32,6 +33,7 @@ import argparse
 import sys
 
 from paloco_drake.cli import OneLineErrorParser, check_command, check_range, check_seed, finite_float
+from training.evaluation.protocols import ACTUATOR_MODES
 
 MAX_WORLDS = 65536
 """Worlds (or trials) of one evaluation at most."""
@@ -78,6 +80,14 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument(
         "--joint-friction", type=finite_float, default=None, metavar="NM", help="N m of dry friction on every joint"
     )
+    parser.add_argument(
+        "--actuators",
+        choices=ACTUATOR_MODES,
+        default="nominal",
+        help="joints and motors: the model's (default), the preset's random ranges, or their low / high ends, or "
+        "the weakest corner (most damping, friction, armature; lowest gains and strength; delayed); "
+        "--joint-damping / --joint-friction then override those two",
+    )
     arguments = parser.parse_args(argv)
     check_range(parser, "--num-envs", arguments.num_envs, 1, MAX_WORLDS)
     check_range(parser, "--trials", arguments.trials, 1, MAX_WORLDS)
@@ -102,7 +112,8 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
 
 
 def _joint_record(arguments: argparse.Namespace) -> dict:
-    return {
+    record = {} if arguments.actuators == "nominal" else {"actuators": arguments.actuators}
+    return record | {
         name: value
         for name, value in (("joint_damping", arguments.joint_damping), ("joint_friction", arguments.joint_friction))
         if value is not None
@@ -127,12 +138,14 @@ def main(argv: list[str] | None = None) -> int:
         imitation_probe,
         impact_env_config,
         json_line,
+        with_actuators,
         with_joint_losses,
     )
 
     try:
         policy = load_policy(arguments.policy)
-        base = with_joint_losses(load_env_config(arguments.preset), arguments.joint_damping, arguments.joint_friction)
+        base = with_actuators(load_env_config(arguments.preset), arguments.actuators)
+        base = with_joint_losses(base, arguments.joint_damping, arguments.joint_friction)
     except (PolicyLoadError, ConfigError) as error:
         return fail(str(error))
     if arguments.lateral_impulse is not None:

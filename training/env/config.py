@@ -109,7 +109,7 @@ class ActuatorRandomizationConfig:
 
     joint_damping: tuple[float, float] | None = None
     """N m s/rad; viscous damping of the thigh and calf joints (published Go1 models: 1 to 2)."""
-    abduction_damping_factor: float = 0.5
+    abduction_damping_factor: float = constants.ABDUCTION_DAMPING_FACTOR
     """The hip abduction joints' damping is this times the draw for the leg's other joints."""
     joint_friction: tuple[float, float] | None = None
     """N m; dry friction (MuJoCo's frictionloss) of every joint."""

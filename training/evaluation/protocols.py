@@ -36,6 +36,43 @@ def evaluation_env_config(base, num_envs: int, duration: float, command, seed: i
     )
 
 
+ACTUATOR_MODES = ("nominal", "training", "low", "high", "weak")
+"""How an evaluation sets the joints and motors (`--actuators`): 'nominal' the model's (no randomization, the
+default, so that figures compare across presets); 'training' the preset's per-episode ranges; 'low' / 'high'
+every range at its lower / upper end (no action delay / always one); 'weak' the hardest corner: most damping,
+friction and armature, the lowest gains and motor strength, always delayed."""
+
+
+def with_actuators(config, mode: str):
+    """config with its actuator randomization set by `mode` (ACTUATOR_MODES). A range the preset does not
+    randomize stays at the model's value in every mode."""
+    from training.env.config import ActuatorRandomizationConfig
+
+    if mode not in ACTUATOR_MODES:
+        raise ValueError(f"actuators mode must be one of {', '.join(ACTUATOR_MODES)}, got {mode!r}")
+    actuators = config.domain_randomization.actuators
+    if mode == "nominal":
+        actuators = ActuatorRandomizationConfig(abduction_damping_factor=actuators.abduction_damping_factor)
+    elif mode != "training":
+        losses = ("joint_damping", "joint_friction", "armature")
+        strengths = ("kp_factor", "kd_factor", "motor_strength")
+
+        def end(name: str) -> tuple[float, float] | None:
+            value = getattr(actuators, name)
+            if value is None:
+                return None
+            upper = mode == "high" or (mode == "weak" and name in losses)
+            return (value[1], value[1]) if upper else (value[0], value[0])
+
+        delayed = actuators.action_delay_probability > 0 and mode != "low"
+        actuators = replace(
+            actuators,
+            **{name: end(name) for name in (*losses, *strengths)},
+            action_delay_probability=1.0 if delayed else 0.0,
+        )
+    return replace(config, domain_randomization=replace(config.domain_randomization, actuators=actuators))
+
+
 def with_joint_losses(config, damping: float | None, friction: float | None):
     """config with every thigh and calf joint at viscous damping `damping` (N m s/rad; abduction joints at the
     randomization's abduction factor of it) and every joint at dry friction `friction` (N m); None: unchanged."""

@@ -65,6 +65,9 @@ KP = 20.0
 """N m / rad; PD stiffness of every joint (paper)."""
 KD = 0.5
 """N m s / rad; PD damping of every joint (paper)."""
+ABDUCTION_DAMPING_FACTOR = 0.5
+"""Where a joint loss study gives the thigh and calf joints a viscous damping d, the hip abduction joints get this
+times d (published Go1 models: 1-2 N m s/rad on thigh and calf, about half on abduction). The model carries none."""
 
 _PER_KIND = {
     # kind: (lower rad, upper rad, torque limit N m, velocity limit rad/s)

@@ -1,0 +1,73 @@
+"""training.evaluate's --actuators: which joints and motors each mode gives the evaluation env."""
+
+import pytest
+
+from training.env.config import load_env_config
+from training.evaluation.protocols import ACTUATOR_MODES, with_actuators
+
+RANGES = {
+    "joint_damping": [0.0, 2.5],
+    "joint_friction": [0.0, 0.3],
+    "armature": [0.005, 0.02],
+    "kp_factor": [0.8, 1.2],
+    "kd_factor": [0.8, 1.2],
+    "motor_strength": [0.85, 1.15],
+    "action_delay_probability": 0.5,
+}
+
+
+def _actuators(mode: str):
+    config = load_env_config("smoke", {"domain_randomization": {"actuators": RANGES}})
+    return with_actuators(config, mode).domain_randomization.actuators
+
+
+def test_nominal_turns_every_range_off_and_training_keeps_them():
+    assert not _actuators("nominal").enabled
+    training = _actuators("training")
+    assert training.joint_damping == (0.0, 2.5) and training.action_delay_probability == 0.5
+
+
+@pytest.mark.parametrize(
+    "mode, damping, kp, motor, delay",
+    [("low", 0.0, 0.8, 0.85, 0.0), ("high", 2.5, 1.2, 1.15, 1.0), ("weak", 2.5, 0.8, 0.85, 1.0)],
+)
+def test_the_ends_of_the_ranges(mode, damping, kp, motor, delay):
+    actuators = _actuators(mode)
+    assert actuators.joint_damping == (damping, damping)
+    assert actuators.kp_factor == (kp, kp)
+    assert actuators.motor_strength == (motor, motor)
+    assert actuators.action_delay_probability == delay
+
+
+def test_a_range_the_preset_leaves_off_stays_off_and_an_unknown_mode_is_refused():
+    actuators = with_actuators(load_env_config("smoke"), "weak").domain_randomization.actuators
+    assert actuators.joint_damping is None and actuators.action_delay_probability == 0.0
+    assert set(ACTUATOR_MODES) == {"nominal", "training", "low", "high", "weak"}
+    with pytest.raises(ValueError, match="actuators mode"):
+        with_actuators(load_env_config("smoke"), "strong")
+
+
+def test_the_cli_records_a_non_nominal_mode(capsys):
+    from training.evaluate import main
+
+    assert (
+        main(
+            [
+                "--policy",
+                "paloco",
+                "--preset",
+                "smoke",
+                "--num-envs",
+                "2",
+                "--duration",
+                "0.5",
+                "--settle",
+                "0.1",
+                "--actuators",
+                "weak",
+                "--json",
+            ]
+        )
+        == 0
+    )
+    assert '"actuators": "weak"' in capsys.readouterr().out
