@@ -3,7 +3,8 @@
 Every world walks one episode of --duration seconds on flat ground with the training-time domain
 randomization and observation noise (seeded, so a run is repeatable), a fixed command, no angular
 kicks and no curriculum force. The joints and motors are the model's unless ``--actuators`` says otherwise
-(``training.evaluation.protocols.ACTUATOR_MODES``: the preset's random ranges, their ends, or the weakest corner). ``--constant-force FX FY FZ --force-window T0 T1`` adds a constant
+(``training.evaluation.protocols.ACTUATOR_MODES``: the preset's random ranges, their ends, or the weakest
+corner). ``--constant-force FX FY FZ --force-window T0 T1`` adds a constant
 force (N, world frame; worlds spawn facing +x, so FY > 0 pushes a robot walking forward to its left)
 on the trunk for T0 <= t < T1. Figures are taken after --settle seconds, over the worlds that
 have not fallen yet; a world survives if its trunk never touched the ground.
