@@ -139,18 +139,17 @@ def main(argv: list[str] | None = None) -> int:
         imitation_probe,
         impact_env_config,
         json_line,
-        with_actuators,
         with_joint_losses,
     )
 
     try:
         policy = load_policy(arguments.policy)
-        base = with_actuators(load_env_config(arguments.preset), arguments.actuators)
-        base = with_joint_losses(base, arguments.joint_damping, arguments.joint_friction)
+        base = load_env_config(arguments.preset)
     except (PolicyLoadError, ConfigError) as error:
         return fail(str(error))
     if arguments.lateral_impulse is not None:
-        env_config = impact_env_config(base, arguments.trials, arguments.command, arguments.seed)
+        env_config = impact_env_config(base, arguments.trials, arguments.command, arguments.seed, arguments.actuators)
+        env_config = with_joint_losses(env_config, arguments.joint_damping, arguments.joint_friction)
         try:
             figures = evaluate_impacts(policy, env_config, arguments.lateral_impulse, arguments.seed)
         except NonFiniteError as error:
@@ -171,8 +170,15 @@ def main(argv: list[str] | None = None) -> int:
             )
         return 0
     env_config = evaluation_env_config(
-        base, arguments.num_envs, arguments.duration, arguments.command, arguments.seed, arguments.force_window
+        base,
+        arguments.num_envs,
+        arguments.duration,
+        arguments.command,
+        arguments.seed,
+        arguments.force_window,
+        arguments.actuators,
     )
+    env_config = with_joint_losses(env_config, arguments.joint_damping, arguments.joint_friction)
     teacher = None
     if arguments.teacher is not None:
         try:

@@ -11,8 +11,11 @@ from dataclasses import replace
 import numpy as np
 
 
-def evaluation_env_config(base, num_envs: int, duration: float, command, seed: int, force_window=None):
-    """The training env config turned into an evaluation: flat, fixed command, no kicks or curricula."""
+def evaluation_env_config(
+    base, num_envs: int, duration: float, command, seed: int, force_window=None, actuators: str = "nominal"
+):
+    """The training env config turned into an evaluation: flat, fixed command, no kicks or curricula, the joints
+    and motors as `actuators` says (ACTUATOR_MODES; by default the model's, whatever the preset randomizes)."""
     vx, vy, wz = (float(c) for c in command)
     perturbation = replace(
         base.perturbation,
@@ -22,6 +25,7 @@ def evaluation_env_config(base, num_envs: int, duration: float, command, seed: i
         kick_interval=0.0,
         window=(force_window[0] / duration, force_window[1] / duration) if force_window else base.perturbation.window,
     )
+    base = with_actuators(base, actuators)
     return replace(
         base,
         num_envs=num_envs,
@@ -259,11 +263,11 @@ IMPACT_OUTCOME_S = 5.0
 """s after the hit within which a fall counts as a failure."""
 
 
-def impact_env_config(base, trials: int, command, seed: int):
+def impact_env_config(base, trials: int, command, seed: int, actuators: str = "nominal"):
     """The evaluation env of the impact protocol: one world a trial, long enough for the latest hit's outcome."""
     duration = IMPACT_SETTLE_S + IMPACT_HIT_SPREAD_S + IMPACT_OUTCOME_S + 0.5
     # The whole episode is the force window: the protocol sets each world's force at every step.
-    return evaluation_env_config(base, trials, duration, command, seed, force_window=(0.0, duration))
+    return evaluation_env_config(base, trials, duration, command, seed, (0.0, duration), actuators)
 
 
 def evaluate_impacts(policy, env_config, impulse: float, seed: int, show_progress: bool = True) -> dict:
