@@ -19,6 +19,7 @@ import torch
 from pydrake.systems.framework import BasicVector, Context, InputPort, LeafSystem, OutputPort
 
 NetworkFunction = Callable[[np.ndarray], np.ndarray]
+"""Maps one input vector (the concatenated input ports) to one output vector."""
 
 
 def limit_blas_threads() -> bool:
@@ -31,45 +32,74 @@ def limit_blas_threads() -> bool:
     return True
 
 
-"""Maps one input vector (the concatenated input ports) to one output vector."""
+def _elu_in_place(y: np.ndarray) -> None:
+    """y <- ELU(y) = max(y, exp(min(y, 0)) - 1) (alpha 1).
+
+    exp - 1 rather than expm1: numpy's float32 exp is vectorized and about 3x faster than its expm1 here, and
+    the difference, below 1e-7 in absolute terms, stays far inside the float32 agreement with torch.
+    """
+    negative_part = np.minimum(y, 0.0)
+    np.exp(negative_part, out=negative_part)
+    negative_part -= 1.0
+    np.maximum(y, negative_part, out=y)
 
 
-def _elu(x: np.ndarray) -> np.ndarray:
-    return np.where(x > 0.0, x, np.expm1(np.minimum(x, 0.0)))
+def _relu_in_place(y: np.ndarray) -> None:
+    np.maximum(y, 0.0, out=y)
 
 
-_NUMPY_ACTIVATIONS: dict[type[torch.nn.Module], Callable[[np.ndarray], np.ndarray]] = {
-    torch.nn.ELU: _elu,
-    torch.nn.ReLU: lambda x: np.maximum(x, 0.0),
-    torch.nn.Tanh: np.tanh,
+def _tanh_in_place(y: np.ndarray) -> None:
+    np.tanh(y, out=y)
+
+
+_NUMPY_ACTIVATIONS: dict[type[torch.nn.Module], Callable[[np.ndarray], None]] = {
+    torch.nn.ELU: _elu_in_place,
+    torch.nn.ReLU: _relu_in_place,
+    torch.nn.Tanh: _tanh_in_place,
 }
+"""In-place numpy versions of the activation layers MatrixMlp runs."""
 
 
 class MatrixMlp:
-    """y = W_n act(... act(W_1 x + b_1) ...) + b_n in numpy, from a torch Sequential of Linear and activation layers."""
+    """y = W_n act(... act(W_1 x + b_1) ...) + b_n in numpy, from a torch Sequential of Linear and activation layers.
+
+    Each Linear layer writes into its own preallocated float32 buffer and activations work in place: for these
+    batch-one networks numpy's per-call cost, not arithmetic, is most of the time beyond the first layer.
+    """
 
     def __init__(self, sequential: torch.nn.Sequential):
-        self.layers: list[tuple[np.ndarray, np.ndarray] | Callable[[np.ndarray], np.ndarray]] = []
+        self.layers: list[tuple[np.ndarray, np.ndarray, list[Callable[[np.ndarray], None]]]] = []
+        """(W, b, activations applied after it), one entry per Linear layer."""
         for module in sequential:
             if isinstance(module, torch.nn.Linear):
                 weight = module.weight.detach().cpu().numpy().astype(np.float32)
                 bias = module.bias.detach().cpu().numpy().astype(np.float32)
                 # W (out x in) row-major: W @ x is BLAS's fastest matrix-vector product for one input.
-                self.layers.append((np.ascontiguousarray(weight), bias))
-            elif type(module) in _NUMPY_ACTIVATIONS and (not isinstance(module, torch.nn.ELU) or module.alpha == 1.0):
-                self.layers.append(_NUMPY_ACTIVATIONS[type(module)])
+                self.layers.append((np.ascontiguousarray(weight), bias, []))
+            elif (
+                type(module) in _NUMPY_ACTIVATIONS
+                and (not isinstance(module, torch.nn.ELU) or module.alpha == 1.0)
+                and self.layers
+            ):
+                self.layers[-1][2].append(_NUMPY_ACTIVATIONS[type(module)])
             else:
-                raise TypeError(f"MatrixMlp runs Linear layers and ELU / ReLU / Tanh only, not {module!r}")
-        linear = [layer for layer in self.layers if isinstance(layer, tuple)]
-        if not linear:
+                raise TypeError(
+                    f"MatrixMlp runs Linear layers, each followed by ELU / ReLU / Tanh or not, not {module!r}"
+                )
+        if not self.layers:
             raise TypeError("MatrixMlp needs at least one Linear layer")
-        self.input_size = linear[0][0].shape[1]
-        self.output_size = linear[-1][0].shape[0]
+        self._buffers = [np.empty(weight.shape[0], dtype=np.float32) for weight, _, _ in self.layers]
+        self.input_size = self.layers[0][0].shape[1]
+        self.output_size = self.layers[-1][0].shape[0]
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         y = np.asarray(x, dtype=np.float32)
-        for layer in self.layers:
-            y = layer[0] @ y + layer[1] if isinstance(layer, tuple) else layer(y)
+        for (weight, bias, activations), buffer in zip(self.layers, self._buffers):
+            y = np.matmul(weight, y, out=buffer)
+            y += bias
+            for activation in activations:
+                activation(y)
+        # A new float64 array: the buffers are reused by the next call.
         return y.astype(np.float64)
 
 
