@@ -90,6 +90,8 @@ def proprioceptive_observation(
     joint_positions: np.ndarray,
     joint_velocities: np.ndarray,
     last_action: np.ndarray,
+    *,
+    projected_gravity_B: np.ndarray | None = None,
 ) -> np.ndarray:
     """The scaled, noise-free o_t (..., 45) from raw quantities, batched over leading axes.
 
@@ -100,11 +102,15 @@ def proprioceptive_observation(
         joint_positions: rad, joint order.
         joint_velocities: rad/s, joint order.
         last_action: the previous policy action (policy units).
+        projected_gravity_B: projected_gravity(quaternion_WB_wxyz), if the caller has it already (a caller that
+            rotates w_WB_W into the trunk frame can rotate gravity with the same rotation matrix).
     """
+    if projected_gravity_B is None:
+        projected_gravity_B = projected_gravity(quaternion_WB_wxyz)
     raw = np.concatenate(
         [
             np.asarray(w_WB_B, dtype=float),
-            projected_gravity(quaternion_WB_wxyz),
+            np.asarray(projected_gravity_B, dtype=float),
             np.asarray(command, dtype=float),
             np.asarray(joint_positions, dtype=float) - constants.DEFAULT_JOINT_ANGLES,
             np.asarray(joint_velocities, dtype=float),

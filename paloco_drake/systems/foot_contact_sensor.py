@@ -43,14 +43,20 @@ class FootContactSensor(LeafSystem):
     def foot_forces(self, context: Context) -> np.ndarray:
         results: ContactResults = self._contact_results.Eval(context)
         forces = np.zeros((constants.NUM_LEGS, 3))
+        foot_index = self._foot_index
         for i in range(results.num_point_pair_contacts()):
             info = results.point_pair_contact_info(i)
             pair = info.point_pair()
+            foot_A, foot_B = foot_index.get(pair.id_A), foot_index.get(pair.id_B)
+            if foot_A is None and foot_B is None:
+                continue  # e.g. a calf or the trunk on the ground: skip reading its force
             # contact_force() is the force on body B, so a foot that is geometry A feels its negative.
-            for geometry_id, sign in ((pair.id_A, -1.0), (pair.id_B, 1.0)):
-                if geometry_id in self._foot_index:
-                    forces[self._foot_index[geometry_id]] += sign * info.contact_force()
-        return np.linalg.norm(forces, axis=1)
+            force = info.contact_force()
+            if foot_A is not None:
+                forces[foot_A] -= force
+            if foot_B is not None:
+                forces[foot_B] += force
+        return np.sqrt(np.einsum("ij,ij->i", forces, forces))
 
     def _calc_force(self, context: Context, output: BasicVector) -> None:
         output.SetFromVector(self.foot_forces(context))

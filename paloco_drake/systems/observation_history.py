@@ -63,5 +63,6 @@ class ObservationHistory(LeafSystem):
         output.SetFromVector(self._current_history(context))
 
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
-        discrete_state.get_mutable_vector(self._history_state).SetFromVector(self._current_history(context))
+        # The output port's cached H_t (the policy's event at this instant has usually evaluated it already).
+        discrete_state.get_mutable_vector(self._history_state).SetFromVector(self._history.Eval(context))
         discrete_state.get_mutable_vector(self._filled_state).SetAtIndex(0, 1.0)

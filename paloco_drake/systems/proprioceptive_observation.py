@@ -7,7 +7,7 @@ from pydrake.systems.framework import BasicVector, Context, InputPort, LeafSyste
 
 from paloco_drake.go1_state import Go1StateIndexing, decode_state
 from paloco_drake.models.go1 import constants
-from paloco_drake.observation import OBSERVATION_SIZE, proprioceptive_observation
+from paloco_drake.observation import GRAVITY_DIRECTION_W, OBSERVATION_SIZE, proprioceptive_observation
 from paloco_drake.rotations import express_in_body
 
 
@@ -46,9 +46,12 @@ class ProprioceptiveObservation(LeafSystem):
 
     def _calc_observation(self, context: Context, output: BasicVector) -> None:
         state = decode_state(self._plant_state.Eval(context), self._indexing)
+        # One rotation matrix for both body-frame quantities (computing it is most of this system's cost).
+        w_WB_B, gravity_B = express_in_body(state.quaternion_WB, np.stack([state.w_WB_W, GRAVITY_DIRECTION_W]))
         observation = proprioceptive_observation(
-            w_WB_B=express_in_body(state.quaternion_WB, state.w_WB_W),
+            w_WB_B=w_WB_B,
             quaternion_WB_wxyz=state.quaternion_WB,
+            projected_gravity_B=gravity_B,
             command=self._command.Eval(context),
             joint_positions=state.joint_positions,
             joint_velocities=state.joint_velocities,

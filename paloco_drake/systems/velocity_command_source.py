@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import bisect
 from collections.abc import Sequence
 
 import numpy as np
@@ -25,7 +26,9 @@ class VelocityCommandSource(LeafSystem):
         if rows.size and np.any(np.diff(rows[:, 0]) < 0):
             raise ValueError("the command schedule's times must be non-decreasing")
         self._times = rows[:, 0]
+        self._time_list = [float(t) for t in self._times]
         self._commands = rows[:, 1:]
+        self._zero = np.zeros(3)
         self._command = self.DeclareVectorOutputPort("command", 3, self._calc_command)
 
     def get_command_output_port(self) -> OutputPort:
@@ -33,8 +36,10 @@ class VelocityCommandSource(LeafSystem):
 
     def command_at(self, time: float) -> np.ndarray:
         """The command in force at `time` (s)."""
-        k = np.searchsorted(self._times, time, side="right") - 1
+        k = bisect.bisect_right(self._time_list, time) - 1
         return np.zeros(3) if k < 0 else self._commands[k].copy()
 
     def _calc_command(self, context: Context, output: BasicVector) -> None:
-        output.SetFromVector(self.command_at(context.get_time()))
+        # bisect on a list: numpy's searchsorted costs more than the rest of this call for a few entries.
+        k = bisect.bisect_right(self._time_list, context.get_time()) - 1
+        output.SetFromVector(self._zero if k < 0 else self._commands[k])
