@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import time as time_module
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import torch
@@ -57,7 +57,7 @@ from paloco_drake.systems import (
     FootContactSensor,
     ForceDisturbance,
     ObservationHistory,
-    PdController,
+    PlantPdTarget,
     PrimitivePdController,
     ProprioceptiveObservation,
     TorchPolicy,
@@ -72,7 +72,8 @@ class EvaluationSystems:
     """The evaluation systems that add_evaluation_systems wired into a builder (not built yet)."""
 
     scene: Go1Scene
-    pd_controller: PdController | PrimitivePdController
+    pd_controller: PlantPdTarget | PrimitivePdController
+    """Between q* and the plant: the plant PD's desired state (joint_pd "plant") or the PD system ("system")."""
     command_source: VelocityCommandSource
     disturbance: ForceDisturbance
     observation: ProprioceptiveObservation
@@ -130,8 +131,12 @@ def add_evaluation_systems(
     def add(name: str, system):
         return builder.AddNamedSystem(f"{name_prefix}{name}", system)
 
-    # The 200 Hz PD from C++ primitives (the law of paloco_drake.action.pd_torque, as PdController).
-    pd = add("pd_controller", PrimitivePdController(scene.indexing))
+    if scene.joint_pd == "plant":
+        # The 200 Hz PD runs inside the plant's step (scene module docstring); it reads [q*, 0].
+        pd = add("pd_target", PlantPdTarget())
+    else:
+        # The 200 Hz PD from C++ primitives (the law of paloco_drake.action.pd_torque, as PdController).
+        pd = add("pd_controller", PrimitivePdController(scene.indexing))
     command = add("velocity_command", VelocityCommandSource(scenario.command_schedule))
     disturbance = add(
         "force_disturbance",
@@ -141,6 +146,11 @@ def add_evaluation_systems(
     module = load_policy(policy_module) if isinstance(policy_module, str) else policy_module
     privileged_systems: dict[str, LeafSystem] = {}
     if isinstance(module, TeacherPolicy):
+        if not plant.has_sampled_output_ports():
+            raise ValueError(
+                "a teacher's S_t reads the contact forces of the last plant step: build its plant with "
+                "PlantConfig(sampled_output_ports=True) (or None, which add_plant takes as sampled)"
+            )
         # The teacher reads F_t, T_t and S_t, made from the plant by the privileged-observation systems.
         force_history = add("force_history", ForceHistory(scene.indexing, offset=offset))
         terrain_scan = add("terrain_scan", TerrainScan(scene.indexing, scene.terrain))
@@ -181,9 +191,15 @@ def add_evaluation_systems(
     foot_contacts = add("foot_contact_sensor", FootContactSensor(scene.foot_geometry_ids))
 
     state_port = scene.get_go1_state_output_port()
-    builder.Connect(state_port, pd.get_plant_state_input_port())
     builder.Connect(policy.get_joint_target_output_port(), pd.get_q_desired_input_port())
-    builder.Connect(pd.get_joint_torque_output_port(), plant.get_actuation_input_port(scene.model_instance))
+    if isinstance(pd, PlantPdTarget):
+        # The actuation input stays unconnected (zero feed-forward torque); the log reads what the plant applied.
+        builder.Connect(pd.get_desired_state_output_port(), scene.get_desired_state_input_port())
+        joint_torque_port = scene.get_net_actuation_output_port()
+    else:
+        builder.Connect(state_port, pd.get_plant_state_input_port())
+        builder.Connect(pd.get_joint_torque_output_port(), scene.get_actuation_input_port())
+        joint_torque_port = pd.get_joint_torque_output_port()
     builder.Connect(state_port, disturbance.get_plant_state_input_port())
     if scenario.all_force_windows:
         # Without windows the disturbance is only read by loggers (and a teacher's F_t), not at every plant step.
@@ -196,7 +212,7 @@ def add_evaluation_systems(
     period = log_period if log_period is not None else time_step
     sources = {
         "state": state_port,
-        "joint_torque": pd.get_joint_torque_output_port(),
+        "joint_torque": joint_torque_port,
         "force_W": disturbance.get_force_W_output_port(),
         "command": command.get_command_output_port(),
         "foot_contact": foot_contacts.get_foot_contact_output_port(),
@@ -233,7 +249,7 @@ def add_pendulum_loggers(
 
 def build_evaluation_diagram(
     scenario: Scenario,
-    policy_module: torch.nn.Module,
+    policy_module: torch.nn.Module | str,
     plant_config: PlantConfig | None = None,
     meshcat: Meshcat | None = None,
     log_period: float | None = None,
@@ -250,16 +266,21 @@ def build_evaluation_diagram(
     """
     if (builder is None) != (scene is None):
         raise ValueError("give both builder and scene (a prebuilt scene in that builder), or neither")
+    policy_module = load_policy(policy_module) if isinstance(policy_module, str) else policy_module
     pendulum = None
     if builder is None:
         builder = DiagramBuilder()
+        plant_config = plant_config if plant_config is not None else PlantConfig()
+        if plant_config.sampled_output_ports is None:
+            # Live ports for a student (the foot-contact log's contact results are computed only when logged, and
+            # the plant step reuses them); a teacher's S_t reads the last step's contact forces, held by sampled ones.
+            plant_config = replace(plant_config, sampled_output_ports=isinstance(policy_module, TeacherPolicy))
         if scenario.pendulum is None:
             scene = add_go1_scene(builder, plant_config, scenario.terrain)
         else:
             # The composition of the README: the Go1, the terrain and the pendulum in one plant.
-            plant_config = plant_config if plant_config is not None else PlantConfig()
             plant, scene_graph = add_plant(builder, plant_config)
-            go1 = add_go1(plant, scene_graph, plant_config.contact)
+            go1 = add_go1(plant, scene_graph, plant_config.contact, joint_pd=plant_config.joint_pd)
             terrain = add_terrain(plant, scenario.terrain, plant_config.contact)
             pendulum = add_pendulum(plant, scene_graph, scenario.pendulum.pendulum, go1, terrain, plant_config.contact)
             plant.Finalize()
@@ -393,6 +414,7 @@ class SimulationLog:
     joint_positions: np.ndarray
     joint_velocities: np.ndarray
     joint_torques: np.ndarray
+    """N m; the PD's torque for the plant step at each sample (with joint_pd "plant", the plant's net actuation)."""
     joint_targets: np.ndarray
     force_W: np.ndarray
     command: np.ndarray

@@ -18,6 +18,19 @@ and ``add_terrain`` add models to it before the caller finalizes it (after addin
 else it wants), and ``make_go1_scene`` gathers the handles afterwards. ``add_go1_scene`` does
 all four for a plant with the Go1 and its terrain alone.
 
+Joint PD. By default (``PlantConfig.joint_pd = "system"``) the Go1's actuators are plain torque inputs and
+the 200 Hz PD is a system outside the plant (``PrimitivePdController``, C++ primitives): the training PD
+(MuJoCo's explicit position servo, ``paloco_drake.action.pd_torque``) to round-off. With ``joint_pd =
+"plant"`` they are Drake PD-controlled actuators instead: the plant computes the PD inside its step, clamped
+by the actuators' effort limits (go1.xml's ctrlrange, the training torque limits), from the desired state
+``[q*, 0]`` on ``plant.get_desired_state_input_port(model_instance)``. SAP solves that PD implicitly, with the
+end-of-step joint angle q_n + h v_{n+1}, which adds h Kp to the damping; the plant is given Kd - h Kp
+(``plant_pd_gains``), so its law is Kp (q* - q_n) - Kd v_{n+1}, the training PD's with the end-of-step rate
+for the start-of-step one (within 0.03 rad of it over 0.4 s of large swings in the air,
+tests/test_sim_to_sim_parity.py). It is not the default because it is not faster here: measured in one
+process, alternating, on this 2-core machine with a training job running, the plant PD made a standing plant
+6-9 % slower and the closed PA-LOCO walk about 7 % slower than the PD system.
+
 State: the systems read the Go1 through its own model instance's state port,
 x = [q_WB (w x y z), p_WB (3), joints (12), w_WB_W (3), v_WB_W (3), joint rates (12)];
 the indices are found by name (``go1_state_indexing``), never assumed, so other models
@@ -47,8 +60,8 @@ from pydrake.multibody.plant import (
     MultibodyPlant,
     MultibodyPlantConfig,
 )
-from pydrake.multibody.tree import Body, JacobianWrtVariable, ModelInstanceIndex
-from pydrake.systems.framework import Context, DiagramBuilder, OutputPort
+from pydrake.multibody.tree import Body, JacobianWrtVariable, ModelInstanceIndex, PdControllerGains
+from pydrake.systems.framework import Context, DiagramBuilder, InputPort, OutputPort
 
 from paloco_drake.go1_state import Go1State, Go1StateIndexing, decode_state, encode_state
 from paloco_drake.models.go1 import constants
@@ -74,6 +87,7 @@ __all__ = [
     "go1_state_indexing",
     "loaded_standing_pose",
     "make_go1_scene",
+    "plant_pd_gains",
     "set_contact_material",
     "stairs",
     "terrain_height_and_normal",
@@ -81,6 +95,8 @@ __all__ = [
 ]
 
 DISCRETE_CONTACT_APPROXIMATIONS = ("sap", "tamsi", "similar", "lagged")
+JOINT_PD_LOCATIONS = ("plant", "system")
+"""Where the joint PD runs: inside the plant (PD-controlled actuators) or in a system feeding its actuation."""
 GROUND_SIZE = 200.0
 """m; side of the square ground."""
 GROUND_THICKNESS = 1.0
@@ -137,6 +153,19 @@ class PlantConfig:
     discrete_contact_approximation: str = "sap"
     """One of DISCRETE_CONTACT_APPROXIMATIONS."""
     contact: ContactParameters = field(default_factory=ContactParameters)
+    joint_pd: str = "system"
+    """One of JOINT_PD_LOCATIONS (module docstring): "system" (the default) or "plant"."""
+    sampled_output_ports: bool | None = None
+    """Whether the plant's output ports (contact results, net actuation) are sampled: computed at every step and
+    holding that step's results (Drake's default, and what None means to add_plant), or live (False): computed
+    only when a system reads them, for the step about to be taken from the current state, which that step then
+    reuses. Live ports make the evaluation loop about a tenth faster; a teacher's S_t needs sampled ones (the
+    contact forces of the last step, as the training env's sensors). build_evaluation_diagram turns None into
+    the one its policy needs."""
+
+    def __post_init__(self) -> None:
+        if self.joint_pd not in JOINT_PD_LOCATIONS:
+            raise ValueError(f"unknown joint_pd {self.joint_pd!r}; choose one of {JOINT_PD_LOCATIONS}")
 
 
 def stairs(
@@ -188,6 +217,8 @@ class Go1Model:
     """Thigh collision geometries, leg order."""
     calf_geometry_ids: tuple[GeometryId, ...]
     """Calf collision geometries (without the foot spheres), leg order."""
+    joint_pd: str = "system"
+    """Where the joint PD runs (JOINT_PD_LOCATIONS): "plant" if the actuators are PD-controlled."""
 
 
 @dataclass(frozen=True)
@@ -235,6 +266,25 @@ class Go1Scene:
         """The Go1's own [q, v] (indexing), whatever else the plant holds."""
         return self.plant.get_state_output_port(self.model_instance)
 
+    @property
+    def joint_pd(self) -> str:
+        """Where the joint PD runs ("plant" or "system", JOINT_PD_LOCATIONS)."""
+        return self.go1.joint_pd
+
+    def get_desired_state_input_port(self) -> InputPort:
+        """[q* (12), v* (12)] of the plant's joint PD, actuator (= joint) order; only with joint_pd "plant"."""
+        if self.joint_pd != "plant":
+            raise RuntimeError('the Go1\'s actuators have no PD in the plant (joint_pd "system")')
+        return self.plant.get_desired_state_input_port(self.model_instance)
+
+    def get_actuation_input_port(self) -> InputPort:
+        """N m, joint order: the torque on the Go1's actuators (added to the plant PD's, if any, before the limits)."""
+        return self.plant.get_actuation_input_port(self.model_instance)
+
+    def get_net_actuation_output_port(self) -> OutputPort:
+        """N m, joint order: the actuation the plant applied, its PD's included (sampled at each plant step)."""
+        return self.plant.get_net_actuation_output_port(self.model_instance)
+
 
 def set_contact_material(properties: ProximityProperties, parameters: ContactParameters, friction: float) -> None:
     """Writes the point-contact material of `parameters`, with Coulomb friction `friction`, into `properties`."""
@@ -253,6 +303,17 @@ def contact_properties(parameters: ContactParameters, friction: float) -> Proxim
     properties = ProximityProperties()
     set_contact_material(properties, parameters, friction)
     return properties
+
+
+def plant_pd_gains(time_step: float, kp: float = constants.KP, kd: float = constants.KD) -> PdControllerGains:
+    """The gains that make SAP's implicit PD the training PD at step `time_step` (module docstring).
+
+    SAP's force is Kp (q* - q_n - h v_{n+1}) - Kd' v_{n+1}; with Kd' = Kd - h Kp it is Kp (q* - q_n) - Kd v_{n+1}.
+    """
+    damping = float(kd) - float(time_step) * float(kp)
+    if not damping >= 0.0:
+        raise ValueError(f"a plant PD needs Kd >= h Kp: Kd {kd}, h {time_step} s, Kp {kp}")
+    return PdControllerGains(p=float(kp), d=damping)
 
 
 def set_joint_damping(
@@ -308,6 +369,7 @@ def add_plant(builder: DiagramBuilder, plant_config: PlantConfig | None = None) 
         MultibodyPlantConfig(
             time_step=plant_config.time_step,
             contact_model="point",
+            use_sampled_output_ports=plant_config.sampled_output_ports is not False,
             discrete_contact_approximation=plant_config.discrete_contact_approximation,
         ),
         builder,
@@ -326,14 +388,18 @@ def add_go1(
     scene_graph: SceneGraph,
     contact: ContactParameters | None = None,
     model_name: str | None = None,
+    joint_pd: str = "system",
 ) -> Go1Model:
     """Adds the Go1 to a plant that is not finalized, with explicit contact properties and no self-collision.
 
     `scene_graph` is the plant's (AddMultibodyPlant's second result): pydrake offers no way to reach it
     from the plant before Finalize, and the robot's contact properties are replaced there.
     `model_name` renames the model instance (needed for a second Go1 in one plant).
+    `joint_pd` "plant" makes the actuators PD-controlled (plant_pd_gains), "system" leaves them torque inputs.
     """
     contact = contact if contact is not None else ContactParameters()
+    if joint_pd not in JOINT_PD_LOCATIONS:
+        raise ValueError(f"unknown joint_pd {joint_pd!r}; choose one of {JOINT_PD_LOCATIONS}")
     _check_not_finalized(plant)
     parser = Parser(plant)
     if model_name is not None:
@@ -365,6 +431,15 @@ def add_go1(
         CollisionFilterDeclaration().ExcludeWithin(GeometrySet(robot_geometry_ids))
     )
 
+    if joint_pd == "plant":
+        gains = plant_pd_gains(plant.time_step())
+        for name, torque_limit in zip(constants.ACTUATOR_NAMES, constants.TORQUE_LIMITS):
+            actuator = plant.GetJointActuatorByName(name, model_instance)
+            # The plant clamps its PD to the effort limit, which must be the training torque limit.
+            if not np.isclose(actuator.effort_limit(), torque_limit, rtol=0.0, atol=1e-9):
+                raise RuntimeError(f"{name}'s effort limit {actuator.effort_limit()} is not {torque_limit} N m")
+            actuator.set_controller_gains(gains)
+
     return Go1Model(
         model_instance=model_instance,
         trunk=trunk,
@@ -373,6 +448,7 @@ def add_go1(
         trunk_geometry_ids=(names_to_ids[constants.TRUNK_GEOM_NAME],),
         thigh_geometry_ids=tuple(names_to_ids[name] for name in constants.THIGH_GEOM_NAMES),
         calf_geometry_ids=tuple(names_to_ids[name] for name in constants.CALF_GEOM_NAMES),
+        joint_pd=joint_pd,
     )
 
 
@@ -446,7 +522,7 @@ def add_go1_scene(
     """
     plant_config = plant_config if plant_config is not None else PlantConfig()
     plant, scene_graph = add_plant(builder, plant_config)
-    go1 = add_go1(plant, scene_graph, plant_config.contact)
+    go1 = add_go1(plant, scene_graph, plant_config.contact, joint_pd=plant_config.joint_pd)
     terrain_model = add_terrain(plant, terrain, plant_config.contact)
     plant.Finalize()
     return make_go1_scene(plant, scene_graph, go1, terrain_model)

@@ -16,13 +16,20 @@ from pydrake.systems.primitives import ConstantVectorSource, PassThrough
 from paloco_drake import privileged
 from paloco_drake.action import joint_targets_from_action
 from paloco_drake.controller import PRIVILEGED_SIZES, add_teacher_controller
-from paloco_drake.evaluation import initial_go1_state
+from paloco_drake.evaluation import build_evaluation_diagram, initial_go1_state
 from paloco_drake.go1_state import Go1State
 from paloco_drake.models.go1 import constants
 from paloco_drake.observation import OBSERVATION_SIZE
 from paloco_drake.policies import load_policy
 from paloco_drake.scenarios import make_scenario
-from paloco_drake.scene import SceneTerrain, add_go1_scene, encode_state, stairs, terrain_height_and_normal
+from paloco_drake.scene import (
+    PlantConfig,
+    SceneTerrain,
+    add_go1_scene,
+    encode_state,
+    stairs,
+    terrain_height_and_normal,
+)
 from paloco_drake.systems import PdController
 from paloco_drake.systems.privileged_observation import ForceHistory, PrivilegedState, TerrainScan
 from training.env.config import load_env_config
@@ -230,3 +237,14 @@ def test_the_teacher_chain_equals_the_torch_module(name):
     assert np.abs(expected).max() > 0.1
     expected_groups = {"paloco_teacher": 3, "sefa_teacher": 1, "robust_teacher": 2}[name]
     assert len(controller.privileged_encoders) == expected_groups
+
+
+def test_the_evaluation_plant_samples_its_output_ports_for_a_teacher_only():
+    """Live output ports for a student (faster); a teacher's S_t needs the last step's contact forces (sampled)."""
+    scenario = make_scenario("stand", duration=0.1)
+    assert not build_evaluation_diagram(scenario, load_policy("paloco")).scene.plant.has_sampled_output_ports()
+    assert build_evaluation_diagram(scenario, load_policy("paloco_teacher")).scene.plant.has_sampled_output_ports()
+    with pytest.raises(ValueError, match="sampled_output_ports=True"):
+        build_evaluation_diagram(
+            scenario, load_policy("paloco_teacher"), plant_config=PlantConfig(sampled_output_ports=False)
+        )

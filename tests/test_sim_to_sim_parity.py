@@ -24,6 +24,7 @@ from paloco_drake.models.go1.mujoco_spec import (
     joint_qpos_indices,
 )
 from paloco_drake.scenarios import make_scenario
+from paloco_drake.scene import PlantConfig
 
 POLICY_STEPS = 50  # 1 s
 RNG = np.random.default_rng(0)
@@ -62,9 +63,9 @@ def run_mujoco(scenario, actions):
     return np.array([s.joint_positions for s in states]), np.array([s.p_WB for s in states])
 
 
-def run_drake(scenario, actions, policy_offset=None):
+def run_drake(scenario, actions, policy_offset=None, plant_config=None):
     evaluation = build_evaluation_diagram(
-        scenario, OpenLoopPolicy(actions), log_period=0.02, policy_offset=policy_offset
+        scenario, OpenLoopPolicy(actions), plant_config=plant_config, log_period=0.02, policy_offset=policy_offset
     )
     log = run_scenario(evaluation, scenario)
     return log.joint_positions, log.p_WB
@@ -100,6 +101,38 @@ def test_on_the_ground_drake_and_mujoco_stay_close():
     drake_q, drake_p = run_drake(scenario, actions)
     joint_error = np.abs(drake_q - mujoco_q)
     # Measured on 2026-12-13: max 0.066 rad, rms 0.023 rad, trunk within 8 mm.
+    assert np.sqrt(np.mean(joint_error**2)) < 0.035
+    assert joint_error.max() < 0.1
+    assert np.abs(drake_p - mujoco_p).max() < 0.015
+
+
+def test_the_pd_inside_the_plant_stays_within_its_stated_tolerance_of_the_training_pd(airborne):
+    """PlantConfig(joint_pd="plant"): SAP's implicit PD (scene.plant_pd_gains) against the explicit training PD.
+
+    In the air nothing else differs, so this is the PD's own error: the plant's law damps the end-of-step
+    rate, the training PD the start-of-step rate. Measured on 2026-12-16 over these 0.4 s of +-0.25 rad
+    target swings: joint max 0.021 rad, rms 0.0062 rad, trunk 0.13 mm; with the plain gains (Kd instead of
+    Kd - h Kp) 0.043 rad, rms 0.0136 rad, which this test rejects.
+    """
+    scenario, actions, (mujoco_q, mujoco_p) = airborne
+    drake_q, drake_p = run_drake(scenario, actions, plant_config=PlantConfig(joint_pd="plant"))
+    joint_error = np.abs(drake_q - mujoco_q)
+    assert np.abs(mujoco_q - mujoco_q[0]).max() > 0.2  # the joints really swing
+    assert joint_error.max() < 0.03
+    assert np.sqrt(np.mean(joint_error**2)) < 0.01
+    assert np.abs(drake_p - mujoco_p).max() < 5e-4
+
+
+def test_on_the_ground_the_pd_inside_the_plant_stays_as_close_as_the_pd_system():
+    """The ground bounds of test_on_the_ground_drake_and_mujoco_stay_close hold for joint_pd "plant" too.
+
+    Measured on 2026-12-16: max 0.067 rad, rms 0.023 rad, trunk within 7 mm (the PD system: 0.066, 0.023, 8 mm).
+    """
+    scenario = make_scenario("stand", duration=1.0)
+    actions = 0.4 * ACTIONS
+    mujoco_q, mujoco_p = run_mujoco(scenario, actions)
+    drake_q, drake_p = run_drake(scenario, actions, plant_config=PlantConfig(joint_pd="plant"))
+    joint_error = np.abs(drake_q - mujoco_q)
     assert np.sqrt(np.mean(joint_error**2)) < 0.035
     assert joint_error.max() < 0.1
     assert np.abs(drake_p - mujoco_p).max() < 0.015

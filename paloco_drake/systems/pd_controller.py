@@ -113,3 +113,36 @@ class PrimitivePdController(Diagram):
 
     def get_joint_torque_output_port(self) -> OutputPort:
         return self.get_output_port(self._joint_torque)
+
+
+class PlantPdTarget(Diagram):
+    """q* -> [q*, 0]: the desired state of the plant's PD-controlled actuators (``scene.plant_pd_gains``).
+
+    With the PD inside the plant (``PlantConfig.joint_pd = "plant"``) this is all that stands between the
+    policy's q* and the plant's desired-state input: the PD law itself runs in the plant's step. A C++
+    primitive (MatrixGain), so it costs no Python call at each plant step.
+
+    .. pydrake_system::
+        name: PlantPdTarget
+        input_ports:
+        - q_desired        # rad, joint order of the Go1 constants (= the Go1's actuator order)
+        output_ports:
+        - desired_state    # [q* (12), v* = 0 (12)], the plant's desired_state input for the Go1
+    """
+
+    def __init__(self):
+        super().__init__()
+        builder = DiagramBuilder()
+        n = constants.NUM_JOINTS
+        gain = builder.AddNamedSystem(
+            "q_desired_to_desired_state", MatrixGain(np.vstack([np.eye(n), np.zeros((n, n))]))
+        )
+        self._q_desired = builder.ExportInput(gain.get_input_port(), "q_desired")
+        self._desired_state = builder.ExportOutput(gain.get_output_port(), "desired_state")
+        builder.BuildInto(self)
+
+    def get_q_desired_input_port(self) -> InputPort:
+        return self.get_input_port(self._q_desired)
+
+    def get_desired_state_output_port(self) -> OutputPort:
+        return self.get_output_port(self._desired_state)
