@@ -1,19 +1,26 @@
-"""``python -m paloco_drake.bench [--json]``: real-time factors of the Drake plant and the loop, and inference time.
+"""``python -m paloco_drake.bench [--before] [--json]``: real-time factors of the plant and the loop, inference time.
 
 Figures (this machine, one process, wall clock; the best of --repeats runs, so that another job on the
-machine inflates them less):
+machine inflates them less; compare figures of one run, not across runs):
 
-- ``plant_only_rtf``: the Go1 plant standing for --duration s, held at q_default by the project's PD (C++ primitives)
-  (no policy, observation or other systems): the cost of the physics plus the 200 Hz PD. (Drake's own
-  PD-controlled actuators, ``JointActuator.set_controller_gains``, did not hold the Go1 in pydrake 1.51 here:
-  the net actuation stayed zero and the robot sagged to the ground, so they are not used.)
+- ``plant_only_rtf``: the Go1 plant standing for --duration s, held at q_default by the project's PD (C++
+  primitives, ``PrimitivePdController``), with live output ports as the evaluation's student plant has them
+  (no policy, observation or other systems): the cost of the physics plus the 200 Hz PD.
 - ``full_loop_rtf``: the evaluation Diagram of ``evaluate`` (PA-LOCO as encoder, actor, residual and mixer
-  systems; Python PD, disturbance, observation and history systems; state and signals logged at 50 Hz)
+  systems; PD, disturbance, observation and history systems; state and signals logged at 50 Hz)
   walking at 1 m/s for --duration s.
-- ``inference_ms``: one policy step of PA-LOCO's networks (E^H, pi^S, R) as the systems evaluate them.
+- ``inference_ms``: one policy step of PA-LOCO's networks (E^H, pi^S, R) as the systems evaluate them
+  (``MatrixMlp``: numpy float32 matrices).
+- ``plant_pd_plant_only_rtf``, ``plant_pd_full_loop_rtf``: the same with the PD inside the plant
+  (``PlantConfig(joint_pd="plant")``: Drake's PD-controlled actuators, ``JointActuator.set_controller_gains``,
+  effort limits = torque limits). They hold the Go1 and walk it (tests/test_sim_to_sim_parity.py bounds
+  their PD against the training PD) but measured here they are slower than the PD system, so the default
+  path (simulate, evaluate, this bench's first figures) keeps the PD system.
 
-``--before`` adds the same figures for the Diagram as it was built before the controller became systems
-(one TorchPolicy system on the torch module, every signal logged at the 200 Hz plant step).
+``--before`` adds the figures of the path as it was before the speed work: the plant with sampled output
+ports (Drake's default), the controller as one TorchPolicy system on the torch module, every signal logged
+at the 200 Hz plant step, and inference through the torch module. (The observation, history and command
+systems it shares with the default path are today's.)
 """
 
 from __future__ import annotations
@@ -27,7 +34,7 @@ import numpy as np
 from paloco_drake.cli import OneLineErrorParser
 
 
-def plant_only_rtf(duration: float) -> float:
+def plant_only_rtf(duration: float, joint_pd: str = "system", sampled_output_ports: bool = False) -> float:
     from pydrake.systems.analysis import Simulator
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import ConstantVectorSource
@@ -35,17 +42,22 @@ def plant_only_rtf(duration: float) -> float:
     from paloco_drake.evaluation import initial_go1_state
     from paloco_drake.models.go1 import constants
     from paloco_drake.scenarios import make_scenario
-    from paloco_drake.scene import add_go1_scene, encode_state
-    from paloco_drake.systems import PrimitivePdController
+    from paloco_drake.scene import PlantConfig, add_go1_scene, encode_state
+    from paloco_drake.systems import PlantPdTarget, PrimitivePdController
 
     builder = DiagramBuilder()
-    scene = add_go1_scene(builder)
+    scene = add_go1_scene(builder, PlantConfig(joint_pd=joint_pd, sampled_output_ports=sampled_output_ports))
     plant = scene.plant
-    pd = builder.AddNamedSystem("pd_controller", PrimitivePdController(scene.indexing))
     target = builder.AddNamedSystem("q_default", ConstantVectorSource(constants.DEFAULT_JOINT_ANGLES))
-    builder.Connect(target.get_output_port(), pd.get_q_desired_input_port())
-    builder.Connect(scene.get_go1_state_output_port(), pd.get_plant_state_input_port())
-    builder.Connect(pd.get_joint_torque_output_port(), plant.get_actuation_input_port(scene.model_instance))
+    if joint_pd == "plant":
+        pd_target = builder.AddNamedSystem("pd_target", PlantPdTarget())
+        builder.Connect(target.get_output_port(), pd_target.get_q_desired_input_port())
+        builder.Connect(pd_target.get_desired_state_output_port(), scene.get_desired_state_input_port())
+    else:
+        pd = builder.AddNamedSystem("pd_controller", PrimitivePdController(scene.indexing))
+        builder.Connect(target.get_output_port(), pd.get_q_desired_input_port())
+        builder.Connect(scene.get_go1_state_output_port(), pd.get_plant_state_input_port())
+        builder.Connect(pd.get_joint_torque_output_port(), scene.get_actuation_input_port())
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()
     plant_context = plant.GetMyMutableContextFromRoot(context)
@@ -62,12 +74,13 @@ def plant_only_rtf(duration: float) -> float:
     return duration / wall
 
 
-def full_loop_rtf(duration: float, before: bool = False) -> float:
+def full_loop_rtf(duration: float, before: bool = False, joint_pd: str = "system") -> float:
     import torch
 
     from paloco_drake.evaluation import build_evaluation_diagram, run_scenario
     from paloco_drake.policies import load_policy
     from paloco_drake.scenarios import make_scenario
+    from paloco_drake.scene import PlantConfig
 
     class OneSystemPolicy(torch.nn.Module):
         """The torch module behind one opaque TorchPolicy system (how the Diagram ran it before)."""
@@ -82,9 +95,14 @@ def full_loop_rtf(duration: float, before: bool = False) -> float:
     module = load_policy("paloco")
     scenario = make_scenario("walk", duration=duration)
     if before:
-        evaluation = build_evaluation_diagram(scenario, OneSystemPolicy(module))  # logs at the plant step
+        # Sampled output ports, one TorchPolicy system, logs at the plant step.
+        evaluation = build_evaluation_diagram(
+            scenario, OneSystemPolicy(module), plant_config=PlantConfig(sampled_output_ports=True)
+        )
     else:
-        evaluation = build_evaluation_diagram(scenario, module, log_period=0.02)
+        evaluation = build_evaluation_diagram(
+            scenario, module, plant_config=PlantConfig(joint_pd=joint_pd), log_period=0.02
+        )
     log = run_scenario(evaluation, scenario)
     if log.fell:
         raise RuntimeError("the benchmark walk fell")
@@ -146,16 +164,22 @@ def main(argv: list[str] | None = None) -> int:
     from paloco_drake.systems.network import limit_blas_threads
 
     blas_limited = limit_blas_threads()
+
+    def best(figure) -> float:
+        return max(figure() for _ in range(arguments.repeats))
+
+    duration = arguments.duration
     figures = {
-        "plant_only_rtf": max(plant_only_rtf(arguments.duration) for _ in range(arguments.repeats)),
-        "full_loop_rtf": max(full_loop_rtf(arguments.duration) for _ in range(arguments.repeats)),
+        "plant_only_rtf": best(lambda: plant_only_rtf(duration)),
+        "full_loop_rtf": best(lambda: full_loop_rtf(duration)),
         "inference_ms": inference_ms(),
+        "plant_pd_plant_only_rtf": best(lambda: plant_only_rtf(duration, joint_pd="plant")),
+        "plant_pd_full_loop_rtf": best(lambda: full_loop_rtf(duration, joint_pd="plant")),
         "single_blas_thread": blas_limited,
     }
     if arguments.before:
-        figures["before_full_loop_rtf"] = max(
-            full_loop_rtf(arguments.duration, before=True) for _ in range(arguments.repeats)
-        )
+        figures["before_plant_only_rtf"] = best(lambda: plant_only_rtf(duration, sampled_output_ports=True))
+        figures["before_full_loop_rtf"] = best(lambda: full_loop_rtf(duration, before=True))
         figures["before_inference_ms"] = inference_ms(before=True)
     if arguments.json:
         print(json.dumps(figures))
