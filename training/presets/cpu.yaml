@@ -50,6 +50,11 @@ env:
     # The student and the residual take the teacher's terrain levels; for their first 60 s of simulated time
     # (~125 student iterations) no world is demoted, so the new policy's early falls do not undo them.
     warm_start_hold: 60.0
+    # Flat pre-training ends at a finished-episode tracking of 0.6 (default 0.8), as the force curriculum's
+    # threshold: with the joints randomized the weakest draws (2.5 N m s/rad of damping is 25 N m at 10 rad/s,
+    # more than the 23.7 N m torque limit) pull the mean down, and a fine-tuned PA-LOCO teacher tracked at
+    # 0.59-0.64 for 250 iterations of flat pre-training.
+    flat_tracking_threshold: 0.6
   rewards:
     base_height_target: 0.30
     yaw_rate_tracking_sigma: 0.1
