@@ -17,6 +17,8 @@ from paloco_drake.observation import TRAINED_COMMAND_LIMITS
 
 SEED_LIMIT = 2**32
 """Seeds are in [0, 2^32): what numpy's and torch's generators both take."""
+MAX_JOINT_DAMPING = 10.0
+"""N m s/rad; the most joint damping an evaluation takes, in MuJoCo and in Drake (published Go1 models: 1 to 2)."""
 
 
 class OneLineErrorParser(argparse.ArgumentParser):

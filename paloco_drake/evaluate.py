@@ -40,7 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from paloco_drake.cli import OneLineErrorParser
+from paloco_drake.cli import MAX_JOINT_DAMPING, OneLineErrorParser
 
 PROTOCOLS = ("walk", "lateral_impulse", "pendulum", "constant_force")
 TERRAINS = ("flat", "slope", "stairs")
@@ -94,8 +94,6 @@ MAX_IMPULSE = 100.0
 MAX_FORCE = 500.0
 """N; larger constant-force components are refused."""
 MAX_TRIALS = 1000
-MAX_JOINT_DAMPING = 10.0
-"""N m s/rad (training.evaluate's limit too)."""
 
 
 @dataclass(frozen=True)

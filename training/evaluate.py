@@ -33,7 +33,14 @@ from __future__ import annotations
 import argparse
 import sys
 
-from paloco_drake.cli import OneLineErrorParser, check_command, check_range, check_seed, finite_float
+from paloco_drake.cli import (
+    MAX_JOINT_DAMPING,
+    OneLineErrorParser,
+    check_command,
+    check_range,
+    check_seed,
+    finite_float,
+)
 from training.evaluation.protocols import ACTUATOR_MODES
 
 MAX_WORLDS = 65536
@@ -42,8 +49,6 @@ MAX_DURATION_S = 3600.0
 """s; an evaluation episode at most."""
 MAX_IMPULSE_NS = 100.0
 """N s; a lateral impulse at most (it would throw the 12.7 kg Go1 sideways at 7.9 m/s)."""
-MAX_JOINT_DAMPING = 10.0
-"""N m s/rad; joint damping at most (published Go1 models: 1 to 2)."""
 MAX_JOINT_FRICTION = 5.0
 """N m; joint dry friction at most (published Go1 models: 0.2)."""
 MAX_FORCE_N = 500.0
