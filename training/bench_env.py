@@ -1,6 +1,7 @@
 """Benchmark: the env's policy steps per second against MuJoCo's raw physics on the same model and batch.
 
     python -m training.bench_env --num-envs 1024 [--json] [--preset cpu] [--terrain flat|curriculum]
+        [--backend warp [--device cuda]]
 
 Measures, interleaved over --repeats rounds (the best of each is kept, since other jobs on
 the machine only ever slow a round down):
@@ -17,6 +18,7 @@ the machine only ever slow a round down):
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import sys
 import time
@@ -31,6 +33,7 @@ from paloco_drake.action import joint_targets_from_action
 from paloco_drake.cli import OneLineErrorParser, check_range, check_seed, finite_float
 from paloco_drake.models.go1 import constants
 from paloco_drake.typed_yaml import ConfigError
+from training.env.backends import BackendError
 from training.env.config import load_env_config
 from training.env.go1_env import TIMING_SECTIONS, Go1MujocoEnv
 
@@ -94,10 +97,24 @@ def _full_physics_states(model: mujoco.MjModel, batch: mujoco.batch.Batch) -> np
 
 
 def run_benchmark(
-    num_envs: int, preset: str, terrain_mode: str, num_policy_steps: int, repeats: int, action_std: float, seed: int
+    num_envs: int,
+    preset: str,
+    terrain_mode: str,
+    num_policy_steps: int,
+    repeats: int,
+    action_std: float,
+    seed: int,
+    backend: str = "mujoco",
+    device: str = "cpu",
 ) -> dict:
+    """The figures above; with backend 'warp' also the same env on MuJoCo Warp (on device), timed in the same
+    rounds with the same actions, and its ratio to the C MuJoCo env."""
     config = load_env_config(preset, {"num_envs": num_envs, "seed": seed, "terrain": {"mode": terrain_mode}})
     env = Go1MujocoEnv(config)
+    warp_env = None
+    if backend == "warp":
+        warp_physics = dataclasses.replace(config.physics, backend="warp", device=device)
+        warp_env = Go1MujocoEnv(dataclasses.replace(config, physics=warp_physics))
     model = env.training_model.model
     decimation = config.physics.decimation
     rng = np.random.default_rng(seed)
@@ -117,7 +134,10 @@ def run_benchmark(
     # Warm up every path once (thread pools, allocations, the env's first resets).
     for k in range(5):
         env.step(actions[k])
-    best = {"rollout": 0.0, "batch_standing": 0.0, "env": 0.0, "batch_same_actions": 0.0}
+        if warp_env is not None:
+            warp_env.step(actions[k])  # the first call also compiles (or loads) MuJoCo Warp's kernels
+    best = {"rollout": 0.0, "batch_standing": 0.0, "env": 0.0, "batch_same_actions": 0.0, "warp_env": 0.0}
+    best_warp_timing, best_warp_rate = None, 0.0
     best_timing, best_env_rate = None, 0.0
     for _ in range(repeats):
         best["rollout"] = max(
@@ -139,10 +159,30 @@ def run_benchmark(
         best["batch_same_actions"] = max(
             best["batch_same_actions"], _time_batch(replay, env_targets, decimation, env_start)
         )
+        if warp_env is not None:
+            warp_env.reset_timing()
+            begin = time.perf_counter()
+            for action in actions:
+                warp_env.step(action)
+            warp_rate = num_policy_steps * num_envs / (time.perf_counter() - begin)
+            if warp_rate > best_warp_rate:
+                best_warp_rate, best_warp_timing = warp_rate, dict(warp_env.timing)
     rollout.close()
 
     physics_limit = max(best["rollout"], best["batch_standing"])
     total = sum(best_timing.values())
+    warp = {}
+    if warp_env is not None:
+        warp_total = sum(best_warp_timing.values())
+        warp = {
+            "warp_device": device,
+            "warp_env_policy_steps_per_s": round(best_warp_rate),
+            "warp_vs_mujoco_env": round(best_warp_rate / best["env"], 3),
+            "warp_env_step_ms": round(1000.0 * warp_total / num_policy_steps, 2),
+            "warp_env_step_breakdown_ms": {
+                k: round(1000.0 * best_warp_timing[k] / num_policy_steps, 2) for k in TIMING_SECTIONS
+            },
+        }
     return {
         "num_envs": num_envs,
         "preset": preset,
@@ -160,6 +200,7 @@ def run_benchmark(
         "action_std": action_std,
         "policy_steps_timed": num_policy_steps,
         "repeats": repeats,
+        **warp,
     }
 
 
@@ -173,6 +214,13 @@ def main() -> None:
     parser.add_argument("--action-std", type=finite_float, default=0.5, help="std of the random actions (policy units)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--json", action="store_true", help="print one JSON line")
+    parser.add_argument(
+        "--backend",
+        choices=("mujoco", "warp"),
+        default="mujoco",
+        help="warp: also time the env on MuJoCo Warp, beside the C MuJoCo env, in the same rounds",
+    )
+    parser.add_argument("--device", default="cpu", help="MuJoCo Warp's device with --backend warp: cpu, cuda, cuda:N")
     arguments = parser.parse_args()
     check_range(parser, "--num-envs", arguments.num_envs, 1, 65536)
     check_range(parser, "--steps", arguments.steps, 1, 100_000)
@@ -180,19 +228,21 @@ def main() -> None:
     check_range(parser, "--action-std", arguments.action_std, 0.0, 100.0)
     check_seed(parser, "--seed", arguments.seed)
     try:
-        load_env_config(arguments.preset)
-    except ConfigError as error:
+        load_env_config(arguments.preset, {"physics": {"backend": arguments.backend, "device": arguments.device}})
+        result = run_benchmark(
+            arguments.num_envs,
+            arguments.preset,
+            arguments.terrain,
+            arguments.steps,
+            arguments.repeats,
+            arguments.action_std,
+            arguments.seed,
+            arguments.backend,
+            arguments.device,
+        )
+    except (ConfigError, BackendError) as error:
         print(f"error: {error}", file=sys.stderr)
         sys.exit(2)
-    result = run_benchmark(
-        arguments.num_envs,
-        arguments.preset,
-        arguments.terrain,
-        arguments.steps,
-        arguments.repeats,
-        arguments.action_std,
-        arguments.seed,
-    )
     if arguments.json:
         print(json.dumps(result))
         return
@@ -216,6 +266,14 @@ def main() -> None:
             f"    {section:<13} {result['env_step_breakdown_ms'][section]:7.2f} ms"
             f"  {100 * result['env_step_breakdown_fraction'][section]:5.1f} %"
         )
+    if "warp_env_policy_steps_per_s" in result:
+        print(
+            f"  env on MuJoCo Warp ({result['warp_device']}):      {result['warp_env_policy_steps_per_s']:>9,} policy "
+            f"steps/s  warp / C MuJoCo env {result['warp_vs_mujoco_env']:.3f}"
+        )
+        print(f"  warp env step {result['warp_env_step_ms']:.2f} ms:")
+        for section in TIMING_SECTIONS:
+            print(f"    {section:<13} {result['warp_env_step_breakdown_ms'][section]:7.2f} ms")
 
 
 if __name__ == "__main__":

@@ -12,6 +12,9 @@ Each run lives in a folder (default runs/<stage>/<variant>_<preset>_<time>) hold
 (the full config the run was made from), TensorBoard event files, train.log (rsl_rl's per-iteration
 report), atomic checkpoints checkpoint_<iteration>.pt and, at the end, policy.pt: the deterministic
 policy (TeacherPolicy, StudentPolicy or ResidualPolicy) as a torch-only paloco_drake policy file.
+``torchrun --nproc-per-node N python -m training.train STAGE ... --run-dir DIR`` trains one stage in N processes
+(gloo on the CPU, NCCL with ``--device cuda``; training.stages.distributed). ``--backend warp`` steps the worlds in
+MuJoCo Warp (``--device cuda`` for a GPU), ``mujoco`` (the default) in C MuJoCo on the CPU.
 ``--resume RUN`` continues a run from its newest readable checkpoint with its own config.yaml (optimizer,
 learning rate and curricula) to the iteration target saved there (``--iterations N``: N more, the new
 target). ``teacher --init-from SOURCE`` starts a new run under this run's
@@ -81,6 +84,18 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
         stage.add_argument("--run-dir", type=Path, default=None, help="folder of a new run")
         stage.add_argument("--seed", type=int, default=None, help="override the env and torch seed")
         stage.add_argument("--no-progress", action="store_true", help="no progress bar (e.g. in logs)")
+        stage.add_argument(
+            "--backend",
+            choices=("mujoco", "warp"),
+            default=None,
+            help="physics of the env: C MuJoCo on the CPU, or MuJoCo Warp (default: the preset's, mujoco)",
+        )
+        stage.add_argument(
+            "--device",
+            default="cpu",
+            help="torch device of the networks, and of MuJoCo Warp with --backend warp: cpu, cuda or cuda:N "
+            "(under torchrun, cuda is each process's cuda:LOCAL_RANK)",
+        )
     return parser.parse_args(argv)
 
 
@@ -88,6 +103,8 @@ def main(argv: list[str] | None = None) -> int:
     arguments = _arguments(argv)
     from paloco_drake.policies import PolicyLoadError
     from paloco_drake.typed_yaml import ConfigError
+    from training.env.backends import BackendError
+    from training.stages import distributed
     from training.stages.checkpoints import CheckpointError
     from training.stages.launch import StageOptions
 
@@ -99,23 +116,32 @@ def main(argv: list[str] | None = None) -> int:
             run_dir=arguments.run_dir,
             seed=arguments.seed,
             show_progress=not arguments.no_progress,
+            backend=arguments.backend,
+            device=arguments.device,
         )
-        if arguments.stage == "teacher":
-            from training.stages.teacher import train_teacher
-
-            return train_teacher(
-                options, arguments.variant, arguments.init_from, arguments.critic_warmup, arguments.init_noise_std
-            )
-        if arguments.stage == "student":
-            from training.stages.student import train_student
-
-            return train_student(options, arguments.teacher, arguments.variant)
-        from training.stages.residual import train_residual
-
-        return train_residual(options, arguments.student, arguments.teacher)
-    except (ConfigError, CheckpointError, PolicyLoadError) as error:
+        distributed.setup(options.device)
+        return _train(arguments, options)
+    except (ConfigError, CheckpointError, PolicyLoadError, BackendError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
+    finally:
+        distributed.teardown()
+
+
+def _train(arguments: argparse.Namespace, options) -> int:
+    if arguments.stage == "teacher":
+        from training.stages.teacher import train_teacher
+
+        return train_teacher(
+            options, arguments.variant, arguments.init_from, arguments.critic_warmup, arguments.init_noise_std
+        )
+    if arguments.stage == "student":
+        from training.stages.student import train_student
+
+        return train_student(options, arguments.teacher, arguments.variant)
+    from training.stages.residual import train_residual
+
+    return train_residual(options, arguments.student, arguments.teacher)
 
 
 if __name__ == "__main__":

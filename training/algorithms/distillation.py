@@ -82,6 +82,9 @@ class LatentDistillation(Distillation):
                 if count % self.gradient_length == 0:
                     self.optimizer.zero_grad()
                     accumulated.backward()
+                    if self.is_multi_gpu:
+                        # rsl_rl's own update does this too: every process steps with the mean gradient.
+                        self.reduce_parameters()
                     if self.max_grad_norm:
                         torch.nn.utils.clip_grad_norm_(self.student.parameters(), self.max_grad_norm)
                     self.optimizer.step()

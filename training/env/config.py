@@ -30,6 +30,7 @@ from paloco_drake.typed_yaml import (
     require_ordered,
     require_positive,
 )
+from training.env.backends import BACKENDS
 from training.typed_config import read_preset
 
 TERRAIN_MODES = ("flat", "curriculum", "flat_then_curriculum")
@@ -71,12 +72,36 @@ class PhysicsConfig:
     line_search_iterations: int = 20
     """Line-search iterations per Newton iteration at most."""
     num_threads: int = 2
-    """Threads of the batch's pool (the machine's cores)."""
+    """Threads of the batch's pool (the machine's cores; the mujoco backend)."""
+    backend: str = "mujoco"
+    """'mujoco': C MuJoCo's mujoco.batch on the CPU (float64); 'warp': MuJoCo Warp (float32) on ``device``
+    (training/env/backends.py; ``pip install mujoco-warp``)."""
+    device: str = "cpu"
+    """The warp backend's device: 'cpu' (correctness tests; slow), 'cuda' or 'cuda:<n>'."""
+    warp_contacts_per_world: int = 32
+    """Contacts the warp backend allocates per world (a Go1 on stairs has about 12; overflow fails a world)."""
+    warp_constraints_per_world: int = 192
+    """Constraint rows the warp backend allocates per world (pyramidal contacts take 4 each, plus joint
+    limits and friction loss)."""
 
     def __post_init__(self) -> None:
         require_positive(self, "time_step", "decimation", "impratio", "solver_iterations", "solver_tolerance")
         require_positive(self, "line_search_iterations", "num_threads")
+        require_positive(self, "warp_contacts_per_world", "warp_constraints_per_world")
         require_one_of(self, "cone", ("pyramidal", "elliptic"))
+        require_one_of(self, "backend", BACKENDS)
+        require(
+            self.device == "cpu" or self.device == "cuda" or self.device.startswith("cuda:"),
+            "device",
+            self.device,
+            "must be 'cpu', 'cuda' or 'cuda:<n>'",
+        )
+        require(
+            self.backend == "warp" or self.device == "cpu",
+            "device",
+            self.device,
+            "needs backend 'warp' (the mujoco backend runs on the CPU)",
+        )
 
 
 @dataclass(frozen=True)

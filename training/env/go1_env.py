@@ -5,9 +5,10 @@ How a step flows (no Python per physics step, no Python loop over worlds):
 1. actions (N, 12) -> q* = paloco_drake.action.joint_targets_from_action(a), written into the
    batch's ctrl rows; the perturbation force (world frame, at the trunk COM) into xfrc_applied;
    due kicks set the trunk's angular velocity in qvel (and, if configured, change its horizontal velocity).
-2. One ``mujoco.batch.Batch.step(nstep=decimation)`` call steps every world 4 physics steps
-   on the batch's thread pool. State (qpos, qvel, ctrl, xfrc_applied, warm start) lives in the
-   batch's state rows and is read and written in place as numpy views.
+2. One ``step(nstep=decimation)`` call of the physics backend (training.env.backends) steps every world 4
+   physics steps: ``mujoco.batch.Batch`` on its thread pool (``physics.backend: mujoco``, the default), or
+   MuJoCo Warp (``warp``). State (qpos, qvel, ctrl, xfrc_applied, warm start) lives in the backend's
+   arrays and is read and written in place as numpy views.
 3. Observations, rewards, terminations and resets are numpy over (N, ...) arrays: o_t via
    paloco_drake.observation, F_t / T_t / S_t via paloco_drake.privileged, rewards via
    training.env.rewards; float32 torch tensors are made once at the end, in a TensorDict.
@@ -28,7 +29,6 @@ import time
 from dataclasses import dataclass
 
 import mujoco
-import mujoco.batch
 import numpy as np
 import torch
 from rsl_rl.env import VecEnv
@@ -41,6 +41,7 @@ from paloco_drake.models.go1 import constants
 from paloco_drake.observation import proprioceptive_observation
 from paloco_drake.rotations import rotation_matrix_from_quaternion
 from training.env import perturbation
+from training.env.backends import PhysicsBatch, make_physics
 from training.env.config import EnvConfig
 from training.env.curricula import Curricula
 from training.env.gait import GaitStep, GaitTracker
@@ -228,14 +229,22 @@ class Go1MujocoEnv(VecEnv):
         self.training_model: TrainingModel = build_training_model(self.cfg.physics, terrain)
         self._kinematics_data: mujoco.MjData | None = None
         model = self.training_model.model
-        self.batch = mujoco.batch.Batch(model, self.num_envs, nthread=self.cfg.physics.num_threads)
-        # Views into the batch's state rows (writes are the next step's state) and its outputs.
+        physics = self.cfg.physics
+        self.batch: PhysicsBatch = make_physics(
+            physics.backend,
+            model,
+            self.num_envs,
+            num_threads=physics.num_threads,
+            device=physics.device,
+            contacts_per_world=physics.warp_contacts_per_world,
+            constraints_per_world=physics.warp_constraints_per_world,
+        )
+        # Views into the backend's state (writes are the next step's state) and its outputs.
         self._qpos = self.batch.bind("qpos")
         self._qvel = self.batch.bind("qvel")
         self._ctrl = self.batch.bind("ctrl")
         self._xfrc_applied = self.batch.bind("xfrc_applied")
         self._sensordata = self.batch.bind("sensordata")
-        self._warnings_seen = np.array(self.batch.warning[:, :, 1])
         self._body_mass = self.batch.expand("body_mass")
         self._body_ipos = self.batch.expand("body_ipos")
         self._geom_friction = self.batch.expand("geom_friction")
@@ -471,7 +480,7 @@ class Go1MujocoEnv(VecEnv):
         jitter = config.terrain.spawn_jitter if terrain is not None else 0.0
         spawn_xy = origins + self._rng.uniform(-jitter, jitter, size=(ids.size, 2))
         yaw = self._rng.uniform(-np.pi, np.pi, size=ids.size) if config.spawn_random_yaw else np.zeros(ids.size)
-        self.batch.state[ids] = self._initial_state
+        self.batch.reset_state(ids, self._initial_state)
         self._qpos[ids, 0:2] = spawn_xy
         ground = self._ground_height(spawn_xy)
         self._qpos[ids, 2] = ground + config.spawn_height
@@ -481,7 +490,6 @@ class Go1MujocoEnv(VecEnv):
         self.origins_W[ids, 2] = ground
         # Sensors (contacts, foot positions) of the new state, so that the first observation is of it.
         self.batch.forward(ids)
-        self._warnings_seen[ids] = self.batch.warning[ids, :, 1]
 
         self.episode_length_buf[torch.from_numpy(ids)] = 0
         self._sample_commands(ids)
@@ -638,20 +646,13 @@ class Go1MujocoEnv(VecEnv):
                 self._ctrl[:, self.training_model.actuators] = self._targets
             if nstep == 0:
                 continue
-            try:
-                self.batch.step(nstep=nstep)
-            except mujoco.batch.SimulationError as error:
-                failed[np.asarray(error.ids)] = True
+            failed |= self.batch.step(nstep)
         self._previous_targets = self._targets
         return failed
 
     def _simulation_failures(self) -> np.ndarray:
-        """(N,) worlds whose state blew up: MuJoCo resets such a simulation and counts a warning; or non-finite."""
-        warnings = self.batch.warning[:, :, 1]
-        failed = np.any(warnings != self._warnings_seen, axis=1)
-        self._warnings_seen = np.array(warnings)
-        finite = np.isfinite(self.batch.state).all(axis=1) & np.isfinite(self._sensordata).all(axis=1)
-        return failed | ~finite
+        """(N,) worlds whose simulation blew up (training.env.backends.PhysicsBatch.failures)."""
+        return self.batch.failures()
 
     def _update_force_history(self, R_WB: np.ndarray) -> None:
         """F_t's window: the applied force of the step in the trunk frame, newest last."""
@@ -777,6 +778,11 @@ class Go1MujocoEnv(VecEnv):
             self._reset_worlds(all_worlds)
             self._randomize_episode_phase()
             self._observations = self._compute_observations(all_worlds)
+
+    def reseed_random_stream(self, seed) -> None:
+        """Restarts the env's random stream (draws, noise, curricula) from seed (an int or a tuple of ints), in
+        place: e.g. each process of a distributed run after loading process 0's checkpoint."""
+        self._rng.bit_generator.state = np.random.default_rng(seed).bit_generator.state
 
     def _tick(self, section: str, since: float) -> float:
         now = time.perf_counter()

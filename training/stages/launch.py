@@ -11,10 +11,15 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
+import torch
+
 from paloco_drake.cli import SEED_LIMIT
 from paloco_drake.policies import save_policy
 from paloco_drake.typed_yaml import ConfigError
+from training.env.backends import BACKENDS
 from training.env.config import EnvConfig
+from training.env.go1_env import Go1MujocoEnv
+from training.stages import distributed
 from training.stages.checkpoints import CheckpointError
 from training.stages.config import load_stage_config
 from training.stages.run_folder import POLICY_FILE, RunFolder, newest_checkpoint, open_run, policy_from_checkpoint
@@ -37,8 +42,18 @@ class StageOptions:
     seed: int | None = None
     """Overrides the env (and torch) seed of a new run."""
     show_progress: bool = True
+    backend: str | None = None
+    """Overrides the env's physics backend ('mujoco' or 'warp'; a new run records it in config.yaml)."""
+    device: str = "cpu"
+    """Torch device of the networks and observations ('cpu', 'cuda', 'cuda:<n>'); the warp backend's too."""
 
     def __post_init__(self) -> None:
+        if self.backend is not None and self.backend not in BACKENDS:
+            raise ConfigError(f"--backend must be one of {', '.join(BACKENDS)}, got {self.backend!r}")
+        if not (self.device == "cpu" or self.device == "cuda" or self.device.startswith("cuda:")):
+            raise ConfigError(f"--device must be 'cpu', 'cuda' or 'cuda:<n>', got {self.device!r}")
+        if self.device != "cpu" and self.backend != "warp":
+            raise ConfigError(f"--device {self.device} needs --backend warp (the mujoco backend runs on the CPU)")
         if self.iterations is not None and self.iterations < 1:
             raise ConfigError(f"--iterations must be at least 1, got {self.iterations}")
         if self.seed is not None and not 0 <= self.seed < SEED_LIMIT:
@@ -52,13 +67,42 @@ def new_stage_configs(stage: str, options: StageOptions) -> tuple[EnvConfig, Any
     env_config, stage_config = load_stage_config(stage, options.preset)
     if options.seed is not None:
         env_config = replace(env_config, seed=options.seed)
-    return env_config, stage_config
+    return with_backend(env_config, options), stage_config
+
+
+def with_backend(env_config: EnvConfig, options: StageOptions) -> EnvConfig:
+    """The env config with --backend and --device applied (the warp backend simulates on the stage's device)."""
+    if options.backend is None:
+        return env_config
+    device = distributed.process_device(options.device, distributed.current()) if options.backend == "warp" else "cpu"
+    return replace(env_config, physics=replace(env_config.physics, backend=options.backend, device=device))
+
+
+def make_stage_env(env_config: EnvConfig, options: StageOptions, observation_groups: tuple[str, ...]) -> Go1MujocoEnv:
+    """This process's env: in a process group, process r steps its own worlds with seed + r."""
+    group = distributed.current()
+    config = with_backend(env_config, options)
+    config = replace(config, seed=(config.seed + group.rank) % SEED_LIMIT)
+    torch.manual_seed(config.seed)
+    return Go1MujocoEnv(config, device=stage_device(options), observation_groups=observation_groups)
+
+
+def stage_device(options: StageOptions) -> str:
+    return distributed.process_device(options.device, distributed.current())
 
 
 def new_run_folder(stage: str, label: str, options: StageOptions, config: Any) -> RunFolder:
     preset_name = Path(options.preset).stem
+    group = distributed.current()
+    if group.is_distributed and options.run_dir is None:
+        raise ConfigError("a run of several processes needs --run-dir (every process must name the same folder)")
     path = options.run_dir or Path("runs") / stage / f"{label}_{preset_name}_{time.strftime('%Y%m%d_%H%M%S')}"
-    return RunFolder.create(path, config)
+    if group.is_main:
+        run = RunFolder.create(path, config)
+        distributed.barrier()
+        return run
+    distributed.barrier()  # process 0 has written config.yaml
+    return open_run(path, stage, "--run-dir")
 
 
 def resumed_run(stage: str, options: StageOptions) -> tuple[RunFolder, Path | None]:
@@ -120,7 +164,8 @@ def run_stage(run: RunFolder, runner, checkpoint: Path | None, options: StageOpt
     if checkpoint is not None:
         runner.load_checkpoint(checkpoint)
         source = checkpoint.name if checkpoint.parent == run.path else str(checkpoint)
-        print(f"continuing {run.path} from {source} (iteration {runner.completed_iterations})")
+        if distributed.current().is_main:
+            print(f"continuing {run.path} from {source} (iteration {runner.completed_iterations})")
     completed = runner.completed_iterations
     if options.iterations is not None:
         target = completed + options.iterations
@@ -128,11 +173,18 @@ def run_stage(run: RunFolder, runner, checkpoint: Path | None, options: StageOpt
         target = run.target_iterations
     else:
         target = run.config.stage_config.iterations
-    run.set_target_iterations(target)
+    group = distributed.current()
+    if group.is_main:
+        run.set_target_iterations(target)
     iterations = max(target - completed, 0)
     if resumed and iterations == 0:
         print(f"{run.path} is at its target of {target} iterations; --iterations N trains N more")
-    print(f"{name}: {runner.env.num_envs} worlds, {iterations} iterations to iteration {target}, run folder {run.path}")
+    processes = f" x {group.world_size} processes" if group.is_distributed else ""
+    if group.is_main:
+        print(
+            f"{name}: {runner.env.num_envs} worlds{processes}, {iterations} iterations to iteration {target}, "
+            f"run folder {run.path}"
+        )
     started = time.time()
     try:
         with stop_signals_raise_keyboard_interrupt():
@@ -141,12 +193,14 @@ def run_stage(run: RunFolder, runner, checkpoint: Path | None, options: StageOpt
                 init_at_random_ep_len=True,
                 checkpoint_interval=runner.cfg["save_interval"],
                 progress_fields=progress_fields,
-                show_progress=options.show_progress,
+                show_progress=options.show_progress and group.is_main,
             )
     except KeyboardInterrupt:
         print(f"interrupted; the last checkpoint in {run.path} holds iteration {runner.completed_iterations}")
         return INTERRUPTED_EXIT_STATUS
     elapsed = time.time() - started
+    if not group.is_main:
+        return 0
     final_checkpoint = run.path / f"checkpoint_{runner.completed_iterations:06d}.pt"
     if not final_checkpoint.is_file():
         runner.save_checkpoint(final_checkpoint)  # nothing trained here (e.g. at the target already)

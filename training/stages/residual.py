@@ -9,18 +9,17 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import torch
-
 from paloco_drake.typed_yaml import ConfigError
-from training.env.go1_env import Go1MujocoEnv
 from training.stages.config import rsl_rl_residual_config
 from training.stages.launch import (
     StageOptions,
     continue_curricula,
+    make_stage_env,
     new_run_folder,
     new_stage_configs,
     resumed_run,
     run_stage,
+    stage_device,
 )
 from training.stages.run_folder import ResidualRunConfig
 from training.stages.runner import TrainingRunner
@@ -70,12 +69,11 @@ def train_residual(
         run, checkpoint = resumed_run("residual", options)
         config = run.config
 
-    torch.manual_seed(config.env.seed)
-    env = Go1MujocoEnv(config.env, observation_groups=RESIDUAL_OBSERVATION_GROUPS)
+    env = make_stage_env(config.env, options, RESIDUAL_OBSERVATION_GROUPS)
     train_cfg = rsl_rl_residual_config(
         config.residual, config.student_policy_kwargs, config.critic_hidden, config.critic_exclude_force
     )
-    runner = TrainingRunner(env, train_cfg, run.path)
+    runner = TrainingRunner(env, train_cfg, run.path, device=stage_device(options))
     if student is not None:
         runner.alg.actor.load_student(student.policy)
         if critic is not None:

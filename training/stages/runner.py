@@ -11,6 +11,7 @@ per-iteration console report goes to ``train.log`` in the run folder.
 from __future__ import annotations
 
 import contextlib
+import os
 import statistics
 import time
 from collections.abc import Callable
@@ -21,6 +22,7 @@ import torch
 from rsl_rl.runners import OnPolicyRunner
 from tqdm import tqdm
 
+from training.stages import distributed
 from training.stages.checkpoints import CheckpointError, load_checkpoint, save_checkpoint
 
 ProgressFields = Callable[[dict[str, float]], dict[str, str]]
@@ -51,6 +53,22 @@ class TrainingRunner(OnPolicyRunner):
         """Iterations (counted from 0) whose update trains only the critic: a critic warm-up for an actor
         taken from a trained policy, whose advantages would otherwise come from an untrained value function."""
 
+    def _configure_multi_gpu(self) -> None:
+        """rsl_rl's multi-GPU settings from the process group that training.stages.distributed set up (gloo on
+        CPUs, NCCL on GPUs); rsl_rl's own would start NCCL on a CUDA device whatever the run's device."""
+        group = distributed.current()
+        self.gpu_world_size = group.world_size
+        self.is_distributed = group.is_distributed
+        self.gpu_local_rank = group.local_rank
+        self.gpu_global_rank = group.rank
+        self.cfg["multi_gpu"] = (
+            {"global_rank": group.rank, "local_rank": group.local_rank, "world_size": group.world_size}
+            if group.is_distributed
+            else None
+        )
+        if group.is_distributed and not torch.distributed.is_initialized():
+            raise RuntimeError("a distributed run needs training.stages.distributed.setup() before its runner")
+
     # Checkpoints --------------------------------------------------------------------------------
 
     def checkpoint_payload(self) -> dict[str, Any]:
@@ -67,8 +85,10 @@ class TrainingRunner(OnPolicyRunner):
         return payload
 
     def save_checkpoint(self, path: str | Path | None = None) -> Path:
+        """Process 0 writes it (the others of a group hold the same networks and would write the same)."""
         path = Path(path) if path is not None else self.run_dir / f"checkpoint_{self.completed_iterations:06d}.pt"
-        save_checkpoint(self.checkpoint_payload(), path)
+        if distributed.current().is_main:
+            save_checkpoint(self.checkpoint_payload(), path)
         return path
 
     def load_checkpoint(self, path: str | Path) -> None:
@@ -90,6 +110,10 @@ class TrainingRunner(OnPolicyRunner):
         torch.set_rng_state(payload["torch_rng_state"])
         if "env_curriculum" in payload and hasattr(self.env, "load_curriculum_state"):
             self.env.load_curriculum_state(payload["env_curriculum"])
+            group = distributed.current()
+            if group.rank > 0:
+                # The checkpoint holds process 0's random stream; the others go on with streams of their own.
+                self.env.reseed_random_stream((self.env.cfg.seed, group.rank, self.completed_iterations))
 
     # The loop -----------------------------------------------------------------------------------
 
@@ -126,7 +150,10 @@ class TrainingRunner(OnPolicyRunner):
             )
         obs = self.env.get_observations().to(self.device)
         self.alg.train_mode()
-        console_log = (self.run_dir / "train.log").open("a")
+        if self.is_distributed:
+            # Every process starts from process 0's networks (a fresh init differs by seed).
+            self.alg.broadcast_parameters()
+        console_log = (self.run_dir / "train.log").open("a") if distributed.current().is_main else open(os.devnull, "w")
         with contextlib.redirect_stdout(console_log):
             self.logger.init_logging_writer()
         start_iteration = self.completed_iterations

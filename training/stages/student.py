@@ -7,18 +7,17 @@ checkpoint), one checkpoint file of a teacher run (that checkpoint's weights and
 
 from __future__ import annotations
 
-import torch
-
 from paloco_drake.typed_yaml import ConfigError
-from training.env.go1_env import Go1MujocoEnv
 from training.stages.config import rsl_rl_student_config
 from training.stages.launch import (
     StageOptions,
     continue_curricula,
+    make_stage_env,
     new_run_folder,
     new_stage_configs,
     resumed_run,
     run_stage,
+    stage_device,
 )
 from training.stages.run_folder import StudentRunConfig
 from training.stages.runner import TrainingRunner
@@ -64,11 +63,13 @@ def train_student(options: StageOptions, teacher_reference: str | None = None, v
         run, checkpoint = resumed_run("student", options)
         config = run.config
 
-    torch.manual_seed(config.env.seed)
-    env = Go1MujocoEnv(config.env, observation_groups=STUDENT_OBSERVATION_GROUPS)
+    env = make_stage_env(config.env, options, STUDENT_OBSERVATION_GROUPS)
     latent_dim = int(config.student_policy_kwargs["latent_dim"])
     runner = TrainingRunner(
-        env, rsl_rl_student_config(config.student, config.teacher_actor_kwargs, latent_dim), run.path
+        env,
+        rsl_rl_student_config(config.student, config.teacher_actor_kwargs, latent_dim),
+        run.path,
+        device=stage_device(options),
     )
     if teacher is not None:
         # A new run: the teacher's weights into the labelling model, pi^T into pi^S (the paper's warm start).

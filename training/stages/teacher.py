@@ -11,14 +11,19 @@ from __future__ import annotations
 from dataclasses import replace
 from pathlib import Path
 
-import torch
-
 from paloco_drake.policy.teacher import TeacherPolicy
 from paloco_drake.typed_yaml import ConfigError
-from training.env.go1_env import Go1MujocoEnv
 from training.stages.checkpoints import CheckpointError, load_checkpoint
 from training.stages.config import rsl_rl_teacher_config
-from training.stages.launch import StageOptions, new_run_folder, new_stage_configs, resumed_run, run_stage
+from training.stages.launch import (
+    StageOptions,
+    make_stage_env,
+    new_run_folder,
+    new_stage_configs,
+    resumed_run,
+    run_stage,
+    stage_device,
+)
 from training.stages.run_folder import TeacherRunConfig, is_run_checkpoint, open_run
 from training.stages.runner import TrainingRunner
 from training.stages.sources import resolve_teacher
@@ -109,9 +114,10 @@ def train_teacher(
             # A fine-tune stopped before its first checkpoint starts again from what it started from.
             checkpoint, initial_policy = initial_teacher_state(config.init_from, config.variant)
 
-    torch.manual_seed(config.env.seed)
-    env = Go1MujocoEnv(config.env, observation_groups=TEACHER_OBSERVATION_GROUPS)
-    runner = TrainingRunner(env, rsl_rl_teacher_config(config.variant, config.teacher), run.path)
+    env = make_stage_env(config.env, options, TEACHER_OBSERVATION_GROUPS)
+    runner = TrainingRunner(
+        env, rsl_rl_teacher_config(config.variant, config.teacher), run.path, device=stage_device(options)
+    )
     runner.actor_frozen_iterations = int(config.critic_warmup_iterations or 0)
     if initial_policy is not None:
         try:

@@ -1,0 +1,332 @@
+"""The simulators behind the training env: C MuJoCo's ``mujoco.batch`` (CPU) or MuJoCo Warp (GPU, or CPU for tests).
+
+Go1MujocoEnv talks to its worlds through one small interface, ``PhysicsBatch``; everything above it
+(observations, privileged groups, rewards, randomization, perturbations, curricula, resets) is one code path
+over numpy (N, ...) arrays that the backend binds:
+
+- ``bind(name)``: a live (N, ...) array over a Data field (qpos, qvel, ctrl, xfrc_applied, sensordata); a write
+  to a state field is the next step's state;
+- ``expand(name)``: a model field made per-world, (N, ...), live in the same way (call ``set_const`` after
+  writing a field that MuJoCo derives constants from: masses, COMs, armature);
+- ``reset_state(ids, state)``: worlds ids get a full integration state (``mjSTATE_INTEGRATION`` layout);
+- ``forward(ids)``: the derived quantities (sensors) of worlds ids, for their current state;
+- ``step(nstep)``: nstep physics steps of every world, (N,) whether a world's simulation failed in them;
+- ``failures()``: (N,) worlds whose simulation blew up since the last call (a MuJoCo warning, a non-finite state,
+  a contact or constraint buffer overflow).
+
+``MujocoBatchPhysics`` is ``mujoco.batch.Batch`` as the env always used it (float64, its thread pool).
+``WarpPhysics`` runs the same compiled MjModel in MuJoCo Warp (float32): on warp's CPU device its arrays are the
+bound numpy arrays themselves (no copies); on a CUDA device the bound arrays are host mirrors, written to the device
+before and read back after each call (about 1.3 kB a world and policy step: qpos, qvel, ctrl, xfrc_applied,
+sensordata), and the physics steps of a call run as one captured CUDA graph. Keeping the env's own arithmetic on
+the GPU (torch tensors over warp's arrays) is not done yet: see the README's scale-out section.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import mujoco
+import mujoco.batch
+import numpy as np
+
+BACKENDS = ("mujoco", "warp")
+
+_INTEGRATION = mujoco.mjtState.mjSTATE_INTEGRATION
+
+_SET_CONST_INPUTS = ("body_mass", "body_ipos", "body_inertia", "body_iquat", "dof_armature")
+"""Fields whose change MuJoCo Warp's set_const propagates (a subset of mujoco.MjModel._setconst_inputs)."""
+
+_SET_CONST_OUTPUTS = ("body_subtreemass", "body_invweight0", "dof_invweight0", "actuator_acc0")
+"""What set_const derives from them; per-world as soon as one input is."""
+
+WARP_UNSUPPORTED_FIELDS = ("hfield_data",)
+"""Model fields the warp backend cannot give per-world values (MuJoCo Warp shares them across worlds)."""
+
+
+class BackendError(ValueError):
+    """A backend cannot be made, or cannot do what was asked (a clear, one-line message)."""
+
+
+class PhysicsBatch(Protocol):
+    num_worlds: int
+
+    def bind(self, name: str) -> np.ndarray: ...
+
+    def expand(self, name: str) -> np.ndarray: ...
+
+    def set_const(self, ids: np.ndarray) -> None: ...
+
+    def reset_state(self, ids: np.ndarray, state: np.ndarray) -> None: ...
+
+    def forward(self, ids: np.ndarray) -> None: ...
+
+    def step(self, nstep: int) -> np.ndarray: ...
+
+    def failures(self) -> np.ndarray: ...
+
+
+class MujocoBatchPhysics:
+    """N worlds of C MuJoCo in ``mujoco.batch.Batch`` on its thread pool (float64).
+
+    What PhysicsBatch does not name is the Batch's own (``state``, ``get_model``, ``get_data``, ...): tests and the
+    benchmark read C MuJoCo's state rows and per-world models through it."""
+
+    def __getattr__(self, name: str):
+        if name == "batch":  # not made yet
+            raise AttributeError(name)
+        return getattr(self.batch, name)
+
+    def __init__(self, model: mujoco.MjModel, num_worlds: int, num_threads: int) -> None:
+        self.num_worlds = int(num_worlds)
+        self.batch = mujoco.batch.Batch(model, num_worlds, nthread=num_threads)
+        self._sensordata = self.batch.bind("sensordata")
+        self._warnings_seen = np.array(self.batch.warning[:, :, 1])
+
+    def bind(self, name: str) -> np.ndarray:
+        return self.batch.bind(name)
+
+    def expand(self, name: str) -> np.ndarray:
+        return self.batch.expand(name)
+
+    def set_const(self, ids: np.ndarray) -> None:
+        self.batch.set_const(ids)
+
+    def reset_state(self, ids: np.ndarray, state: np.ndarray) -> None:
+        self.batch.state[ids] = state
+
+    def forward(self, ids: np.ndarray) -> None:
+        self.batch.forward(ids)
+        # A warning raised while computing a fresh state is not a failure of the coming steps.
+        self._warnings_seen[ids] = self.batch.warning[ids, :, 1]
+
+    def step(self, nstep: int) -> np.ndarray:
+        failed = np.zeros(self.num_worlds, dtype=bool)
+        try:
+            self.batch.step(nstep=nstep)
+        except mujoco.batch.SimulationError as error:
+            failed[np.asarray(error.ids)] = True
+        return failed
+
+    def failures(self) -> np.ndarray:
+        # MuJoCo resets a simulation that blows up and counts a warning; a non-finite state is caught too.
+        warnings = self.batch.warning[:, :, 1]
+        failed = np.any(warnings != self._warnings_seen, axis=1)
+        self._warnings_seen = np.array(warnings)
+        finite = np.isfinite(self.batch.state).all(axis=1) & np.isfinite(self._sensordata).all(axis=1)
+        return failed | ~finite
+
+
+def _import_warp():
+    try:
+        import warp
+
+        # Before MuJoCo Warp's import initializes warp: no banner, no line per compiled kernel module.
+        warp.config.quiet = True
+        if hasattr(warp, "LOG_WARNING"):
+            warp.config.log_level = warp.LOG_WARNING
+        import mujoco_warp
+    except ImportError as error:
+        raise BackendError(
+            f"physics.backend 'warp' needs MuJoCo Warp ({error.name} is not installed): pip install mujoco-warp"
+        ) from None
+    return warp, mujoco_warp
+
+
+class WarpPhysics:
+    """N worlds of one MjModel in MuJoCo Warp on a warp device ('cpu', 'cuda', 'cuda:1', ...), float32."""
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        num_worlds: int,
+        device: str = "cpu",
+        contacts_per_world: int = 32,
+        constraints_per_world: int = 192,
+    ) -> None:
+        wp, mjw = _import_warp()
+        self._wp, self._mjw = wp, mjw
+        wp.init()
+        try:
+            self.device = wp.get_device(device)
+        except (RuntimeError, ValueError) as error:
+            raise BackendError(f"physics.device {device!r} is not a warp device here ({error})") from None
+        self.num_worlds = int(num_worlds)
+        self._host_model = model
+        self._mirrored = self.device.is_cuda
+        with wp.ScopedDevice(self.device):
+            try:
+                self.model = mjw.put_model(model)
+            except NotImplementedError as error:
+                raise BackendError(f"MuJoCo Warp cannot simulate this model: {error}") from None
+            data = mujoco.MjData(model)
+            self.data = mjw.put_data(
+                model,
+                data,
+                nworld=self.num_worlds,
+                nconmax=contacts_per_world,
+                njmax=constraints_per_world,
+            )
+        self._state_size = mujoco.mj_stateSize(model, _INTEGRATION)
+        self._state_rows = wp.zeros((self.num_worlds, self._state_size), dtype=float, device=self.device)
+        self._host: dict[str, np.ndarray] = {}
+        """Bound Data fields: views of the device arrays on the CPU, mirrors on a GPU."""
+        self._model_host: dict[str, np.ndarray] = {}
+        """Per-world model fields, the same way."""
+        self._graphs: dict[int, object] = {}
+        limits = mjw.OverflowType.ITERATIONS | mjw.OverflowType.LS_ITERATIONS
+        self._fatal_overflows = int(mjw.OverflowType.ALL & ~limits)
+        # Kernels print the iteration limits as they hit them; C MuJoCo does not, and neither is a failure.
+        self.model.opt.warn_overflow = int(self.model.opt.warn_overflow) & ~int(limits)
+        self.bind("qpos"), self.bind("qvel"), self.bind("sensordata")
+
+    # Arrays between the env (numpy) and the device -----------------------------------------------
+
+    def _view(self, array) -> np.ndarray:
+        host = array.numpy()
+        if host.ndim == 1:  # a per-world scalar field
+            host = host.reshape(self.num_worlds)
+        return host
+
+    def bind(self, name: str) -> np.ndarray:
+        if name not in self._host:
+            array = getattr(self.data, name, None)
+            if array is None or not hasattr(array, "numpy"):
+                raise BackendError(f"the warp backend has no Data field {name!r} to bind")
+            self._host[name] = self._view(array)
+        return self._host[name]
+
+    def expand(self, name: str) -> np.ndarray:
+        if name in self._model_host:
+            return self._model_host[name]
+        if name in WARP_UNSUPPORTED_FIELDS:
+            raise BackendError(f"the warp backend cannot give {name!r} per-world values (MuJoCo Warp shares it)")
+        shared = getattr(self.model, name, None)
+        if shared is None or not hasattr(shared, "numpy"):
+            raise BackendError(f"the warp backend has no model field {name!r} to expand")
+        self._expand_field(name)
+        if name in _SET_CONST_INPUTS:
+            for derived in _SET_CONST_OUTPUTS:
+                self._expand_field(derived)
+        return self._model_host[name]
+
+    def _expand_field(self, name: str) -> None:
+        if name in self._model_host:
+            return
+        wp = self._wp
+        shared = getattr(self.model, name)
+        values = shared.numpy()
+        if values.shape[0] != 1:
+            raise BackendError(f"model field {name!r} is not batchable in MuJoCo Warp (shape {values.shape})")
+        per_world = np.repeat(values, self.num_worlds, axis=0)
+        array = wp.array(per_world, dtype=shared.dtype, device=self.device)
+        setattr(self.model, name, array)
+        # Graphs captured before hold the shared array's address.
+        self._graphs.clear()
+        self._model_host[name] = array.numpy() if not self._mirrored else per_world
+
+    def _push(self) -> None:
+        if not self._mirrored:
+            return
+        wp = self._wp
+        for name, host in self._host.items():
+            wp.copy(getattr(self.data, name), wp.array(host, dtype=getattr(self.data, name).dtype, device="cpu"))
+        for name, host in self._model_host.items():
+            wp.copy(getattr(self.model, name), wp.array(host, dtype=getattr(self.model, name).dtype, device="cpu"))
+
+    def _pull(self) -> None:
+        if not self._mirrored:
+            return
+        for name, host in self._host.items():
+            host[...] = self._view(getattr(self.data, name))
+
+    # The calls -------------------------------------------------------------------------------------
+
+    def set_const(self, ids: np.ndarray) -> None:
+        """MuJoCo Warp recomputes the constants of every world (those of worlds not in ids do not change)."""
+        self._push()
+        with self._wp.ScopedDevice(self.device):
+            self._mjw.set_const(self.model, self.data)
+        self._pull()
+
+    def reset_state(self, ids: np.ndarray, state: np.ndarray) -> None:
+        wp = self._wp
+        self._push()
+        active = np.zeros(self.num_worlds, dtype=bool)
+        active[ids] = True
+        rows = np.zeros((self.num_worlds, self._state_size))
+        rows[ids] = state
+        with wp.ScopedDevice(self.device):
+            self._state_rows.assign(rows.astype(np.float32))
+            self._mjw.set_state(
+                self.model, self.data, self._state_rows, int(_INTEGRATION), wp.array(active, dtype=bool)
+            )
+        self._pull()
+
+    def forward(self, ids: np.ndarray) -> None:
+        """MuJoCo Warp's forward runs every world: the other worlds' sensors are put back as they were, since
+        theirs describe the state before their last physics step (as inside mj_step), not the state now."""
+        sensordata = self.bind("sensordata")
+        kept = np.ones(self.num_worlds, dtype=bool)
+        kept[ids] = False
+        saved = sensordata[kept].copy()
+        self._push()
+        with self._wp.ScopedDevice(self.device):
+            self._mjw.forward(self.model, self.data)
+        self._pull()
+        sensordata[kept] = saved
+        if self._mirrored:
+            self._push()
+
+    def _run_steps(self, nstep: int) -> None:
+        for _ in range(nstep):
+            self._mjw.step(self.model, self.data)
+
+    def step(self, nstep: int) -> np.ndarray:
+        wp = self._wp
+        self._push()
+        self.data.overflow.zero_()
+        with wp.ScopedDevice(self.device):
+            if self.device.is_cuda:
+                graph = self._graphs.get(nstep)
+                if graph is None:
+                    with wp.ScopedCapture() as capture:
+                        self._run_steps(nstep)
+                    graph = self._graphs[nstep] = capture.graph
+                wp.capture_launch(graph)
+            else:
+                self._run_steps(nstep)
+        self._pull()
+        return self._overflowed()
+
+    def _overflowed(self) -> np.ndarray:
+        """(N,) worlds whose buffers overflowed in the last call (their physics dropped contacts or constraints),
+        or whose accelerations went bad; a solver that stopped at its iteration limit is not a failure (C MuJoCo
+        stops there silently too)."""
+        overflow = self.data.overflow.numpy().reshape(self.num_worlds)
+        return (overflow & self._fatal_overflows) != 0
+
+    def failures(self) -> np.ndarray:
+        qpos, qvel, sensordata = self._host["qpos"], self._host["qvel"], self._host["sensordata"]
+        finite = np.isfinite(qpos).all(axis=1) & np.isfinite(qvel).all(axis=1) & np.isfinite(sensordata).all(axis=1)
+        return ~finite
+
+
+def make_physics(
+    backend: str,
+    model: mujoco.MjModel,
+    num_worlds: int,
+    *,
+    num_threads: int,
+    device: str = "cpu",
+    contacts_per_world: int = 32,
+    constraints_per_world: int = 192,
+) -> PhysicsBatch:
+    """The backend's N worlds of model: 'mujoco' (mujoco.batch, CPU threads) or 'warp' (MuJoCo Warp on device)."""
+    if backend == "mujoco":
+        if device != "cpu":
+            raise BackendError(f"physics.backend 'mujoco' runs on the CPU; physics.device {device!r} needs 'warp'")
+        return MujocoBatchPhysics(model, num_worlds, num_threads)
+    if backend == "warp":
+        return WarpPhysics(model, num_worlds, device, contacts_per_world, constraints_per_world)
+    raise BackendError(f"physics.backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
