@@ -99,3 +99,15 @@ def test_bad_warp_requests_are_clear_errors():
         physics.expand("hfield_data")
     with pytest.raises(BackendError, match="no Data field 'nonsense'"):
         physics.bind("nonsense")
+
+
+def test_resets_and_fresh_draws_agree_across_episodes(teacher):
+    """2 s episodes: every world ends one and respawns with new draws (masses, COMs, friction: set_const) and its
+    first sensors from forward(); the two backends end the same episodes and start the next ones alike."""
+    reference, candidate = parity_envs("flat", num_envs=8, preset="smoke")
+    records = run_parity(reference, candidate, teacher, steps=150, resync=False)
+    summary = summarize(*records, checkpoints=[149])
+    assert sum(int(record.done.sum()) for record in records[0]) >= 8
+    assert summary["episode_end_disagreements"] == 0
+    assert summary["quantities"]["trunk_position"]["at_step"]["150"]["max"] < 1.0e-4
+    assert summary["quantities"]["observation"]["at_step"]["150"]["max"] < 1.0e-3
