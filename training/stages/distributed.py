@@ -93,10 +93,24 @@ def setup(device: str) -> ProcessGroup:
     return group
 
 
-def barrier() -> None:
-    """Every process waits here for the others (nothing outside a group)."""
-    if torch.distributed.is_available() and torch.distributed.is_initialized():
-        torch.distributed.barrier()
+def on_main_then_share(action):
+    """action() on process 0 (e.g. writing the run folder), the others waiting for it; a ConfigError it raises is
+    raised in every process, so that none waits for a process that has stopped. Returns its result (None in the
+    other processes)."""
+    group = current()
+    result, message = None, None
+    if group.is_main:
+        try:
+            result = action()
+        except ConfigError as error:
+            message = str(error)
+    if group.is_distributed:
+        box = [message]
+        torch.distributed.broadcast_object_list(box, src=0)
+        message = box[0]
+    if message is not None:
+        raise ConfigError(message)
+    return result
 
 
 def teardown() -> None:

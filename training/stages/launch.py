@@ -45,15 +45,14 @@ class StageOptions:
     backend: str | None = None
     """Overrides the env's physics backend ('mujoco' or 'warp'; a new run records it in config.yaml)."""
     device: str = "cpu"
-    """Torch device of the networks and observations ('cpu', 'cuda', 'cuda:<n>'); the warp backend's too."""
+    """Torch device of the networks and observations ('cpu', 'cuda', 'cuda:<n>'), and MuJoCo Warp's with backend
+    'warp' (C MuJoCo always steps on the CPU; its observations then move to the device)."""
 
     def __post_init__(self) -> None:
         if self.backend is not None and self.backend not in BACKENDS:
             raise ConfigError(f"--backend must be one of {', '.join(BACKENDS)}, got {self.backend!r}")
         if not (self.device == "cpu" or self.device == "cuda" or self.device.startswith("cuda:")):
             raise ConfigError(f"--device must be 'cpu', 'cuda' or 'cuda:<n>', got {self.device!r}")
-        if self.device != "cpu" and self.backend != "warp":
-            raise ConfigError(f"--device {self.device} needs --backend warp (the mujoco backend runs on the CPU)")
         if self.iterations is not None and self.iterations < 1:
             raise ConfigError(f"--iterations must be at least 1, got {self.iterations}")
         if self.seed is not None and not 0 <= self.seed < SEED_LIMIT:
@@ -97,12 +96,8 @@ def new_run_folder(stage: str, label: str, options: StageOptions, config: Any) -
     if group.is_distributed and options.run_dir is None:
         raise ConfigError("a run of several processes needs --run-dir (every process must name the same folder)")
     path = options.run_dir or Path("runs") / stage / f"{label}_{preset_name}_{time.strftime('%Y%m%d_%H%M%S')}"
-    if group.is_main:
-        run = RunFolder.create(path, config)
-        distributed.barrier()
-        return run
-    distributed.barrier()  # process 0 has written config.yaml
-    return open_run(path, stage, "--run-dir")
+    run = distributed.on_main_then_share(lambda: RunFolder.create(path, config))
+    return run if group.is_main else open_run(path, stage, "--run-dir")
 
 
 def resumed_run(stage: str, options: StageOptions) -> tuple[RunFolder, Path | None]:

@@ -84,6 +84,13 @@ def test_a_group_without_a_run_folder_is_refused(tmp_path):
     result = _torchrun("-m", "training.train", "teacher", "--preset", "smoke", "--no-progress")
     assert result.returncode != 0
     assert "error: a run of several processes needs --run-dir" in result.stderr
+    # Process 0 cannot make the run folder: every process stops with its message (none waits for process 0).
+    (tmp_path / "config.yaml").write_text("stage: teacher\n")
+    result = _torchrun(
+        "-m", "training.train", "teacher", "--preset", "smoke", "--run-dir", str(tmp_path), "--no-progress", timeout=120
+    )
+    assert result.returncode != 0
+    assert result.stderr.count("already holds a run") == 2
 
 
 def test_process_group_variables_are_checked(monkeypatch):
