@@ -96,6 +96,15 @@ def _full_physics_states(model: mujoco.MjModel, batch: mujoco.batch.Batch) -> np
     return states
 
 
+def _time_env(env: Go1MujocoEnv, actions: list[torch.Tensor]) -> float:
+    """Policy steps per second of env.step over actions (env.timing holds where the time went)."""
+    env.reset_timing()
+    begin = time.perf_counter()
+    for action in actions:
+        env.step(action)
+    return len(actions) * env.num_envs / (time.perf_counter() - begin)
+
+
 def run_benchmark(
     num_envs: int,
     preset: str,
@@ -136,7 +145,7 @@ def run_benchmark(
         env.step(actions[k])
         if warp_env is not None:
             warp_env.step(actions[k])  # the first call also compiles (or loads) MuJoCo Warp's kernels
-    best = {"rollout": 0.0, "batch_standing": 0.0, "env": 0.0, "batch_same_actions": 0.0, "warp_env": 0.0}
+    best = {"rollout": 0.0, "batch_standing": 0.0, "env": 0.0, "batch_same_actions": 0.0}
     best_warp_timing, best_warp_rate = None, 0.0
     best_timing, best_env_rate = None, 0.0
     for _ in range(repeats):
@@ -147,11 +156,7 @@ def run_benchmark(
             best["batch_standing"], _time_batch(standing, standing_targets, decimation, standing_start)
         )
         env_start = np.array(env.batch.state)
-        env.reset_timing()
-        begin = time.perf_counter()
-        for action in actions:
-            env.step(action)
-        env_rate = num_policy_steps * num_envs / (time.perf_counter() - begin)
+        env_rate = _time_env(env, actions)
         if env_rate > best_env_rate:
             best_env_rate, best_timing = env_rate, dict(env.timing)
         best["env"] = max(best["env"], env_rate)
@@ -160,11 +165,7 @@ def run_benchmark(
             best["batch_same_actions"], _time_batch(replay, env_targets, decimation, env_start)
         )
         if warp_env is not None:
-            warp_env.reset_timing()
-            begin = time.perf_counter()
-            for action in actions:
-                warp_env.step(action)
-            warp_rate = num_policy_steps * num_envs / (time.perf_counter() - begin)
+            warp_rate = _time_env(warp_env, actions)
             if warp_rate > best_warp_rate:
                 best_warp_rate, best_warp_timing = warp_rate, dict(warp_env.timing)
     rollout.close()

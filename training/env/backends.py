@@ -178,7 +178,8 @@ class WarpPhysics:
         self._fatal_overflows = int(mjw.OverflowType.ALL & ~limits)
         # Kernels print the iteration limits as they hit them; C MuJoCo does not, and neither is a failure.
         self.model.opt.warn_overflow = int(self.model.opt.warn_overflow) & ~int(limits)
-        self.bind("qpos"), self.bind("qvel"), self.bind("sensordata")
+        for name in ("qpos", "qvel", "sensordata"):  # failures() reads them
+            self.bind(name)
 
     # Arrays between the env (numpy) and the device -----------------------------------------------
 
