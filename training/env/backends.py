@@ -143,7 +143,10 @@ class WarpPhysics:
         device: str = "cpu",
         contacts_per_world: int = 32,
         constraints_per_world: int = 192,
+        host_mirrors: bool | None = None,
     ) -> None:
+        """host_mirrors: bound arrays are host copies synchronized around each call (default: on a GPU only;
+        True on the CPU runs the GPU's synchronization where tests can reach it)."""
         wp, mjw = _import_warp()
         self._wp, self._mjw = wp, mjw
         wp.init()
@@ -152,8 +155,7 @@ class WarpPhysics:
         except (RuntimeError, ValueError) as error:
             raise BackendError(f"physics.device {device!r} is not a warp device here ({error})") from None
         self.num_worlds = int(num_worlds)
-        self._host_model = model
-        self._mirrored = self.device.is_cuda
+        self._mirrored = self.device.is_cuda if host_mirrors is None else bool(host_mirrors)
         with wp.ScopedDevice(self.device):
             try:
                 self.model = mjw.put_model(model)
@@ -194,7 +196,9 @@ class WarpPhysics:
             array = getattr(self.data, name, None)
             if array is None or not hasattr(array, "numpy"):
                 raise BackendError(f"the warp backend has no Data field {name!r} to bind")
-            self._host[name] = self._view(array)
+            host = self._view(array)
+            # On the CPU device numpy() is a view of the device array; a mirror must be a copy of its own.
+            self._host[name] = host.copy() if self._mirrored else host
         return self._host[name]
 
     def expand(self, name: str) -> np.ndarray:

@@ -9,6 +9,7 @@ median over the worlds.
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pytest
 import torch
@@ -111,3 +112,29 @@ def test_resets_and_fresh_draws_agree_across_episodes(teacher):
     assert summary["episode_end_disagreements"] == 0
     assert summary["quantities"]["trunk_position"]["at_step"]["150"]["max"] < 1.0e-4
     assert summary["quantities"]["observation"]["at_step"]["150"]["max"] < 1.0e-3
+
+
+def test_host_mirrors_stay_in_step_with_the_device():
+    """The GPU's way (host copies written before and read after each call), run on the CPU beside the zero-copy
+    views: writes to state, controls and a per-world model field, set_const, a reset and forward all reach the
+    physics, and the two step alike."""
+    training_model = build_training_model(load_env_config("smoke").physics)
+    model = training_model.model
+    views, mirrors = WarpPhysics(model, 2), WarpPhysics(model, 2, host_mirrors=True)
+    state = np.empty(mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_INTEGRATION))
+    data = mujoco.MjData(model)
+    data.qpos[2] = 0.4
+    mujoco.mj_getState(model, data, state, mujoco.mjtState.mjSTATE_INTEGRATION)
+    results = []
+    for physics in (views, mirrors):
+        physics.reset_state(np.arange(2), state)
+        physics.bind("ctrl")[:, training_model.actuators] = [0.1, 0.9, -1.6] * 4
+        physics.expand("dof_damping")[1, training_model.joint_dof] = 2.0
+        physics.set_const(np.arange(2))
+        physics.forward(np.array([0]))
+        physics.bind("qvel")[:, training_model.joint_dof[2]] = 3.0
+        physics.step(4)
+        results.append(np.array(physics.bind("qpos")))
+    np.testing.assert_array_equal(results[0], results[1])
+    assert not np.allclose(results[1][0], results[1][1])  # the damped world moved otherwise
+    assert abs(results[1][0, 2] - 0.4) > 1.0e-4  # the reset's height, then physics
