@@ -128,11 +128,13 @@ def add_policy_controller(
     return PolicyController(history=history, mixer=mixer, encoder=encoder, actor=actor, residual=residual)
 
 
-PRIVILEGED_SIZES = {
-    "force": privileged.FORCE_OBSERVATION_SIZE,
-    "terrain": privileged.TERRAIN_OBSERVATION_SIZE,
-    "state": privileged.STATE_OBSERVATION_SIZE,
-}
+def privileged_sizes(teacher: TeacherPolicy) -> dict[str, int]:
+    """The privileged groups' sizes a teacher reads (its state group is S_t, or S_t with A_t)."""
+    return {
+        "force": privileged.FORCE_OBSERVATION_SIZE,
+        "terrain": privileged.TERRAIN_OBSERVATION_SIZE,
+        "state": teacher.state_size,
+    }
 
 
 def add_teacher_controller(
@@ -146,7 +148,8 @@ def add_teacher_controller(
     backend: str = "matrix",
 ) -> PolicyController:
     """Adds pi^T(o_t, l) with l from the teacher's encoder systems, reading F_t, T_t, S_t from `privileged_ports`
-    (keys force, terrain, state: e.g. ForceHistory, TerrainScan, PrivilegedState outputs).
+    (keys force, terrain, state: e.g. ForceHistory, TerrainScan, PrivilegedState outputs; the state port carries
+    A_t after S_t for a teacher whose ``state_size`` says so).
 
     PA-LOCO (MEFA) teachers get E^T, E^S and E^F, Robust E^T and E^S, each a system with its own latent port;
     SEFA one encoder on (T_t, S_t, F_t). The latent is l = (l^T, l^S[, l^F]), as the torch module concatenates.
@@ -156,12 +159,13 @@ def add_teacher_controller(
         return builder.AddNamedSystem(f"{name_prefix}{name}", system)
 
     encoder = teacher.encoder
+    sizes = privileged_sizes(teacher)
     encoders: dict[str, NetworkSystem] = {}
     if isinstance(encoder, SingleEncoder):
         order = ("terrain", "state", "force")
         single = NetworkSystem(
             _network(encoder.encoder, backend),
-            [(f"{group}_observation", PRIVILEGED_SIZES[group]) for group in order],
+            [(f"{group}_observation", sizes[group]) for group in order],
             "latent",
         )
         encoders["all"] = add("privileged_encoder", single)
@@ -175,7 +179,7 @@ def add_teacher_controller(
             network = _network(getattr(encoder, f"{group}_encoder"), backend)
             system = add(
                 f"{group}_encoder",
-                NetworkSystem(network, [(f"{group}_observation", PRIVILEGED_SIZES[group])], f"{group}_latent"),
+                NetworkSystem(network, [(f"{group}_observation", sizes[group])], f"{group}_latent"),
             )
             builder.Connect(privileged_ports[group], system.input_port(f"{group}_observation"))
             encoders[group] = system

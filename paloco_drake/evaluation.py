@@ -23,6 +23,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
+from paloco_drake import privileged
 from paloco_drake.controller import PolicyController, add_policy_controller, add_teacher_controller
 from paloco_drake.go1_state import Go1State
 from paloco_drake.models.go1 import constants
@@ -107,6 +108,21 @@ def policy_event_offset(plant_time_step: float, policy_period: float = constants
     return policy_period - 0.5 * plant_time_step
 
 
+def scenario_actuator_observation(scenario: Scenario) -> np.ndarray:
+    """A_t of a scenario's joints and motors: its joint damping on every leg, the model's PD gains and torque
+    limits, no action delay (the policy's targets reach the PD at once), and no dry joint friction, which Drake's
+    joints do not have (a scenario cannot set it, so A_t says 0 N m, as the joints are)."""
+    legs = constants.NUM_LEGS
+    return privileged.actuator_observation(
+        leg_joint_damping=np.full(legs, scenario.joint_damping),
+        leg_joint_friction=np.zeros(legs),
+        kp_ratio=1.0,
+        kd_ratio=1.0,
+        motor_strength=1.0,
+        delay_steps=0,
+    )
+
+
 def add_evaluation_systems(
     builder: DiagramBuilder,
     scene: Go1Scene,
@@ -162,6 +178,11 @@ def add_evaluation_systems(
                 scene.go1.thigh_geometry_ids,
                 scene.go1.calf_geometry_ids,
                 friction=scene.terrain.ground_friction,
+                actuator_observation=(
+                    scenario_actuator_observation(scenario)
+                    if module.state_size == privileged.STATE_WITH_ACTUATORS_SIZE
+                    else None
+                ),
             ),
         )
         state_port = scene.get_go1_state_output_port()

@@ -1,4 +1,4 @@
-"""Privileged observations of the teacher and critic: F_t (30), T_t (187) and S_t (28).
+"""Privileged observations of the teacher and critic: F_t (30), T_t (187) and S_t (28, or 40 with A_t).
 
 Defined once, as data plus pure functions of arrays batched over leading axes, so that the
 MuJoCo training env and any Drake system compute the same numbers (numpy only, no simulator).
@@ -12,6 +12,8 @@ T_t       187   terrain heights on a 17 x 11 grid around the trunk (x in -0.8..0
                 -0.5..0.5 m, 0.1 m apart, turned with the trunk's heading), x-major order,
                 as clip(z_trunk - NOMINAL_TRUNK_HEIGHT - h, -1, 1) * 5
 S_t       28    see STATE_TERMS
+A_t       12    see ACTUATOR_TERMS; appended to S_t by teachers trained with the joints and
+                motors randomized and observed (EncoderSizes.state_input 40), absent otherwise
 ========  ====  ============================================================================
 
 The scales of S_t and F_t are not in the paper or in its facts; they are this project's
@@ -66,6 +68,32 @@ for _term in STATE_TERMS:
 STATE_OBSERVATION_SIZE = _start
 STATE_SCALES = np.concatenate([np.asarray(term.scale) for term in STATE_TERMS])
 
+ACTUATOR_TERMS: tuple[ObservationTerm, ...] = (
+    ObservationTerm("joint_damping", constants.NUM_LEGS, (0.5,) * constants.NUM_LEGS, noise=0.0),
+    ObservationTerm("joint_friction", constants.NUM_LEGS, (3.0,) * constants.NUM_LEGS, noise=0.0),
+    ObservationTerm("gain_ratios", 3, (5.0,) * 3, noise=0.0),
+    ObservationTerm("action_delay", 1, (1.0,), noise=0.0),
+)
+"""A_t, in order: viscous damping of each leg's thigh and calf joints (N m s/rad; the abduction joint has
+constants.ABDUCTION_DAMPING_FACTOR of it), each leg's mean dry joint friction (N m), the PD's Kp, Kd and the
+torque limit relative to the model's, minus 1 (Kp ratio, Kd ratio, motor strength), and the action delay in
+physics steps (0 or 1). The joints and motors are what a state encoder cannot see in one o_t but a history
+encoder can read from the joints' step response: a policy that knows them can push harder through damped joints
+instead of averaging over them."""
+
+ACTUATOR_SLICES: dict[str, slice] = {}
+_start = 0
+for _term in ACTUATOR_TERMS:
+    ACTUATOR_SLICES[_term.name] = slice(_start, _start + _term.size)
+    _start += _term.size
+ACTUATOR_OBSERVATION_SIZE = _start
+ACTUATOR_SCALES = np.concatenate([np.asarray(term.scale) for term in ACTUATOR_TERMS])
+STATE_WITH_ACTUATORS_SIZE = STATE_OBSERVATION_SIZE + ACTUATOR_OBSERVATION_SIZE
+"""S_t followed by A_t."""
+STATE_INPUT_SIZES = (STATE_OBSERVATION_SIZE, STATE_WITH_ACTUATORS_SIZE)
+"""The state inputs a teacher can take: S_t alone, or S_t with A_t."""
+
+assert ACTUATOR_OBSERVATION_SIZE == 12
 assert FORCE_OBSERVATION_SIZE == 30
 assert TERRAIN_OBSERVATION_SIZE == 187
 assert STATE_OBSERVATION_SIZE == 28
@@ -134,3 +162,32 @@ def state_observation(
         axis=-1,
     )
     return raw * STATE_SCALES
+
+
+def actuator_observation(
+    leg_joint_damping: np.ndarray,
+    leg_joint_friction: np.ndarray,
+    kp_ratio: np.ndarray,
+    kd_ratio: np.ndarray,
+    motor_strength: np.ndarray,
+    delay_steps: np.ndarray,
+) -> np.ndarray:
+    """A_t (..., 12), scaled.
+
+    Args:
+        leg_joint_damping: thigh and calf joint damping of each leg (..., 4), N m s/rad, leg order.
+        leg_joint_friction: mean dry friction of each leg's joints (..., 4), N m, leg order.
+        kp_ratio, kd_ratio: the PD gains over the model's (...).
+        motor_strength: the torque limit (and output) over the model's (...).
+        delay_steps: physics steps by which new joint targets reach the PD (...), 0 or 1.
+    """
+    raw = np.concatenate(
+        [
+            np.asarray(leg_joint_damping, dtype=float),
+            np.asarray(leg_joint_friction, dtype=float),
+            np.stack([np.asarray(value, dtype=float) - 1.0 for value in (kp_ratio, kd_ratio, motor_strength)], axis=-1),
+            np.asarray(delay_steps, dtype=float)[..., None],
+        ],
+        axis=-1,
+    )
+    return raw * ACTUATOR_SCALES

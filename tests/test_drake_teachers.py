@@ -15,7 +15,7 @@ from pydrake.systems.primitives import ConstantVectorSource, PassThrough
 
 from paloco_drake import privileged
 from paloco_drake.action import joint_targets_from_action
-from paloco_drake.controller import PRIVILEGED_SIZES, add_teacher_controller
+from paloco_drake.controller import add_teacher_controller, privileged_sizes
 from paloco_drake.evaluation import build_evaluation_diagram, initial_go1_state
 from paloco_drake.go1_state import Go1State
 from paloco_drake.models.go1 import constants
@@ -202,6 +202,7 @@ def test_the_privileged_state_of_a_standing_robot_is_the_mujoco_envs(mujoco_env)
 @pytest.mark.parametrize("name", TEACHERS)
 def test_the_teacher_chain_equals_the_torch_module(name):
     teacher = load_policy(name)
+    PRIVILEGED_SIZES = privileged_sizes(teacher)
     builder = DiagramBuilder()
     sources = {}
     for group, size in {"observation": OBSERVATION_SIZE, **PRIVILEGED_SIZES}.items():

@@ -28,6 +28,7 @@ from paloco_drake.cli import OneLineErrorParser, check_range
 from training.env.backends import BackendError
 from training.env.config import load_env_config
 from training.env.go1_env import Go1MujocoEnv
+from training.evaluation.protocols import env_config_for_policy
 
 QUANTITIES = ("trunk_position", "joint_positions", "observation", "reward")
 
@@ -41,13 +42,18 @@ class StepRecord:
     done: np.ndarray
 
 
-def parity_envs(terrain: str, num_envs: int, seed: int = 0, preset: str = "cpu") -> tuple[Go1MujocoEnv, Go1MujocoEnv]:
-    """(C MuJoCo env, MuJoCo Warp env on the CPU), alike in everything else."""
+def parity_envs(
+    terrain: str, num_envs: int, seed: int = 0, preset: str = "cpu", policy=None
+) -> tuple[Go1MujocoEnv, Go1MujocoEnv]:
+    """(C MuJoCo env, MuJoCo Warp env on the CPU), alike in everything else; their state group is what `policy`
+    reads (training.evaluation.protocols.env_config_for_policy) when one is given."""
     overrides = {"num_envs": num_envs, "seed": seed, "terrain": {"mode": terrain}}
-    return tuple(
-        Go1MujocoEnv(load_env_config(preset, {**overrides, "physics": {"backend": backend}}))
-        for backend in ("mujoco", "warp")
-    )
+    configs = [
+        load_env_config(preset, {**overrides, "physics": {"backend": backend}}) for backend in ("mujoco", "warp")
+    ]
+    if policy is not None:
+        configs = [env_config_for_policy(config, policy) for config in configs]
+    return tuple(Go1MujocoEnv(config) for config in configs)
 
 
 def _record(env: Go1MujocoEnv, rewards, dones) -> StepRecord:
@@ -135,7 +141,7 @@ def main(argv: list[str] | None = None) -> int:
         results = {"terrain": arguments.terrain, "num_envs": arguments.num_envs, "seed": arguments.seed}
         checkpoints = [k - 1 for k in (1, 10, 50, 100, 200, 500, 1000) if k <= arguments.steps]
         for mode, resync in (("free_running", False), ("one_step", True)):
-            reference, candidate = parity_envs(arguments.terrain, arguments.num_envs, arguments.seed)
+            reference, candidate = parity_envs(arguments.terrain, arguments.num_envs, arguments.seed, policy=policy)
             records = run_parity(reference, candidate, policy, arguments.steps, resync)
             results[mode] = summarize(*records, checkpoints)
     except BackendError as error:

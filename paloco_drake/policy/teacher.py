@@ -1,7 +1,8 @@
 """Privileged encoders of the three teachers (torch only).
 
-Every encoder module maps the privileged groups (force F_t, terrain T_t, state S_t;
-sizes in ``paloco_drake.privileged``) to the latent l that the teacher's
+Every encoder module maps the privileged groups (force F_t, terrain T_t, state S_t, with the
+joints' and motors' A_t appended where ``EncoderSizes.state_input`` says so; sizes in
+``paloco_drake.privileged``) to the latent l that the teacher's
 base policy pi^T reads beside o_t, and that the student learns to predict:
 
 - ``MultiEncoder`` (PA-LOCO / MEFA): E^T(T_t) -> l^T (16), E^S(S_t) -> l^S (3),
@@ -19,6 +20,7 @@ import torch
 
 from paloco_drake.policy.networks import mlp
 from paloco_drake.privileged import FORCE_OBSERVATION_SIZE as FORCE_SIZE
+from paloco_drake.privileged import STATE_INPUT_SIZES
 from paloco_drake.privileged import STATE_OBSERVATION_SIZE as STATE_SIZE
 from paloco_drake.privileged import TERRAIN_OBSERVATION_SIZE as TERRAIN_SIZE
 from paloco_drake.variants import TEACHER_VARIANTS
@@ -36,6 +38,15 @@ class EncoderSizes:
     force_latent: int = 3
     single_hidden: tuple[int, ...] = (256, 128)
     """SEFA's one encoder."""
+    state_input: int = STATE_SIZE
+    """The state group's size: S_t (28), or S_t followed by A_t (40) for a teacher that observes its joints and
+    motors. Policy files written before A_t existed have no such key and read 28."""
+
+    def __post_init__(self) -> None:
+        if self.state_input not in STATE_INPUT_SIZES:
+            raise ValueError(
+                f"state_input must be one of {STATE_INPUT_SIZES} (S_t, S_t with A_t), got {self.state_input}"
+            )
 
 
 class MultiEncoder(torch.nn.Module):
@@ -46,7 +57,7 @@ class MultiEncoder(torch.nn.Module):
     def __init__(self, sizes: EncoderSizes = EncoderSizes(), activation: str = "elu"):
         super().__init__()
         self.terrain_encoder = mlp(TERRAIN_SIZE, sizes.terrain_hidden, sizes.terrain_latent, activation)
-        self.state_encoder = mlp(STATE_SIZE, sizes.state_hidden, sizes.state_latent, activation)
+        self.state_encoder = mlp(sizes.state_input, sizes.state_hidden, sizes.state_latent, activation)
         self.force_encoder = mlp(FORCE_SIZE, sizes.force_hidden, sizes.force_latent, activation)
         self.latent_dim = sizes.terrain_latent + sizes.state_latent + sizes.force_latent
         self.latent_slices = {
@@ -67,7 +78,8 @@ class SingleEncoder(torch.nn.Module):
     def __init__(self, sizes: EncoderSizes = EncoderSizes(), activation: str = "elu"):
         super().__init__()
         self.latent_dim = sizes.terrain_latent + sizes.state_latent + sizes.force_latent
-        self.encoder = mlp(TERRAIN_SIZE + STATE_SIZE + FORCE_SIZE, sizes.single_hidden, self.latent_dim, activation)
+        input_size = TERRAIN_SIZE + sizes.state_input + FORCE_SIZE
+        self.encoder = mlp(input_size, sizes.single_hidden, self.latent_dim, activation)
         self.latent_slices = {"all": slice(0, self.latent_dim)}
 
     def forward(self, force: torch.Tensor, terrain: torch.Tensor, state: torch.Tensor) -> torch.Tensor:
@@ -82,7 +94,7 @@ class RobustEncoder(torch.nn.Module):
     def __init__(self, sizes: EncoderSizes = EncoderSizes(), activation: str = "elu"):
         super().__init__()
         self.terrain_encoder = mlp(TERRAIN_SIZE, sizes.terrain_hidden, sizes.terrain_latent, activation)
-        self.state_encoder = mlp(STATE_SIZE, sizes.state_hidden, sizes.state_latent, activation)
+        self.state_encoder = mlp(sizes.state_input, sizes.state_hidden, sizes.state_latent, activation)
         self.latent_dim = sizes.terrain_latent + sizes.state_latent
         self.latent_slices = {"terrain": slice(0, sizes.terrain_latent), "state": slice(sizes.terrain_latent, None)}
 
@@ -120,6 +132,8 @@ class TeacherPolicy(torch.nn.Module):
             **{key: tuple(v) if isinstance(v, list) else v for key, v in (encoder_sizes or {}).items()}
         )
         self.encoder = make_encoder(variant, sizes, activation)
+        self.state_size = sizes.state_input
+        """The state group this teacher reads: S_t (28) or S_t with A_t (40)."""
         self.actor = mlp(observation_size + self.encoder.latent_dim, actor_hidden, action_size, activation)
 
     def latent(self, force: torch.Tensor, terrain: torch.Tensor, state: torch.Tensor) -> torch.Tensor:

@@ -106,11 +106,13 @@ class TerrainScan(LeafSystem):
 
 
 class PrivilegedState(LeafSystem):
-    """S_t: trunk velocity, the model's added mass and COM offset, friction, foot forces and thigh/calf contacts.
+    """S_t: trunk velocity, the model's added mass and COM offset, friction, foot forces and thigh/calf contacts;
+    with `actuator_observation` given, A_t follows S_t (for teachers whose ``state_size`` is 40).
 
     The Drake Go1 is the nominal model (no added mass, no COM offset); friction is the terrain's effective
     robot-ground coefficient. Foot forces are the contact forces on each foot sphere (trunk frame), thigh and
-    calf flags whether that geometry touches anything, from the plant's contact results.
+    calf flags whether that geometry touches anything, from the plant's contact results. A_t is a constant of
+    the system (paloco_drake.privileged.actuator_observation of the joints the scenario sets).
 
     .. pydrake_system::
         name: PrivilegedState
@@ -118,7 +120,7 @@ class PrivilegedState(LeafSystem):
         - plant_state        # the Go1's [q, v]
         - contact_results    # the plant's ContactResults
         output_ports:
-        - state_observation  # S_t (28)
+        - state_observation  # S_t (28), or S_t and A_t (40)
     """
 
     def __init__(
@@ -130,6 +132,7 @@ class PrivilegedState(LeafSystem):
         friction: float,
         added_mass: float = 0.0,
         com_displacement_B: np.ndarray | None = None,
+        actuator_observation: np.ndarray | None = None,
     ):
         super().__init__()
         self._indexing = indexing
@@ -140,8 +143,14 @@ class PrivilegedState(LeafSystem):
         self._com_displacement_B = np.zeros(3) if com_displacement_B is None else np.asarray(com_displacement_B, float)
         self._plant_state = self.DeclareVectorInputPort("plant_state", indexing.state_size)
         self._contact_results = self.DeclareAbstractInputPort("contact_results", AbstractValue.Make(ContactResults()))
+        self._actuators = (
+            np.zeros(0) if actuator_observation is None else np.asarray(actuator_observation, dtype=float).ravel()
+        )
+        expected = privileged.ACTUATOR_OBSERVATION_SIZE
+        if self._actuators.size not in (0, expected):
+            raise ValueError(f"actuator_observation must have {expected} values, got {self._actuators.size}")
         self._output = self.DeclareVectorOutputPort(
-            "state_observation", privileged.STATE_OBSERVATION_SIZE, self._calc_observation
+            "state_observation", privileged.STATE_OBSERVATION_SIZE + self._actuators.size, self._calc_observation
         )
 
     def get_plant_state_input_port(self) -> InputPort:
@@ -176,13 +185,18 @@ class PrivilegedState(LeafSystem):
         foot_force_W, thigh, calf = self.contacts(context)
         R_WB = rotation_matrix_from_quaternion(state.quaternion_WB)
         output.SetFromVector(
-            privileged.state_observation(
-                v_WB_B=R_WB.T @ state.v_WB_W,
-                added_mass=self._added_mass,
-                friction=self._friction,
-                com_displacement_B=self._com_displacement_B,
-                foot_forces_B=foot_force_W @ R_WB,
-                thigh_contact=thigh,
-                calf_contact=calf,
+            np.concatenate(
+                [
+                    privileged.state_observation(
+                        v_WB_B=R_WB.T @ state.v_WB_W,
+                        added_mass=self._added_mass,
+                        friction=self._friction,
+                        com_displacement_B=self._com_displacement_B,
+                        foot_forces_B=foot_force_W @ R_WB,
+                        thigh_contact=thigh,
+                        calf_contact=calf,
+                    ),
+                    self._actuators,
+                ]
             )
         )

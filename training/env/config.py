@@ -128,9 +128,9 @@ class CommandConfig:
 @dataclass(frozen=True)
 class ActuatorRandomizationConfig:
     """Joints and motors drawn anew for every episode of every world; a range left None is not randomized (the
-    model's value, no random draw). o_t, S_t and the action mapping stay as they are: the policies meet these
-    as unobserved variation, so that S_t keeps the paper's layout (adding motor strength to it, as some
-    privileged-learning work does, would change every teacher's input and the Drake privileged systems)."""
+    model's value, no random draw). o_t and the action mapping stay as they are. With ``observed`` the draws
+    also reach the teacher and the critic as A_t (paloco_drake.privileged.ACTUATOR_TERMS), appended to S_t, as
+    motor strength is in other privileged-learning work; the student reads them from H_t, as the rest of S_t."""
 
     joint_damping: tuple[float, float] | None = None
     """N m s/rad; viscous damping of the thigh and calf joints (published Go1 models: 1 to 2)."""
@@ -148,6 +148,9 @@ class ActuatorRandomizationConfig:
     """Multiplies the motors' output and their torque limits, per world."""
     action_delay_probability: float = 0.0
     """Chance per episode that a world's new joint targets reach its PD one physics step late (else at once)."""
+    observed: bool = False
+    """The state group is S_t followed by A_t (40) instead of S_t (28): teachers can adapt to the joints and
+    motors they drew instead of averaging over them (a teacher and its student and residual runs agree on it)."""
 
     @property
     def enabled(self) -> bool:

@@ -91,8 +91,9 @@ class Go1MujocoEnv(VecEnv):
     """rsl_rl VecEnv over config.num_envs Go1 worlds in MuJoCo; observation groups as OBSERVATION_GROUPS.
 
     Groups: ``policy`` o_t (45, with noise), ``history`` H_t (50 x 45, noisy o_t, oldest first),
-    ``force`` F_t (30, with its +-2 N noise), ``terrain`` T_t (187, with height noise), ``state`` S_t (28)
-    and ``critic`` (o_t, F_t, S_t, T_t) without noise (290). ``extras["time_outs"]`` marks worlds reset by
+    ``force`` F_t (30, with its +-2 N noise), ``terrain`` T_t (187, with height noise), ``state`` S_t (28;
+    40 with A_t appended when ``domain_randomization.actuators.observed``) and ``critic`` (o_t, F_t, S_t, T_t)
+    without noise (290, or 302). ``extras["time_outs"]`` marks worlds reset by
     the time limit (or by a curriculum stage change), ``extras["simulation_failed"]`` those whose simulation
     blew up (non-finite state or a MuJoCo warning; reset like a fall), ``extras["log"]`` holds
     ``reward/<name>`` (the mean weighted term of the step), curriculum figures and the failure count.
@@ -554,8 +555,24 @@ class Go1MujocoEnv(VecEnv):
             thigh_contact=quantities.thigh_contact > 0,
             calf_contact=quantities.calf_contact > 0,
         )
+        if self.cfg.domain_randomization.actuators.observed:
+            state = np.concatenate([state, self.actuator_observation()], axis=-1)
         return self._observation_builder.build(
             self.noise_free_observation(), self.force_history_B, quantities.p_WB[:, 2], heights, state, reset_ids
+        )
+
+    def actuator_observation(self) -> np.ndarray:
+        """A_t (N, 12) of the worlds' current joints and motors (paloco_drake.privileged.actuator_observation)."""
+        parameters, nominal = self.actuator_parameters, self.nominal_actuators
+        per_leg = (self.num_envs, constants.NUM_LEGS, len(constants.JOINT_KINDS))
+        thigh_calf = parameters.joint_damping.reshape(per_leg)[:, :, np.array(constants.JOINT_KINDS) != "hip"]
+        return privileged.actuator_observation(
+            leg_joint_damping=thigh_calf.mean(axis=-1),
+            leg_joint_friction=parameters.joint_friction.reshape(per_leg).mean(axis=-1),
+            kp_ratio=(parameters.kp / nominal.kp).mean(axis=-1),
+            kd_ratio=(parameters.kd / nominal.kd).mean(axis=-1),
+            motor_strength=(parameters.torque_limit / nominal.torque_limit).mean(axis=-1),
+            delay_steps=parameters.delay_steps,
         )
 
     def get_observations(self) -> TensorDict:

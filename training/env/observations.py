@@ -22,6 +22,7 @@ CRITIC_OBSERVATION_SIZE = (
     + privileged.STATE_OBSERVATION_SIZE
     + privileged.TERRAIN_OBSERVATION_SIZE
 )
+"""The critic group's size with S_t alone; with A_t observed it is privileged.ACTUATOR_OBSERVATION_SIZE more."""
 HISTORY_BUFFER_FACTOR = 4
 """The history buffer holds this many histories' worth of slots, so that a returned H_t stays intact for
 (factor - 3) * 50 further steps (rsl_rl copies observations one step later, after env.step)."""
@@ -92,7 +93,8 @@ class ObservationBuilder:
         """The groups of the current state.
 
         observation: (N, 45) noise-free o_t; force_history_B: (N, 10, 3) N, trunk frame; trunk_height: (N,) m;
-        terrain_heights: (N, 187) m at the T_t samples; state: (N, 28) S_t; reset_ids: worlds just reset.
+        terrain_heights: (N, 187) m at the T_t samples; state: (N, 28) S_t or (N, 40) S_t with A_t; reset_ids:
+        worlds just reset.
         """
         noise_level = self._noise.noise_level
         noisy_observation = add_observation_noise(observation, self._rng, noise_level)

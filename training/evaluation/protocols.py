@@ -88,6 +88,19 @@ def with_joint_losses(config, damping: float | None, friction: float | None):
     return replace(config, domain_randomization=replace(config.domain_randomization, actuators=actuators))
 
 
+def env_config_for_policy(config, policy):
+    """config whose state group is what `policy` reads: S_t, or S_t with A_t for a teacher trained observing its
+    joints and motors (a student or residual policy reads only H_t, and takes config as it is)."""
+    from paloco_drake import privileged
+    from paloco_drake.policy.teacher import TeacherPolicy
+
+    if not isinstance(policy, TeacherPolicy):
+        return config
+    observed = policy.state_size == privileged.STATE_WITH_ACTUATORS_SIZE
+    actuators = replace(config.domain_randomization.actuators, observed=observed)
+    return replace(config, domain_randomization=replace(config.domain_randomization, actuators=actuators))
+
+
 def policy_runner(policy):
     """obs TensorDict -> actions, for teacher policies (privileged groups) and history policies."""
     import torch
@@ -177,7 +190,7 @@ def evaluate(policy, env_config, settle: float, constant_force=None, teacher=Non
     groups, act = policy_runner(policy)
     probe = imitation_probe(policy, teacher) if teacher is not None else None
     student_act = (policy.student if hasattr(policy, "student") else policy) if teacher is not None else None
-    env = Go1MujocoEnv(env_config, observation_groups=groups)
+    env = Go1MujocoEnv(env_config_for_policy(env_config, policy), observation_groups=groups)
     if constant_force is not None:
         env.episode_forces_W[:] = np.asarray(constant_force, dtype=float)
     latent_errors, action_errors = [], []
@@ -278,7 +291,7 @@ def evaluate_impacts(policy, env_config, impulse: float, seed: int, show_progres
     from training.env.go1_env import Go1MujocoEnv
 
     groups, act = policy_runner(policy)
-    env = Go1MujocoEnv(env_config, observation_groups=groups)
+    env = Go1MujocoEnv(env_config_for_policy(env_config, policy), observation_groups=groups)
     N, dt = env.num_envs, env.dt
     rng = np.random.default_rng(seed)
     hit_index = np.round((IMPACT_SETTLE_S + rng.uniform(0.0, IMPACT_HIT_SPREAD_S, N)) / dt).astype(int)

@@ -15,7 +15,8 @@ from rsl_rl.models import MLPModel
 from tensordict import TensorDict
 
 from paloco_drake.observation import OBSERVATION_SIZE
-from paloco_drake.policy.teacher import FORCE_SIZE, EncoderSizes, TeacherPolicy, make_encoder
+from paloco_drake.policy.teacher import FORCE_SIZE, STATE_SIZE, TERRAIN_SIZE, EncoderSizes, TeacherPolicy, make_encoder
+from paloco_drake.privileged import ACTUATOR_OBSERVATION_SIZE as ACTUATOR_SIZE
 
 OBSERVATION_GROUP = "policy"
 FORCE_GROUP = "force"
@@ -34,6 +35,25 @@ def encoder_sizes_from_config(encoder_sizes: dict | None) -> EncoderSizes:
     if unknown:
         raise ValueError(f"unknown encoder size keys {unknown}; known: {sorted(known)}")
     return EncoderSizes(**{key: tuple(value) if isinstance(value, list) else value for key, value in values.items()})
+
+
+def with_state_input(encoder_state: dict[str, torch.Tensor], variant: str, state_input: int) -> dict[str, torch.Tensor]:
+    """A teacher encoder's weights (encoder.state_dict()) made to read a state group of state_input values: a
+    teacher of S_t alone starts reading S_t with A_t through zero weights on A_t's columns, so that it acts as
+    before until training moves them. Weights that already fit are returned as they are."""
+    weights = dict(encoder_state)
+    # The first layer that reads the state group, and where the state group's columns start in its input.
+    key, start = ("encoder.0.weight", TERRAIN_SIZE) if variant == "sefa" else ("state_encoder.0.weight", 0)
+    layer = weights[key]
+    old_input = layer.shape[1] - (TERRAIN_SIZE + FORCE_SIZE if variant == "sefa" else 0)
+    if old_input == state_input:
+        return weights
+    if (old_input, state_input) != (STATE_SIZE, STATE_SIZE + ACTUATOR_SIZE):
+        raise ValueError(f"a teacher reading {old_input} state values cannot be made to read {state_input}")
+    stop = start + old_input
+    zeros = layer.new_zeros(layer.shape[0], ACTUATOR_SIZE)
+    weights[key] = torch.cat([layer[:, :stop], zeros, layer[:, stop:]], dim=1)
+    return weights
 
 
 class TeacherActorModel(MLPModel):
@@ -58,7 +78,14 @@ class TeacherActorModel(MLPModel):
     ) -> None:
         if obs_normalization:
             raise ValueError("TeacherActorModel does not normalize observations (the env scales them)")
-        sizes = encoder_sizes_from_config(encoder_sizes)
+        # The state encoder takes the env's state group as it is: S_t, or S_t with A_t.
+        state_size = int(obs[STATE_GROUP].shape[-1])
+        if "state_input" in (encoder_sizes or {}) and int(encoder_sizes["state_input"]) != state_size:
+            raise ValueError(
+                f"the teacher's state encoder takes {encoder_sizes['state_input']} values but the env's state group "
+                f"has {state_size} (env.domain_randomization.actuators.observed decides whether A_t follows S_t)"
+            )
+        sizes = dataclasses.replace(encoder_sizes_from_config(encoder_sizes), state_input=state_size)
         encoder = make_encoder(variant, sizes, activation)
         self._observation_dim = int(obs[OBSERVATION_GROUP].shape[-1])
         self._encoder_latent_dim = int(encoder.latent_dim)

@@ -32,6 +32,11 @@ env:
       kd_factor: [0.8, 1.2]
       motor_strength: [0.85, 1.15]
       action_delay_probability: 0.5
+      # The draws reach the teacher and the critic as A_t after S_t: generation-2 teachers that could not see
+      # them averaged over them and walked at 1.17 m/s on the model's joints and 0.68 m/s at damping 2 under a
+      # 1 m/s command, their actions equally large in both (the joints' time constant (Kd + d) / Kp grows from
+      # 0.025 s to 0.125 s at d = 2, and no torque neared its limit).
+      observed: true
   perturbation:
     tracking_threshold: 0.6
     curriculum_interval: 10.0

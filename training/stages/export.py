@@ -27,7 +27,7 @@ def export_inputs(policy) -> tuple[tuple, list[str]]:
             "observation": OBSERVATION_SIZE,
             "force": privileged.FORCE_OBSERVATION_SIZE,
             "terrain": privileged.TERRAIN_OBSERVATION_SIZE,
-            "state": privileged.STATE_OBSERVATION_SIZE,
+            "state": policy.state_size,
         }
         return tuple(torch.randn(2, size, generator=generator) for size in sizes.values()), list(sizes)
     length = int(getattr(policy, "history_length", HISTORY_LENGTH))

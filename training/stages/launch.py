@@ -77,6 +77,17 @@ def with_backend(env_config: EnvConfig, options: StageOptions) -> EnvConfig:
     return replace(env_config, physics=replace(env_config.physics, backend=options.backend, device=device))
 
 
+def with_observed_actuators(env_config: EnvConfig, observed: bool, reason: str) -> EnvConfig:
+    """The env config with A_t in its state group or not, as the network it feeds was trained (reason names
+    it); a change from the preset is printed."""
+    actuators = env_config.domain_randomization.actuators
+    if actuators.observed == observed:
+        return env_config
+    print(f"note: env.domain_randomization.actuators.observed set to {observed}: {reason}")
+    randomization = replace(env_config.domain_randomization, actuators=replace(actuators, observed=observed))
+    return replace(env_config, domain_randomization=randomization)
+
+
 def make_stage_env(env_config: EnvConfig, options: StageOptions, observation_groups: tuple[str, ...]) -> Go1MujocoEnv:
     """This process's env: in a process group, process r steps its own worlds with seed + r."""
     group = distributed.current()

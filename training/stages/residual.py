@@ -20,6 +20,7 @@ from training.stages.launch import (
     resumed_run,
     run_stage,
     stage_device,
+    with_observed_actuators,
 )
 from training.stages.run_folder import ResidualRunConfig
 from training.stages.runner import TrainingRunner
@@ -42,6 +43,12 @@ def new_residual_config(
     critic_hidden, exclude_force = tuple(stage.critic_hidden), False
     if teacher_run is not None:
         critic, critic_hidden, exclude_force, curriculum = teacher_critic(*teacher_run)
+        # The teacher's critic reads the critic group of the teacher's env: with A_t or without.
+        env_config = with_observed_actuators(
+            env_config,
+            teacher_run[0].config.env.domain_randomization.actuators.observed,
+            f"the critic is the teacher run {reference!r}'s",
+        )
     else:
         print("note: no teacher run to take the critic from; the critic starts untrained")
     config = ResidualRunConfig(

@@ -261,6 +261,12 @@ def open_run(path: str | Path, stage: str | None = None, role: str = "") -> RunF
 # Policies of checkpoints ---------------------------------------------------------------------------------------
 
 
+def state_group_size(env_config) -> int:
+    """The size of the state group an env of env_config returns: S_t, with A_t when the joints are observed."""
+    observed = env_config.domain_randomization.actuators.observed
+    return privileged.STATE_WITH_ACTUATORS_SIZE if observed else privileged.STATE_OBSERVATION_SIZE
+
+
 def teacher_actor(run: RunFolder, payload: dict[str, Any]) -> TeacherActorModel:
     """The TeacherActorModel of a teacher run with a checkpoint's weights."""
     actor_cfg = dict(rsl_rl_teacher_config(run.config.variant, run.config.teacher)["actor"])
@@ -269,7 +275,7 @@ def teacher_actor(run: RunFolder, payload: dict[str, Any]) -> TeacherActorModel:
         "policy": OBSERVATION_SIZE,
         "force": privileged.FORCE_OBSERVATION_SIZE,
         "terrain": privileged.TERRAIN_OBSERVATION_SIZE,
-        "state": privileged.STATE_OBSERVATION_SIZE,
+        "state": state_group_size(run.config.env),
     }
     observations = TensorDict({name: torch.zeros(1, size) for name, size in sizes.items()}, batch_size=[1])
     actor = TeacherActorModel(observations, {"actor": list(sizes)}, "actor", constants.NUM_JOINTS, **actor_cfg)

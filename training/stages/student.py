@@ -7,6 +7,7 @@ checkpoint), one checkpoint file of a teacher run (that checkpoint's weights and
 
 from __future__ import annotations
 
+from paloco_drake import privileged
 from paloco_drake.typed_yaml import ConfigError
 from training.stages.config import rsl_rl_student_config
 from training.stages.launch import (
@@ -18,6 +19,7 @@ from training.stages.launch import (
     resumed_run,
     run_stage,
     stage_device,
+    with_observed_actuators,
 )
 from training.stages.run_folder import StudentRunConfig
 from training.stages.runner import TrainingRunner
@@ -35,6 +37,11 @@ def new_student_config(
     teacher_variant = teacher.actor_kwargs["variant"]
     if variant is not None and variant != teacher_variant:
         raise ConfigError(f"--variant {variant} but the teacher {teacher.reference!r} is {teacher_variant!r}")
+    env_config = with_observed_actuators(
+        env_config,
+        teacher.policy.state_size == privileged.STATE_WITH_ACTUATORS_SIZE,
+        f"the teacher reads a state group of {teacher.policy.state_size} values",
+    )
     student_kwargs = {
         "latent_dim": int(teacher.policy.encoder.latent_dim),
         "history_hidden": list(stage.history_hidden),

@@ -13,6 +13,7 @@ from pathlib import Path
 
 from paloco_drake.policy.teacher import TeacherPolicy
 from paloco_drake.typed_yaml import ConfigError
+from training.modules.teacher import with_state_input
 from training.stages.checkpoints import CheckpointError, load_checkpoint
 from training.stages.config import rsl_rl_teacher_config
 from training.stages.launch import (
@@ -121,9 +122,14 @@ def train_teacher(
     runner.actor_frozen_iterations = int(config.critic_warmup_iterations or 0)
     if initial_policy is not None:
         try:
-            runner.alg.actor.encoder.load_state_dict(initial_policy.encoder.state_dict())
-            runner.alg.actor.mlp.load_state_dict(initial_policy.actor.state_dict())
-        except RuntimeError as error:
+            actor = runner.alg.actor
+            # A teacher of S_t alone fine-tuned under a preset that observes A_t starts with zero weights on A_t.
+            encoder_state = with_state_input(
+                initial_policy.encoder.state_dict(), config.variant, actor.encoder_sizes.state_input
+            )
+            actor.encoder.load_state_dict(encoder_state)
+            actor.mlp.load_state_dict(initial_policy.actor.state_dict())
+        except (RuntimeError, ValueError) as error:
             raise ConfigError(
                 f"--init-from {config.init_from!r} does not fit this preset's teacher networks ({error}); "
                 "use the preset it was trained with"

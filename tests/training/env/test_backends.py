@@ -33,7 +33,7 @@ def teacher():
 
 @pytest.fixture(scope="module")
 def flat_parity(teacher):
-    reference, candidate = parity_envs("flat", num_envs=8)
+    reference, candidate = parity_envs("flat", num_envs=8, policy=teacher)
     records = run_parity(reference, candidate, teacher, steps=60, resync=False)
     return summarize(*records, checkpoints=[0, 49])
 
@@ -48,7 +48,7 @@ def test_flat_free_running_trajectories_agree_for_a_second(flat_parity):
 
 
 def test_terrain_one_step_physics_agrees_in_the_median_world(teacher):
-    reference, candidate = parity_envs("curriculum", num_envs=8)
+    reference, candidate = parity_envs("curriculum", num_envs=8, policy=teacher)
     records = run_parity(reference, candidate, teacher, steps=30, resync=True)
     summary = summarize(*records, checkpoints=[0, 29])
     trunk = summary["quantities"]["trunk_position"]
@@ -59,7 +59,7 @@ def test_terrain_one_step_physics_agrees_in_the_median_world(teacher):
 
 def test_the_parity_figures_see_a_different_physics(teacher):
     """The checks above can fail: a heavier trunk in the warp worlds is caught within a second."""
-    reference, candidate = parity_envs("flat", num_envs=4)
+    reference, candidate = parity_envs("flat", num_envs=4, policy=teacher)
     candidate.world_parameters.trunk_mass[:] += 1.0
     candidate._apply_world_parameters(np.arange(candidate.num_envs))
     records = run_parity(reference, candidate, teacher, steps=50, resync=False)
@@ -105,7 +105,7 @@ def test_bad_warp_requests_are_clear_errors():
 def test_resets_and_fresh_draws_agree_across_episodes(teacher):
     """2 s episodes: every world ends one and respawns with new draws (masses, COMs, friction: set_const) and its
     first sensors from forward(); the two backends end the same episodes and start the next ones alike."""
-    reference, candidate = parity_envs("flat", num_envs=8, preset="smoke")
+    reference, candidate = parity_envs("flat", num_envs=8, preset="smoke", policy=teacher)
     records = run_parity(reference, candidate, teacher, steps=150, resync=False)
     summary = summarize(*records, checkpoints=[149])
     assert sum(int(record.done.sum()) for record in records[0]) >= 8
