@@ -6,6 +6,8 @@ linear between height-map samples (a slope), within one step height for the samp
 models compute for one standing robot, within the bounds measured when they were set.
 """
 
+import dataclasses
+
 import numpy as np
 import pytest
 import torch
@@ -20,7 +22,8 @@ from paloco_drake.evaluation import build_evaluation_diagram, initial_go1_state
 from paloco_drake.go1_state import Go1State
 from paloco_drake.models.go1 import constants
 from paloco_drake.observation import OBSERVATION_SIZE
-from paloco_drake.policies import load_policy
+from paloco_drake.policies import load_policy, read_policy_payload
+from paloco_drake.policy.teacher import TeacherPolicy
 from paloco_drake.scenarios import make_scenario
 from paloco_drake.scene import (
     PlantConfig,
@@ -249,3 +252,44 @@ def test_the_evaluation_plant_samples_its_output_ports_for_a_teacher_only():
         build_evaluation_diagram(
             scenario, load_policy("paloco_teacher"), plant_config=PlantConfig(sampled_output_ports=False)
         )
+
+
+def _teacher_of_a_t() -> TeacherPolicy:
+    """The shipped PA-LOCO teacher widened to read S_t with A_t (zero weights on A_t), as a fine-tune starts."""
+    from training.modules.teacher import with_state_input
+
+    shipped = load_policy("paloco_teacher")
+    kwargs = dict(read_policy_payload("paloco_teacher")["kwargs"])
+    kwargs["encoder_sizes"] = {**kwargs["encoder_sizes"], "state_input": privileged.STATE_WITH_ACTUATORS_SIZE}
+    teacher = TeacherPolicy(**kwargs)
+    teacher.encoder.load_state_dict(
+        with_state_input(shipped.encoder.state_dict(), "paloco", privileged.STATE_WITH_ACTUATORS_SIZE)
+    )
+    teacher.actor.load_state_dict(shipped.actor.state_dict())
+    return teacher.eval()
+
+
+def test_a_teacher_of_a_t_reads_the_scenarios_joints_in_drake_as_the_mujoco_env_gives_them():
+    from training.evaluation.protocols import with_actuators, with_joint_losses
+
+    teacher = _teacher_of_a_t()
+    scenario = dataclasses.replace(make_scenario("stand", duration=0.2), joint_damping=2.0)
+    evaluation = build_evaluation_diagram(scenario, teacher)
+    state_system = evaluation.privileged["state"]
+    port = state_system.get_state_observation_output_port()
+    assert port.size() == privileged.STATE_WITH_ACTUATORS_SIZE
+    context = evaluation.diagram.CreateDefaultContext()
+    drake_a_t = port.Eval(state_system.GetMyContextFromRoot(context))[privileged.STATE_OBSERVATION_SIZE :]
+    # The MuJoCo env with the same joints: damping 2 on every thigh and calf, no friction, the model's motors.
+    base = load_env_config("smoke", {"num_envs": 1, "domain_randomization": {"actuators": {"observed": True}}})
+    config = with_joint_losses(with_actuators(base, "nominal"), 2.0, 0.0)
+    env = Go1MujocoEnv(config, observation_groups=("policy", "state"))
+    mujoco_a_t = env.get_observations()["state"][0, privileged.STATE_OBSERVATION_SIZE :].double().numpy()
+    env.close()
+    np.testing.assert_allclose(drake_a_t, mujoco_a_t, rtol=0, atol=1e-7)
+    assert drake_a_t[privileged.ACTUATOR_SLICES["joint_damping"]].tolist() == [1.0] * 4  # 2 N m s/rad scaled
+    # A student, or a teacher of S_t alone, gets S_t alone.
+    plain = build_evaluation_diagram(scenario, load_policy("paloco_teacher")).privileged["state"]
+    assert plain.get_state_observation_output_port().size() == privileged.STATE_OBSERVATION_SIZE
+    with pytest.raises(ValueError, match="must have 12 values"):
+        PrivilegedState(evaluation.scene.indexing, (), (), (), friction=1.0, actuator_observation=np.zeros(3))

@@ -56,7 +56,9 @@ def with_actuators(config, mode: str):
         raise ValueError(f"actuators mode must be one of {', '.join(ACTUATOR_MODES)}, got {mode!r}")
     actuators = config.domain_randomization.actuators
     if mode == "nominal":
-        actuators = ActuatorRandomizationConfig(abduction_damping_factor=actuators.abduction_damping_factor)
+        actuators = ActuatorRandomizationConfig(
+            abduction_damping_factor=actuators.abduction_damping_factor, observed=actuators.observed
+        )
     elif mode != "training":
         losses = ("joint_damping", "joint_friction", "armature")
         strengths = ("kp_factor", "kd_factor", "motor_strength")

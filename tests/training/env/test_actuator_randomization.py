@@ -1,12 +1,14 @@
 """Joint and motor randomization: each drawn value reaches the physics, has its effect, is redrawn per episode;
-ranges are validated; an action delay applies the new targets one physics step late."""
+ranges are validated; an action delay applies the new targets one physics step late; observed, the draws are A_t."""
 
 import mujoco
 import numpy as np
 import pytest
 import torch
 
+from paloco_drake import privileged
 from paloco_drake.models.go1 import constants
+from paloco_drake.observation import OBSERVATION_SIZE
 from paloco_drake.typed_yaml import ConfigError
 from training.env.config import ActuatorRandomizationConfig, load_env_config
 from training.env.go1_env import Go1MujocoEnv
@@ -157,3 +159,41 @@ def test_joint_values_are_redrawn_for_each_episode_of_a_world():
     np.testing.assert_array_equal(after[0], before[0])
     assert not np.allclose(after[1], before[1])
     np.testing.assert_allclose(env.batch.get_model(1).dof_damping[env.training_model.joint_dof], after[1])
+
+
+def test_observed_joints_and_motors_follow_s_t_as_a_t_and_change_with_each_episode():
+    plain = _env(num_envs=3, **ALL_RANDOMIZED, action_delay_probability=0.5)
+    env = _env(num_envs=3, **ALL_RANDOMIZED, action_delay_probability=0.5, observed=True)
+    state, critic = env.get_observations()["state"], env.get_observations()["critic"]
+    assert state.shape == (3, privileged.STATE_WITH_ACTUATORS_SIZE) and critic.shape[-1] == 302
+    # Observing draws nothing: S_t is the unobserved env's, A_t follows it, and the critic holds both.
+    torch.testing.assert_close(state[:, : privileged.STATE_OBSERVATION_SIZE], plain.get_observations()["state"])
+    a_t = state[:, privileged.STATE_OBSERVATION_SIZE :].double().numpy()
+    start = OBSERVATION_SIZE + privileged.FORCE_OBSERVATION_SIZE
+    torch.testing.assert_close(critic[:, start : start + privileged.STATE_WITH_ACTUATORS_SIZE], state)
+    # Each entry against the drawn values, joints found by name.
+    parameters, nominal = env.actuator_parameters, env.nominal_actuators
+    raw = a_t / privileged.ACTUATOR_SCALES
+    slices = privileged.ACTUATOR_SLICES
+    for k, leg in enumerate(constants.LEG_NAMES):
+        thigh = constants.JOINT_NAMES.index(f"{leg}_thigh_joint")
+        leg_joints = [constants.JOINT_NAMES.index(f"{leg}_{kind}_joint") for kind in constants.JOINT_KINDS]
+        np.testing.assert_allclose(raw[:, slices["joint_damping"]][:, k], parameters.joint_damping[:, thigh])
+        np.testing.assert_allclose(
+            raw[:, slices["joint_friction"]][:, k], parameters.joint_friction[:, leg_joints].mean(axis=1)
+        )
+    gains = raw[:, slices["gain_ratios"]] + 1.0
+    np.testing.assert_allclose(gains[:, 0], parameters.kp[:, 0] / nominal.kp[0], rtol=1e-6)
+    np.testing.assert_allclose(gains[:, 1], parameters.kd[:, 0] / nominal.kd[0], rtol=1e-6)
+    np.testing.assert_allclose(gains[:, 2], parameters.torque_limit[:, 0] / nominal.torque_limit[0], rtol=1e-6)
+    np.testing.assert_array_equal(raw[:, slices["action_delay"]][:, 0], parameters.delay_steps)
+    assert np.abs(a_t).max() <= 1.5 and a_t.std() > 0.1  # of order one, and not constant
+    # A reset redraws a world's joints, and its A_t with them.
+    env.qpos[1, 2] = 0.05
+    env.qpos[1, 3:7] = [0.0, 1.0, 0.0, 0.0]
+    _, _, dones, _ = env.step(torch.zeros(3, 12))
+    assert dones.tolist() == [False, True, False]
+    after = env.get_observations()["state"][:, privileged.STATE_OBSERVATION_SIZE :].double().numpy()
+    np.testing.assert_allclose(after[[0, 2]], a_t[[0, 2]], rtol=1e-6)
+    assert np.abs(after[1] - a_t[1]).max() > 1e-3
+    np.testing.assert_allclose(after[1], env.actuator_observation()[1], rtol=1e-6)

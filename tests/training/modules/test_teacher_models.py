@@ -4,8 +4,15 @@ import pytest
 import torch
 from tensordict import TensorDict
 
-from paloco_drake.policy.teacher import FORCE_SIZE, STATE_SIZE, TERRAIN_SIZE, EncoderSizes, make_encoder
-from training.modules.teacher import TeacherActorModel
+from paloco_drake.policy.teacher import (
+    FORCE_SIZE,
+    STATE_SIZE,
+    TERRAIN_SIZE,
+    EncoderSizes,
+    TeacherPolicy,
+    make_encoder,
+)
+from training.modules.teacher import TeacherActorModel, with_state_input
 
 BATCH = 6
 OBS_GROUPS = {"actor": ["policy", "force", "terrain", "state"]}
@@ -98,3 +105,45 @@ def test_lean_encoder_sizes_and_bad_keys():
         actor("mefa")
     with pytest.raises(ValueError, match="observation groups"):
         TeacherActorModel(observations(), {"actor": ["policy"]}, "actor", 12)
+
+
+@pytest.mark.parametrize("variant", ["paloco", "sefa", "robust"])
+def test_a_teacher_of_s_t_widened_to_a_t_acts_as_before_until_a_t_weights_move(variant):
+    """with_state_input: zero weights on A_t's columns, so the fine-tune starts from the old teacher's actions."""
+    torch.manual_seed(1)
+    old = TeacherPolicy(variant, 45, 12, (64, 32), {"terrain_hidden": [32], "single_hidden": [32]}).eval()
+    wide = TeacherPolicy(
+        variant, 45, 12, (64, 32), {"terrain_hidden": [32], "single_hidden": [32], "state_input": STATE_SIZE + 12}
+    ).eval()
+    wide.encoder.load_state_dict(with_state_input(old.encoder.state_dict(), variant, STATE_SIZE + 12))
+    wide.actor.load_state_dict(old.actor.state_dict())
+    observation, force = torch.randn(4, 45), torch.randn(4, FORCE_SIZE)
+    terrain, state, actuators = torch.randn(4, TERRAIN_SIZE), torch.randn(4, STATE_SIZE), torch.randn(4, 12)
+    with torch.no_grad():
+        before = old(observation, force, terrain, state)
+        after = wide(observation, force, terrain, torch.cat([state, actuators], dim=-1))
+        torch.testing.assert_close(after, before, rtol=0, atol=1e-6)
+        # The check can fail: one weight on an A_t column moves the actions.
+        first = wide.encoder.encoder[0] if variant == "sefa" else wide.encoder.state_encoder[0]
+        column = TERRAIN_SIZE + STATE_SIZE if variant == "sefa" else STATE_SIZE
+        first.weight[:, column] += 1.0
+        assert (wide(observation, force, terrain, torch.cat([state, actuators], dim=-1)) - before).abs().max() > 1e-3
+    assert with_state_input(old.encoder.state_dict(), variant, STATE_SIZE).keys() == old.encoder.state_dict().keys()
+    with pytest.raises(ValueError, match="cannot be made to read 30"):
+        with_state_input(old.encoder.state_dict(), variant, 30)
+
+
+def test_the_state_encoder_takes_the_envs_state_group_and_refuses_another():
+    wide = observations()
+    wide["state"] = torch.randn(BATCH, STATE_SIZE + 12)
+    torch.manual_seed(0)
+    model = TeacherActorModel(
+        wide, OBS_GROUPS, "actor", 12, distribution_cfg={"class_name": "GaussianDistribution", "init_std": 1.0}
+    )
+    assert model.encoder.state_encoder[0].in_features == STATE_SIZE + 12
+    assert model.teacher_policy_kwargs()["encoder_sizes"]["state_input"] == STATE_SIZE + 12
+    assert model.to_teacher_policy().state_size == STATE_SIZE + 12
+    with pytest.raises(ValueError, match="takes 40 values but the env's state group has 28"):
+        TeacherActorModel(observations(), OBS_GROUPS, "actor", 12, encoder_sizes={"state_input": 40})
+    with pytest.raises(ValueError, match="state_input must be one of"):
+        EncoderSizes(state_input=30)

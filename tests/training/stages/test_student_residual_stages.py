@@ -1,5 +1,7 @@
 """The student and residual stages end to end with the smoke preset, and the residual actor's action mix."""
 
+from pathlib import Path
+
 import pytest
 import torch
 import yaml
@@ -343,3 +345,29 @@ def test_a_later_stage_that_takes_the_teachers_curricula_holds_its_terrain_level
     continue_curricula(stage_env, teacher_env.curriculum_state())
     assert stage_env.curricula.terrain_levels.tolist() == [1, 1, 0, 1]
     assert stage_env.curricula.demotion_hold_steps == 500
+
+
+def test_a_line_whose_teacher_observes_a_t_carries_it_through_the_student_and_the_residual(tmp_path, capsys):
+    """A teacher trained with A_t: its student's env gives A_t for the teacher to label with, whatever the preset
+    says, and the residual's critic (the teacher's) reads the teacher's critic group; the policies load and act."""
+    preset = tmp_path / "observed.yaml"
+    document = yaml.safe_load((Path(train.__file__).parent / "presets" / "smoke.yaml").read_text())
+    document["env"]["domain_randomization"] = {"actuators": {"joint_damping": [0.0, 2.0], "observed": True}}
+    preset.write_text(yaml.safe_dump(document))
+    assert _train("teacher", "--preset", str(preset), "--run-dir", str(tmp_path / "teacher")) == 0
+    teacher = load_policy_file(tmp_path / "teacher" / "policy.pt")
+    assert teacher.state_size == 40
+    # The student and the residual under the plain smoke preset (no A_t there).
+    arguments = ["--preset", "smoke", "--iterations", "1"]
+    assert _train("student", "--teacher", str(tmp_path / "teacher"), "--run-dir", str(tmp_path / "s"), *arguments) == 0
+    assert "actuators.observed set to True: the teacher reads a state group of 40 values" in capsys.readouterr().out
+    saved = yaml.safe_load((tmp_path / "s" / "config.yaml").read_text())
+    assert saved["env"]["domain_randomization"]["actuators"]["observed"] is True
+    assert _train("residual", "--student", str(tmp_path / "s"), "--run-dir", str(tmp_path / "r"), *arguments) == 0
+    assert "actuators.observed set to True: the critic is the teacher run" in capsys.readouterr().out
+    residual = load_policy_file(tmp_path / "r" / "policy.pt")
+    assert residual(torch.zeros(2, 50, 45)).shape == (2, 12)
+    # Widening goes one way only: a teacher of A_t cannot start a run without it.
+    other = ["teacher", "--preset", "smoke", "--run-dir", str(tmp_path / "narrow"), "--iterations", "1"]
+    assert _train(*other, "--init-from", str(tmp_path / "teacher" / "policy.pt")) == 2
+    assert "cannot be made to read 28" in capsys.readouterr().err
