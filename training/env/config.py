@@ -125,6 +125,9 @@ class CommandConfig:
         require_fraction(self, "zero_yaw_rate_probability")
 
 
+JOINT_LOSS_DRAWS = ("leg", "world")
+
+
 @dataclass(frozen=True)
 class ActuatorRandomizationConfig:
     """Joints and motors drawn anew for every episode of every world; a range left None is not randomized (the
@@ -138,6 +141,11 @@ class ActuatorRandomizationConfig:
     """The hip abduction joints' damping is this times the draw for the leg's other joints."""
     joint_friction: tuple[float, float] | None = None
     """N m; dry friction (MuJoCo's frictionloss) of every joint."""
+    joint_loss_draws: str = "leg"
+    """How the damping and friction are drawn: 'leg' (a damping draw per leg, a friction draw per joint) or
+    'world' (one damping and one friction draw per world, every joint alike). With per-leg draws a world whose
+    four legs are all heavily damped is rare (all four above 2 of 2.5 N m s/rad: 0.2^4 = 0.16 %), and a policy
+    meets a whole damped robot, as a real one is, almost never in training."""
     armature: tuple[float, float] | None = None
     """kg m^2; rotor inertia reflected at every joint (the model's: 0.01)."""
     kp_factor: tuple[float, float] | None = None
@@ -167,6 +175,7 @@ class ActuatorRandomizationConfig:
             require(value is None or value[0] > 0, name, value, "must be positive factors")
         require_non_negative(self, "abduction_damping_factor")
         require_fraction(self, "action_delay_probability")
+        require_one_of(self, "joint_loss_draws", JOINT_LOSS_DRAWS)
 
 
 @dataclass(frozen=True)

@@ -129,14 +129,16 @@ def randomize_actuators(
     def factor(bounds: tuple[float, float] | None) -> np.ndarray:
         return np.ones((num_worlds, 1)) if bounds is None else rng.uniform(*bounds, size=(num_worlds, 1))
 
+    per_world_draws = config.joint_loss_draws == "world"
     damping = per_world(nominal.joint_damping)
     if config.joint_damping is not None:
-        draw = rng.uniform(*config.joint_damping, size=(num_worlds, constants.NUM_LEGS))
-        damping = np.repeat(draw, len(constants.JOINT_KINDS), axis=1)
+        draw = rng.uniform(*config.joint_damping, size=(num_worlds, 1 if per_world_draws else constants.NUM_LEGS))
+        damping = np.repeat(draw, constants.NUM_JOINTS // draw.shape[1], axis=1)
         damping[:, ABDUCTION_JOINTS] *= config.abduction_damping_factor
     friction = per_world(nominal.joint_friction)
     if config.joint_friction is not None:
-        friction = rng.uniform(*config.joint_friction, size=(num_worlds, constants.NUM_JOINTS))
+        draw = rng.uniform(*config.joint_friction, size=(num_worlds, 1 if per_world_draws else constants.NUM_JOINTS))
+        friction = np.repeat(draw, constants.NUM_JOINTS // draw.shape[1], axis=1)
     armature = per_world(nominal.armature)
     if config.armature is not None:
         armature = rng.uniform(*config.armature, size=(num_worlds, constants.NUM_JOINTS))

@@ -27,6 +27,9 @@ env:
     actuators:
       joint_damping: [0.0, 2.5]
       joint_friction: [0.0, 0.3]
+      # One damping and one friction draw per world: with a draw per leg, a generation-2 teacher almost never met
+      # a robot damped on all four legs (all above 2 N m s/rad: 0.16 % of worlds) and walked at 0.67 m/s there.
+      joint_loss_draws: world
       armature: [0.005, 0.02]
       kp_factor: [0.8, 1.2]
       kd_factor: [0.8, 1.2]

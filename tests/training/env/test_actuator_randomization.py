@@ -197,3 +197,20 @@ def test_observed_joints_and_motors_follow_s_t_as_a_t_and_change_with_each_episo
     np.testing.assert_allclose(after[[0, 2]], a_t[[0, 2]], rtol=1e-6)
     assert np.abs(after[1] - a_t[1]).max() > 1e-3
     np.testing.assert_allclose(after[1], env.actuator_observation()[1], rtol=1e-6)
+
+
+def test_world_draws_give_every_joint_of_a_world_the_same_damping_and_friction():
+    env = _env(num_envs=6, **ALL_RANDOMIZED, joint_loss_draws="world")
+    parameters = env.actuator_parameters
+    damping, friction = parameters.joint_damping, parameters.joint_friction
+    np.testing.assert_array_equal(damping[:, ~ABDUCTION_JOINTS], np.repeat(damping[:, 1:2], 8, axis=1))
+    np.testing.assert_allclose(damping[:, ABDUCTION_JOINTS], 0.5 * damping[:, 1:2].repeat(4, axis=1))
+    np.testing.assert_array_equal(friction, np.repeat(friction[:, :1], 12, axis=1))
+    assert damping[:, 1].std() > 0.1 and friction[:, 0].std() > 0.01  # but they differ across worlds
+    for world in range(env.num_envs):
+        np.testing.assert_allclose(env.batch.get_model(world).dof_damping[env.training_model.joint_dof], damping[world])
+    # Per-leg draws (the default) differ between the legs of a world.
+    legs = _env(num_envs=6, **ALL_RANDOMIZED).actuator_parameters.joint_damping[:, 1::3]
+    assert (legs.max(axis=1) - legs.min(axis=1)).min() > 0.0
+    with pytest.raises(ConfigError, match="joint_loss_draws"):
+        ActuatorRandomizationConfig(joint_loss_draws="joint")
