@@ -6,6 +6,8 @@
 # - collision -1 on thigh and calf contacts (paper "self collision" -0.001; -1 in its authors' code);
 # - dof_acc -2.5e-7 and action_rate -0.01 (the authors' code; paper -1e-7 and -0.005);
 # - foot_slip -0.25 (not in the paper): penalizes feet that slide while loaded.
+# - tracking_lin_vel 1.5 (paper 1.0): teachers with the joints randomized walked at 1.13-1.20 m/s on the
+#   model's joints and 0.64-0.72 m/s at damping 2 under a 1 m/s command, and knew which (A_t) (issue 13).
 # - foot_end_position 0.1 (paper 0.3): summed over four feet, the paper's weight pays up to 1.2 per second
 #   for feet under the hips, more than linear tracking's 1.0; a first cpu run (1024 worlds, 250
 #   iterations) settled into standing still with tracking stuck at its standing value.
@@ -68,7 +70,7 @@ env:
     yaw_rate_tracking_sigma: 0.1
     feet_air_time_target: 0.25
     weights:
-      tracking_lin_vel: 1.0
+      tracking_lin_vel: 1.5
       tracking_ang_vel: 0.5
       lin_vel_z: -2.0
       ang_vel_xy: -0.05
