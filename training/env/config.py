@@ -156,6 +156,9 @@ class ActuatorRandomizationConfig:
     """Multiplies the motors' output and their torque limits, per world."""
     action_delay_probability: float = 0.0
     """Chance per episode that a world's new joint targets reach its PD one physics step late (else at once)."""
+    model_joint_probability: float = 0.0
+    """Chance per episode that a world keeps the model's joints and motors (no damping or friction, the model's
+    armature, gains and torque limits, no delay) instead of its draws."""
     observed: bool = False
     """The state group is S_t followed by A_t (40) instead of S_t (28): teachers can adapt to the joints and
     motors they drew instead of averaging over them (a teacher and its student and residual runs agree on it)."""
@@ -174,7 +177,7 @@ class ActuatorRandomizationConfig:
             value = getattr(self, name)
             require(value is None or value[0] > 0, name, value, "must be positive factors")
         require_non_negative(self, "abduction_damping_factor")
-        require_fraction(self, "action_delay_probability")
+        require_fraction(self, "action_delay_probability", "model_joint_probability")
         require_one_of(self, "joint_loss_draws", JOINT_LOSS_DRAWS)
 
 

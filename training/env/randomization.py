@@ -146,12 +146,29 @@ def randomize_actuators(
     delay = np.zeros(num_worlds, dtype=np.int64)
     if config.action_delay_probability > 0.0:
         delay = (rng.random(num_worlds) < config.action_delay_probability).astype(np.int64)
+    kp = per_world(nominal.kp) * kp_factor * strength
+    kd = per_world(nominal.kd) * kd_factor * strength
+    torque_limit = per_world(nominal.torque_limit) * strength
+    if config.model_joint_probability > 0.0:
+        # Worlds that keep the model's joints and motors: the corner of every range that the gait criteria are
+        # measured at, which independent draws almost never reach together.
+        model = rng.random(num_worlds) < config.model_joint_probability
+        for values, nominal_values in (
+            (damping, nominal.joint_damping),
+            (friction, nominal.joint_friction),
+            (armature, nominal.armature),
+            (kp, nominal.kp),
+            (kd, nominal.kd),
+            (torque_limit, nominal.torque_limit),
+        ):
+            values[model] = nominal_values
+        delay[model] = 0
     return ActuatorParameters(
         joint_damping=damping,
         joint_friction=friction,
         armature=armature,
-        kp=per_world(nominal.kp) * kp_factor * strength,
-        kd=per_world(nominal.kd) * kd_factor * strength,
-        torque_limit=per_world(nominal.torque_limit) * strength,
+        kp=kp,
+        kd=kd,
+        torque_limit=torque_limit,
         delay_steps=delay,
     )

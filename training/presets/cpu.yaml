@@ -6,8 +6,6 @@
 # - collision -1 on thigh and calf contacts (paper "self collision" -0.001; -1 in its authors' code);
 # - dof_acc -2.5e-7 and action_rate -0.01 (the authors' code; paper -1e-7 and -0.005);
 # - foot_slip -0.25 (not in the paper): penalizes feet that slide while loaded.
-# - tracking_lin_vel 1.5 (paper 1.0): teachers with the joints randomized walked at 1.13-1.20 m/s on the
-#   model's joints and 0.64-0.72 m/s at damping 2 under a 1 m/s command, and knew which (A_t) (issue 13).
 # - foot_end_position 0.1 (paper 0.3): summed over four feet, the paper's weight pays up to 1.2 per second
 #   for feet under the hips, more than linear tracking's 1.0; a first cpu run (1024 worlds, 250
 #   iterations) settled into standing still with tracking stuck at its standing value.
@@ -37,6 +35,10 @@ env:
       kd_factor: [0.8, 1.2]
       motor_strength: [0.85, 1.15]
       action_delay_probability: 0.5
+      # A quarter of the episodes on the model's joints and motors: teachers that drew every range independently
+      # met that corner in ~0.5 % of the worlds and walked it at 1.12-1.20 m/s with front duty factors of 0.27-0.35
+      # under a 1 m/s command (the gait criteria are measured there).
+      model_joint_probability: 0.25
       # The draws reach the teacher and the critic as A_t after S_t: generation-2 teachers that could not see
       # them averaged over them and walked at 1.17 m/s on the model's joints and 0.68 m/s at damping 2 under a
       # 1 m/s command, their actions equally large in both (the joints' time constant (Kd + d) / Kp grows from
@@ -70,7 +72,7 @@ env:
     yaw_rate_tracking_sigma: 0.1
     feet_air_time_target: 0.25
     weights:
-      tracking_lin_vel: 1.5
+      tracking_lin_vel: 1.0
       tracking_ang_vel: 0.5
       lin_vel_z: -2.0
       ang_vel_xy: -0.05
