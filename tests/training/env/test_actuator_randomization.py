@@ -214,3 +214,20 @@ def test_world_draws_give_every_joint_of_a_world_the_same_damping_and_friction()
     assert (legs.max(axis=1) - legs.min(axis=1)).min() > 0.0
     with pytest.raises(ConfigError, match="joint_loss_draws"):
         ActuatorRandomizationConfig(joint_loss_draws="joint")
+
+
+def test_a_share_of_the_worlds_keeps_the_models_joints_and_motors():
+    env = _env(num_envs=200, **ALL_RANDOMIZED, action_delay_probability=1.0, model_joint_probability=0.25)
+    parameters, nominal = env.actuator_parameters, env.nominal_actuators
+    model = np.all(parameters.kp == nominal.kp, axis=1)
+    assert 30 <= model.sum() <= 70  # ~50 of 200
+    for name in ("joint_damping", "joint_friction", "armature", "kp", "kd", "torque_limit"):
+        np.testing.assert_array_equal(
+            getattr(parameters, name)[model], np.broadcast_to(getattr(nominal, name), (model.sum(), 12))
+        )
+    assert not parameters.delay_steps[model].any() and parameters.delay_steps[~model].all()
+    assert np.all(parameters.joint_damping[~model][:, 1] > 0.0)  # the others keep their draws
+    for world in np.flatnonzero(model)[:3]:
+        np.testing.assert_array_equal(env.batch.get_model(world).dof_damping[env.training_model.joint_dof], 0.0)
+    with pytest.raises(ConfigError, match="model_joint_probability: must be in"):
+        ActuatorRandomizationConfig(model_joint_probability=1.5)
