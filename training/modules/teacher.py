@@ -15,7 +15,16 @@ from rsl_rl.models import MLPModel
 from tensordict import TensorDict
 
 from paloco_drake.observation import OBSERVATION_SIZE
-from paloco_drake.policy.teacher import FORCE_SIZE, STATE_SIZE, TERRAIN_SIZE, EncoderSizes, TeacherPolicy, make_encoder
+from paloco_drake.policy.teacher import (
+    ENCODERS,
+    FORCE_SIZE,
+    STATE_SIZE,
+    TERRAIN_SIZE,
+    EncoderSizes,
+    SingleEncoder,
+    TeacherPolicy,
+    make_encoder,
+)
 from paloco_drake.privileged import ACTUATOR_OBSERVATION_SIZE as ACTUATOR_SIZE
 
 OBSERVATION_GROUP = "policy"
@@ -42,10 +51,12 @@ def with_state_input(encoder_state: dict[str, torch.Tensor], variant: str, state
     teacher of S_t alone starts reading S_t with A_t through zero weights on A_t's columns, so that it acts as
     before until training moves them. Weights that already fit are returned as they are."""
     weights = dict(encoder_state)
-    # The first layer that reads the state group, and where the state group's columns start in its input.
-    key, start = ("encoder.0.weight", TERRAIN_SIZE) if variant == "sefa" else ("state_encoder.0.weight", 0)
+    # The first layer that reads the state group, and where the state group's columns start in its input:
+    # SEFA's one encoder reads (T_t, S_t, F_t), the others' state encoder S_t alone.
+    single = ENCODERS[variant] is SingleEncoder
+    key, start = ("encoder.0.weight", TERRAIN_SIZE) if single else ("state_encoder.0.weight", 0)
     layer = weights[key]
-    old_input = layer.shape[1] - (TERRAIN_SIZE + FORCE_SIZE if variant == "sefa" else 0)
+    old_input = layer.shape[1] - (TERRAIN_SIZE + FORCE_SIZE if single else 0)
     if old_input == state_input:
         return weights
     if (old_input, state_input) != (STATE_SIZE, STATE_SIZE + ACTUATOR_SIZE):
