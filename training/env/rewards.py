@@ -6,7 +6,8 @@ from config and by the policy time step, logs it as ``reward/<name>``, sums the 
 previous joint velocities lives in the env's step, not here.
 
 The paper's table has 12 terms (tracking_lin_vel ... foot_end_position); dof_pos_limits is
-from its authors' code, foot_slip is this project's addition (see the cpu preset).
+from its authors' code, foot_slip, duty_factor_floor and trot_symmetry are this project's additions (see the
+cpu preset).
 """
 
 from __future__ import annotations
@@ -110,6 +111,21 @@ def duty_factor_floor(foot_duty_average: np.ndarray, floor: float) -> np.ndarray
     return np.sum(np.clip(floor - foot_duty_average, 0.0, None), axis=-1)
 
 
+DIAGONAL_PAIRS = tuple(
+    (constants.LEG_NAMES.index(a), constants.LEG_NAMES.index(b)) for a, b in (("FR", "RL"), ("FL", "RR"))
+)
+"""Leg indices of the two diagonal pairs that a trot moves together."""
+
+
+def trot_symmetry(foot_contact: np.ndarray, command_xy: np.ndarray) -> np.ndarray:
+    """Number of diagonal pairs (FR-RL, FL-RR) whose feet are both down or both up, 0..2; zero for a standing
+    command (|v*_xy| < 0.1), as feet_air_time. A foot that dabs while its diagonal partner carries the robot
+    (a limp the duty-factor floor only bounds) loses it."""
+    loaded = foot_contact > 0
+    agree = sum((loaded[..., a] == loaded[..., b]).astype(float) for a, b in DIAGONAL_PAIRS)
+    return agree * (np.linalg.norm(command_xy, axis=-1) > 0.1)
+
+
 @dataclass(frozen=True)
 class RewardInputs:
     """Everything the terms read, per world (leading axis N), for one policy step."""
@@ -188,6 +204,7 @@ REWARD_TERMS: dict[str, RewardFunction] = {
     ),
     "foot_slip": lambda x, p: foot_slip(x.foot_contact, x.v_foot_W_xy),
     "duty_factor_floor": lambda x, p: duty_factor_floor(x.foot_duty_average, p.duty_factor_floor),
+    "trot_symmetry": lambda x, p: trot_symmetry(x.foot_contact, x.command[:, :2]),
 }
 """Name -> term; the names are the keys of the config's reward weights."""
 

@@ -75,6 +75,14 @@ def test_duty_factor_floor_penalizes_only_feet_below_it():
     np.testing.assert_allclose(rewards.duty_factor_floor(duty, 0.4), [0.1 + 0.3, 0.0])
 
 
+def test_trot_symmetry_counts_diagonal_pairs_that_agree_while_walking():
+    # Leg order FR, FL, RR, RL: a trot phase (FR+RL down, FL+RR up), a pace (FR+RR down), all down, a limp.
+    contact = np.array([[1.0, 0.0, 0.0, 1.0], [1.0, 0.0, 1.0, 0.0], [1.0, 1.0, 1.0, 1.0], [0.0, 1.0, 1.0, 1.0]])
+    walking = np.tile([1.0, 0.0], (4, 1))
+    np.testing.assert_allclose(rewards.trot_symmetry(contact, walking), [2.0, 0.0, 2.0, 1.0])
+    np.testing.assert_allclose(rewards.trot_symmetry(contact, np.zeros((4, 2))), 0.0)  # standing command
+
+
 def _inputs(num_worlds: int = 2) -> rewards.RewardInputs:
     zeros3, zeros12, zeros4 = np.zeros((num_worlds, 3)), np.zeros((num_worlds, 12)), np.zeros((num_worlds, 4))
     return rewards.RewardInputs(
