@@ -9,14 +9,9 @@
 # - foot_end_position 0.1 (paper 0.3): summed over four feet, the paper's weight pays up to 1.2 per second
 #   for feet under the hips, more than linear tracking's 1.0; a first cpu run (1024 worlds, 250
 #   iterations) settled into standing still with tracking stuck at its standing value.
-# - duty_factor_floor -5 below a running duty factor (not in the paper): the first cpu teachers (trained
-#   without it) trotted with one front foot down only 32-34 % of the time. Its floor is 0.35 (the gait
-#   criterion's bound; default 0.4).
-# - trot_symmetry 0.5 (not in the paper): pays each diagonal pair whose feet are both down or both up. With
-#   the floor at 0.4 and no such term, teachers with the joints randomized walked damped joints at 0.68 m/s
-#   under a 1 m/s command because the floor charged a faster gait more than tracking paid for it (told
-#   1.6 m/s they walked 0.96 m/s), and limped on the model's joints (front-right duty factor 0.27-0.28)
-#   despite the floor (issue 13).
+# - duty_factor_floor -5 below a running duty factor of 0.4 (not in the paper): the first cpu teachers
+#   (trained without it) trotted with one front foot down only 32-34 % of the time. (A floor of 0.35 with
+#   trot_symmetry 0.5 was tried on the generation-3 teacher: docs/issue13_generation3/README.md.)
 # - force curriculum: threshold 0.6 (paper 85 %), decided every 10 s: cpu-budget teachers track at
 #   0.6-0.7 on terrain with falls counted, so at 0.85 Fmax never left 5 N in the first cpu runs, and a
 #   20 s interval is one decision per ~40 iterations.
@@ -77,7 +72,6 @@ env:
     base_height_target: 0.30
     yaw_rate_tracking_sigma: 0.1
     feet_air_time_target: 0.25
-    duty_factor_floor: 0.35
     weights:
       tracking_lin_vel: 1.0
       tracking_ang_vel: 0.5
@@ -94,7 +88,6 @@ env:
       dof_pos_limits: -1.0
       foot_slip: -0.25
       duty_factor_floor: -5.0
-      trot_symmetry: 0.5
 teacher:
   # About 30-40 minutes on 2 cores for the flat-walking criterion; the terrain and force curricula keep
   # going after it (iterations can be raised, or a run resumed with more).
