@@ -50,7 +50,8 @@ PROPRIOCEPTIVE_TERMS: tuple[ObservationTerm, ...] = (
 )
 
 
-def _slices(terms: tuple[ObservationTerm, ...]) -> dict[str, slice]:
+def term_slices(terms: tuple[ObservationTerm, ...]) -> dict[str, slice]:
+    """Each term's columns in the vector that lists `terms` in order."""
     slices, start = {}, 0
     for term in terms:
         slices[term.name] = slice(start, start + term.size)
@@ -58,7 +59,7 @@ def _slices(terms: tuple[ObservationTerm, ...]) -> dict[str, slice]:
     return slices
 
 
-OBSERVATION_SLICES: dict[str, slice] = _slices(PROPRIOCEPTIVE_TERMS)
+OBSERVATION_SLICES: dict[str, slice] = term_slices(PROPRIOCEPTIVE_TERMS)
 OBSERVATION_SIZE = sum(term.size for term in PROPRIOCEPTIVE_TERMS)
 TRAINED_COMMAND_LIMITS = (1.0, 1.0, 1.0)
 """|vx| (m/s), |vy| (m/s), |wz| (rad/s) at most: the command ranges the policies are trained on (the paper's;

@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 
 from paloco_drake.models.go1 import constants
-from paloco_drake.observation import ObservationTerm
+from paloco_drake.observation import ObservationTerm, term_slices
 
 FORCE_HISTORY_LENGTH = 10
 """Policy steps of external force in F_t."""
@@ -60,12 +60,8 @@ STATE_TERMS: tuple[ObservationTerm, ...] = (
 (m, trunk frame), foot contact forces on each foot (N, trunk frame, leg order, x y z per foot) and
 contact flags per leg (thigh, calf), leg order."""
 
-STATE_SLICES: dict[str, slice] = {}
-_start = 0
-for _term in STATE_TERMS:
-    STATE_SLICES[_term.name] = slice(_start, _start + _term.size)
-    _start += _term.size
-STATE_OBSERVATION_SIZE = _start
+STATE_SLICES: dict[str, slice] = term_slices(STATE_TERMS)
+STATE_OBSERVATION_SIZE = sum(term.size for term in STATE_TERMS)
 STATE_SCALES = np.concatenate([np.asarray(term.scale) for term in STATE_TERMS])
 
 ACTUATOR_TERMS: tuple[ObservationTerm, ...] = (
@@ -81,12 +77,8 @@ physics steps (0 or 1). The joints and motors are what a state encoder cannot se
 encoder can read from the joints' step response: a policy that knows them can push harder through damped joints
 instead of averaging over them."""
 
-ACTUATOR_SLICES: dict[str, slice] = {}
-_start = 0
-for _term in ACTUATOR_TERMS:
-    ACTUATOR_SLICES[_term.name] = slice(_start, _start + _term.size)
-    _start += _term.size
-ACTUATOR_OBSERVATION_SIZE = _start
+ACTUATOR_SLICES: dict[str, slice] = term_slices(ACTUATOR_TERMS)
+ACTUATOR_OBSERVATION_SIZE = sum(term.size for term in ACTUATOR_TERMS)
 ACTUATOR_SCALES = np.concatenate([np.asarray(term.scale) for term in ACTUATOR_TERMS])
 STATE_WITH_ACTUATORS_SIZE = STATE_OBSERVATION_SIZE + ACTUATOR_OBSERVATION_SIZE
 """S_t followed by A_t."""
