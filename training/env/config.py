@@ -11,7 +11,7 @@ rsl_rl keeps ``env.cfg`` apart from the runner's).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -431,6 +431,13 @@ class EnvConfig:
     @property
     def max_episode_steps(self) -> int:
         return int(round(self.episode_length / self.policy_time_step))
+
+
+def actuators_observed(config: EnvConfig, observed: bool) -> EnvConfig:
+    """config with A_t in its state group (``domain_randomization.actuators.observed``) or without."""
+    randomization = config.domain_randomization
+    actuators = replace(randomization.actuators, observed=observed)
+    return replace(config, domain_randomization=replace(randomization, actuators=actuators))
 
 
 def load_env_config(preset_or_path: str | Path = "paper", overrides: dict[str, Any] | None = None) -> EnvConfig:

@@ -95,12 +95,11 @@ def env_config_for_policy(config, policy):
     joints and motors (a student or residual policy reads only H_t, and takes config as it is)."""
     from paloco_drake import privileged
     from paloco_drake.policy.teacher import TeacherPolicy
+    from training.env.config import actuators_observed
 
     if not isinstance(policy, TeacherPolicy):
         return config
-    observed = policy.state_size == privileged.STATE_WITH_ACTUATORS_SIZE
-    actuators = replace(config.domain_randomization.actuators, observed=observed)
-    return replace(config, domain_randomization=replace(config.domain_randomization, actuators=actuators))
+    return actuators_observed(config, policy.state_size == privileged.STATE_WITH_ACTUATORS_SIZE)
 
 
 def policy_runner(policy):

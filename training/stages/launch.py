@@ -17,7 +17,7 @@ from paloco_drake.cli import SEED_LIMIT
 from paloco_drake.policies import save_policy
 from paloco_drake.typed_yaml import ConfigError
 from training.env.backends import BACKENDS
-from training.env.config import EnvConfig
+from training.env.config import EnvConfig, actuators_observed
 from training.env.go1_env import Go1MujocoEnv
 from training.stages import distributed
 from training.stages.checkpoints import CheckpointError
@@ -80,12 +80,10 @@ def with_backend(env_config: EnvConfig, options: StageOptions) -> EnvConfig:
 def with_observed_actuators(env_config: EnvConfig, observed: bool, reason: str) -> EnvConfig:
     """The env config with A_t in its state group or not, as the network it feeds was trained (reason names
     it); a change from the preset is printed."""
-    actuators = env_config.domain_randomization.actuators
-    if actuators.observed == observed:
+    if env_config.domain_randomization.actuators.observed == observed:
         return env_config
     print(f"note: env.domain_randomization.actuators.observed set to {observed}: {reason}")
-    randomization = replace(env_config.domain_randomization, actuators=replace(actuators, observed=observed))
-    return replace(env_config, domain_randomization=randomization)
+    return actuators_observed(env_config, observed)
 
 
 def make_stage_env(env_config: EnvConfig, options: StageOptions, observation_groups: tuple[str, ...]) -> Go1MujocoEnv:
