@@ -6,6 +6,9 @@
 # - collision -1 on thigh and calf contacts (paper "self collision" -0.001; -1 in its authors' code);
 # - dof_acc -2.5e-7 and action_rate -0.01 (the authors' code; paper -1e-7 and -0.005);
 # - foot_slip -0.25 (not in the paper): penalizes feet that slide while loaded.
+# - tracking_sigma 0.1 (paper 0.25): teachers with the joints randomized set their speed as a multiple of the
+#   command (1.07x on the model's joints, 0.68x at damping 2); the narrower kernel made the generation-3
+#   teacher walk 1.10 m/s there and 0.91 m/s at damping 2 within 400 iterations (issue 13).
 # - foot_end_position 0.1 (paper 0.3): summed over four feet, the paper's weight pays up to 1.2 per second
 #   for feet under the hips, more than linear tracking's 1.0; a first cpu run (1024 worlds, 250
 #   iterations) settled into standing still with tracking stuck at its standing value.
@@ -70,6 +73,7 @@ env:
     flat_tracking_threshold: 0.6
   rewards:
     base_height_target: 0.30
+    tracking_sigma: 0.1
     yaw_rate_tracking_sigma: 0.1
     feet_air_time_target: 0.25
     weights:
