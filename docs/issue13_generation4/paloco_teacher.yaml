@@ -190,4 +190,4 @@ teacher:
     - 128
 init_from: /work/main/runs/teacher/paloco_gen3d/checkpoint_000599.pt
 critic_warmup_iterations: null
-target_iterations: 799
+target_iterations: 999
