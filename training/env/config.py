@@ -359,6 +359,11 @@ class RewardConfig:
     yaw_rate_tracking_sigma: float | None = None
     """(rad/s)^2; tracking_ang_vel's own sigma (None: tracking_sigma, the paper's). A narrower kernel pays more
     for the last few hundredths of a rad/s, which at 0.25 cost under 2 % of the term."""
+    curriculum_tracking_sigma: float | None = None
+    """(m/s)^2; the kernel of the episode tracking score, exp(-|v_xy - v*_xy|^2 / sigma) averaged over an episode,
+    that the terrain curriculum (promote_tracking, demote_tracking), the force curriculum (tracking_threshold) and
+    the end of flat pre-training compare with their thresholds (None: tracking_sigma). The thresholds are set for
+    the paper's 0.25: a narrower reward kernel scores the same walking lower and would hold both curricula back."""
     base_height_target: float = 0.28
     """m; trunk height above the terrain below it (the authors' code; the paper's plots show 0.29-0.30 m)."""
     feet_air_time_target: float = 0.5
@@ -378,12 +383,9 @@ class RewardConfig:
 
     def __post_init__(self) -> None:
         require_positive(self, "tracking_sigma", "foot_end_sigma", "duty_factor_time_constant")
-        require(
-            self.yaw_rate_tracking_sigma is None or self.yaw_rate_tracking_sigma > 0,
-            "yaw_rate_tracking_sigma",
-            self.yaw_rate_tracking_sigma,
-            "must be positive (or null for tracking_sigma)",
-        )
+        for name in ("yaw_rate_tracking_sigma", "curriculum_tracking_sigma"):
+            value = getattr(self, name)
+            require(value is None or value > 0, name, value, "must be positive (or null for tracking_sigma)")
         require_non_negative(self, "base_height_target", "feet_air_time_target", "contact_force_threshold")
         require_fraction(self, "duty_factor_floor")
         require(

@@ -127,6 +127,11 @@ class Go1MujocoEnv(VecEnv):
         self.timing_steps = 0
 
         self._rng = np.random.default_rng(config.seed)
+        self._curriculum_tracking_sigma = (
+            config.rewards.tracking_sigma
+            if config.rewards.curriculum_tracking_sigma is None
+            else config.rewards.curriculum_tracking_sigma
+        )
         self._reward_parameters = RewardParameters(
             policy_time_step=self.dt,
             tracking_sigma=config.rewards.tracking_sigma,
@@ -726,8 +731,9 @@ class Go1MujocoEnv(VecEnv):
         rewards, weighted_terms = compute_rewards(
             inputs, self._reward_parameters, config.weights, config.only_positive_total
         )
+        # The curricula's score, with its own kernel (rewards.curriculum_tracking_sigma), not the reward's.
         tracking = np.exp(
-            -np.sum((self.commands[:, :2] - quantities.v_WB_B[:, :2]) ** 2, axis=1) / config.tracking_sigma
+            -np.sum((self.commands[:, :2] - quantities.v_WB_B[:, :2]) ** 2, axis=1) / self._curriculum_tracking_sigma
         )
         rewards[failed] = 0.0
         tracking[failed] = 0.0

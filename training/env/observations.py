@@ -23,6 +23,8 @@ CRITIC_OBSERVATION_SIZE = (
     + privileged.TERRAIN_OBSERVATION_SIZE
 )
 """The critic group's size with S_t alone; with A_t observed it is privileged.ACTUATOR_OBSERVATION_SIZE more."""
+CRITIC_PARTS = ("policy", "force", "state", "terrain")
+"""The critic group is these groups' noise-free values laid end to end: o_t, F_t, S_t (with A_t if observed), T_t."""
 HISTORY_BUFFER_FACTOR = 4
 """The history buffer holds this many histories' worth of slots, so that a returned H_t stays intact for
 (factor - 3) * 50 further steps (rsl_rl copies observations one step later, after env.step)."""
@@ -112,9 +114,8 @@ class ObservationBuilder:
         noisy_terrain = terrain + (2.0 * self._rng.random(terrain.shape, dtype=np.float32) - 1.0) * np.float32(
             height_noise
         )
-        critic = np.concatenate(
-            [observation.astype(np.float32), force.astype(np.float32), state.astype(np.float32), terrain], axis=-1
-        )
+        noise_free = {"policy": observation, "force": force, "state": state, "terrain": terrain}
+        critic = np.concatenate([np.asarray(noise_free[part], dtype=np.float32) for part in CRITIC_PARTS], axis=-1)
         groups = {
             "policy": policy,
             "history": history,

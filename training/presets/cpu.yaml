@@ -63,9 +63,11 @@ env:
   terrain:
     num_levels: 6
     num_columns: 12
-    # The student and the residual take the teacher's terrain levels; for their first 60 s of simulated time
-    # (~125 student iterations) no world is demoted, so the new policy's early falls do not undo them.
-    warm_start_hold: 60.0
+    # The student and the residual take the teacher's terrain levels, and for 300 s of simulated time (~625
+    # student iterations, more than either stage's budget here) no world is demoted while promotions go on: the
+    # new policy learns on the teacher's terrain instead of undoing it with its early falls. A 60 s hold let the
+    # generation-4 student's mean level fall from 0.56 to 0.25 after it (docs/issue13_generation4).
+    warm_start_hold: 300.0
     # Flat pre-training ends at a finished-episode tracking of 0.6 (default 0.8), as the force curriculum's
     # threshold: with the joints randomized the weakest draws (2.5 N m s/rad of damping is 25 N m at 10 rad/s,
     # more than the 23.7 N m torque limit) pull the mean down, and a fine-tuned PA-LOCO teacher tracked at
@@ -75,6 +77,9 @@ env:
     base_height_target: 0.30
     tracking_sigma: 0.1
     yaw_rate_tracking_sigma: 0.1
+    # The curricula keep scoring episodes with the paper's kernel, the one their thresholds were set for: scored
+    # with the reward's 0.1, the generation-3 teacher's terrain level fell from 0.92 to 0.37 (docs/issue13_generation4).
+    curriculum_tracking_sigma: 0.25
     feet_air_time_target: 0.25
     weights:
       tracking_lin_vel: 1.0
@@ -108,6 +113,10 @@ teacher:
     # On 2 cores the PPO update is half of an iteration; 3 epochs instead of 5 buy ~40 % more samples
     # per second, which wins on wall-clock here.
     num_learning_epochs: 3
+    # Every mini-batch with its left-right mirror (training.algorithms.symmetry; not in the paper): teachers
+    # trained without it turned at -0.03 rad/s under a zero yaw-rate command, their front duty factors 0.35
+    # right and 0.48 left.
+    mirror_augmentation: true
 student:
   # Distillation is supervised and cheap per sample next to the 1024-world rollout with H_t; 1000
   # iterations is ~24 M samples. pi^S takes the teacher's shape (the cpu teacher's [256, 128, 64]).
@@ -126,3 +135,5 @@ residual:
   critic_hidden: [256, 128, 64]
   ppo:
     num_learning_epochs: 3
+    # As the teacher's: the residual may correct a student that is not quite symmetric.
+    mirror_augmentation: true

@@ -48,9 +48,15 @@ class PpoConfig:
     use_clipped_value_loss: bool = True
     init_noise_std: float = 1.0
     """Initial standard deviation of the Gaussian actions."""
+    mirror_augmentation: bool = False
+    """Append each mini-batch's left-right mirror (training.algorithms.symmetry) to it: the policy and value
+    losses see both sides of the robot (not in the paper)."""
+    mirror_loss_coefficient: float = 0.0
+    """Weight of rsl_rl's mirror loss, MSE(pi(mirror o), mirror pi(o)) on the action means; 0: none."""
 
     def __post_init__(self) -> None:
         require_positive(self, "num_steps_per_env", "num_learning_epochs", "num_mini_batches", "clip_param")
+        require_non_negative(self, "mirror_loss_coefficient")
         require_positive(self, "learning_rate", "desired_kl", "max_grad_norm", "init_noise_std")
         require(0.0 < self.gamma <= 1.0, "gamma", self.gamma, "must be in (0, 1]")
         require_fraction(self, "lam")
@@ -207,6 +213,16 @@ def ppo_algorithm_config(ppo: PpoConfig) -> dict[str, Any]:
         "use_clipped_value_loss": ppo.use_clipped_value_loss,
         "schedule": ppo.schedule,
         "desired_kl": ppo.desired_kl,
+        "symmetry_cfg": (
+            {
+                "data_augmentation_func": "training.algorithms.symmetry:mirror_augmentation",
+                "use_data_augmentation": ppo.mirror_augmentation,
+                "use_mirror_loss": ppo.mirror_loss_coefficient > 0.0,
+                "mirror_loss_coeff": ppo.mirror_loss_coefficient,
+            }
+            if ppo.mirror_augmentation or ppo.mirror_loss_coefficient > 0.0
+            else None
+        ),
     }
 
 

@@ -448,3 +448,25 @@ def test_a_share_of_commands_walks_straight_and_none_does_by_default():
     assert np.count_nonzero(_smoke(num_envs=400).commands[:, 2] == 0.0) == 0
     with pytest.raises(ConfigError, match="zero_yaw_rate_probability"):
         _smoke(commands={"zero_yaw_rate_probability": 1.5})
+
+
+@pytest.mark.parametrize("curriculum_sigma", [None, 0.25])
+def test_the_curricula_score_tracking_with_their_own_kernel(curriculum_sigma):
+    env = _smoke(
+        num_envs=2,
+        terrain={"mode": "flat"},
+        rewards={"tracking_sigma": 0.1, "curriculum_tracking_sigma": curriculum_sigma},
+    )
+    env.commands[:] = [0.6, -0.2, 0.0]
+    env.episode_tracking_sum[:] = 0.0
+    observations, _, dones, _ = env.step(torch.zeros(2, 12))
+    assert not dones.any()
+    v_WB_B_xy = observations["state"][:, :2].numpy() / 2.0  # S_t's base_lin_vel, scale 2
+    error_squared = np.sum((env.commands[:, :2] - v_WB_B_xy) ** 2, axis=1)
+    sigma = 0.1 if curriculum_sigma is None else curriculum_sigma
+    np.testing.assert_allclose(env.episode_tracking_sum, np.exp(-error_squared / sigma), rtol=1e-5)
+
+
+def test_curriculum_tracking_sigma_is_validated():
+    with pytest.raises(ConfigError, match="curriculum_tracking_sigma: must be positive"):
+        _smoke(rewards={"curriculum_tracking_sigma": 0.0})
