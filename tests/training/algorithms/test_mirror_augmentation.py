@@ -1,9 +1,10 @@
 """Mirror augmentation: the env's mirrored trajectories are its own, and rsl_rl's PPO trains with the mirror."""
 
 import numpy as np
-import yaml
 import pytest
 import torch
+import yaml
+from tensordict import TensorDict
 
 from paloco_drake import privileged, symmetry
 from training.algorithms.symmetry import mirror_augmentation, mirror_observations
@@ -58,9 +59,7 @@ def symmetry_of_critic(critic: np.ndarray) -> np.ndarray:
     return mirror_observations_of({"critic": torch.from_numpy(critic[None])})["critic"][0].numpy()
 
 
-def mirror_observations_of(groups: dict) -> dict:
-    from tensordict import TensorDict
-
+def mirror_observations_of(groups: dict) -> TensorDict:
     return mirror_observations(TensorDict(groups, batch_size=[1]))
 
 
