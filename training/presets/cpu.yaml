@@ -115,8 +115,12 @@ teacher:
     num_learning_epochs: 3
     # Every mini-batch with its left-right mirror (training.algorithms.symmetry; not in the paper): teachers
     # trained without it turned at -0.03 rad/s under a zero yaw-rate command, their front duty factors 0.35
-    # right and 0.48 left.
+    # right and 0.48 left. The mirror loss pulls an asymmetric policy towards its mirror image directly:
+    # augmentation alone barely moves one, since a mirrored sample's PPO ratio is near 0 until the policy is
+    # nearly symmetric (fine-tuning the generation-4 teacher with augmentation alone, the mirror loss rose from
+    # 2.1 to 4.0 in 118 iterations, against a mean squared action of 3.3).
     mirror_augmentation: true
+    mirror_loss_coefficient: 0.1
 student:
   # Distillation is supervised and cheap per sample next to the 1024-world rollout with H_t; 1000
   # iterations is ~24 M samples. pi^S takes the teacher's shape (the cpu teacher's [256, 128, 64]).
