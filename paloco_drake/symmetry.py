@@ -13,8 +13,9 @@ each quantity as its kind says:
 
 Each map is a SignedPermutation of the last axis. The maps of o_t, F_t, T_t, S_t and A_t are built term by term
 from their term tables (paloco_drake.observation, paloco_drake.privileged); a term without a rule here is an
-error at import, so a new term cannot silently go unmirrored. The MuJoCo env's robot is mirror-symmetric but for
-its trunk COM (y = 2 mm, from the reference inertia): a mirrored trajectory is a real one to that precision.
+error at import, so a new term cannot silently go unmirrored. The Go1 model is mirror-symmetric but for the COMs
+of its trunk (y = 2 mm) and calves (y = 1 mm on both sides), as the reference inertias give them: a mirrored
+trajectory is a real one to that precision.
 """
 
 from __future__ import annotations

@@ -64,10 +64,10 @@ def mirror_observations_of(groups: dict) -> TensorDict:
 
 
 def test_a_mirrored_action_sequence_gives_the_mirrored_trajectory_in_the_env():
-    # Every critic value (o_t, F_t, S_t with A_t, T_t) of world 1 is the mirror of world 0's for 0.8 s; the model
-    # is symmetric but for its trunk COM (y = 2 mm), which shifts touch-downs enough to show in the impact peaks of
-    # the foot forces (measured: 18 N at most, 0.05 elsewhere). Legs not swapped, or every sign flipped, are off by
-    # far more.
+    # Every critic value (o_t, F_t, S_t with A_t, T_t) of world 1 is the mirror of world 0's for 0.8 s. The model
+    # is symmetric but for its trunk and calf COMs (y = 2 and 1 mm), which shift touch-downs enough to show in the
+    # impact peaks of the foot forces (measured: 18 N at most, 0.05 elsewhere). Legs not swapped, or every sign
+    # flipped, are off by far more.
     largest_force, largest = _mirrored_rollout(symmetry.ACTION)
     assert largest < 0.1 and largest_force < 0.3
     for broken in (lambda action: action, symmetry.SignedPermutation(symmetry.ACTION.source, -symmetry.ACTION.sign)):
