@@ -313,6 +313,10 @@ class TerrainCurriculumConfig:
     """A world whose episode tracking is below this, or that fell, moves down a level."""
     flat_tracking_threshold: float = 0.8
     """In 'flat_then_curriculum', the mean tracking of finished episodes that ends flat pre-training."""
+    keep_level_after_pushed_falls: bool = False
+    """A world that falls while its episode's constant force acts keeps its terrain level instead of being demoted
+    (the fall is the force curriculum's doing as much as the terrain's); False: the paper's rule, every fall
+    demotes."""
     warm_start_hold: float = 0.0
     """s of simulated time after a later stage (student, residual) takes the teacher's terrain levels during which
     no world is demoted (promotions go on): the new policy's first falls would otherwise undo the teacher's

@@ -58,15 +58,21 @@ class Curricula:
         return not (self._config.perturbation.hold_until_terrain and self.in_flat_pretraining)
 
     def end_episodes(
-        self, ids: np.ndarray, timed_out: np.ndarray, terminated: np.ndarray, episode_tracking: np.ndarray
+        self,
+        ids: np.ndarray,
+        timed_out: np.ndarray,
+        terminated: np.ndarray,
+        episode_tracking: np.ndarray,
+        pushed: np.ndarray | None = None,
     ) -> None:
-        """Records the episodes of worlds ids that just ended (flags and tracking are per ended world)."""
+        """Records the episodes of worlds ids that just ended (flags, tracking and pushed, whether the episode's
+        constant force acted at the end, are per ended world)."""
         self._interval_tracking_sum += float(episode_tracking.sum())
         self._interval_episodes += int(ids.size)
         if self.terrain_active:
             levels = self.terrain_levels[ids]
             new_levels = update_terrain_levels(
-                levels, timed_out, terminated, episode_tracking, self._config.terrain, self._rng
+                levels, timed_out, terminated, episode_tracking, self._config.terrain, self._rng, pushed
             )
             self.terrain_levels[ids] = np.maximum(new_levels, levels) if self.demotion_hold_steps > 0 else new_levels
 

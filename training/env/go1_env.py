@@ -765,7 +765,8 @@ class Go1MujocoEnv(VecEnv):
         log["episode/tracking_lin_vel"] = float(episode_tracking.mean())
         log["episode/length_s"] = float(episode_steps[reset_ids].mean() * self.dt)
         log["episode/terminated"] = float(terminated[reset_ids].mean())
-        self.curricula.end_episodes(reset_ids, timed_out[reset_ids], terminated[reset_ids], episode_tracking)
+        pushed = np.any(self.applied_force_W[reset_ids] != 0.0, axis=1)
+        self.curricula.end_episodes(reset_ids, timed_out[reset_ids], terminated[reset_ids], episode_tracking, pushed)
         if self.curricula.check_due:
             decision = self.curricula.decide()
             log["curriculum/interval_tracking_lin_vel"] = decision.mean_tracking

@@ -194,15 +194,20 @@ def update_terrain_levels(
     episode_tracking: np.ndarray,
     config: TerrainCurriculumConfig,
     rng: np.random.Generator,
+    pushed: np.ndarray | None = None,
 ) -> np.ndarray:
     """New levels of worlds that finished an episode (the paper's promote / demote rule).
 
     A world that lasted to the time limit with mean tracking above promote_tracking moves up; one that
     fell or tracked below demote_tracking moves down (not below 0); others stay. A world promoted past
     the hardest level goes to a random level, so that solved worlds keep covering the map (legged_gym).
+    With config.keep_level_after_pushed_falls, a world that fell while pushed (pushed: its episode's constant
+    force acted at the fall) stays.
     """
     promote = timed_out & (episode_tracking >= config.promote_tracking)
     demote = ~promote & (terminated | (episode_tracking < config.demote_tracking))
+    if config.keep_level_after_pushed_falls and pushed is not None:
+        demote &= ~(terminated & pushed)
     new_levels = levels + promote.astype(levels.dtype) - demote.astype(levels.dtype)
     beyond = new_levels >= config.num_levels
     new_levels[beyond] = rng.integers(0, config.num_levels, size=int(beyond.sum()))

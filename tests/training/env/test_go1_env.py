@@ -470,3 +470,33 @@ def test_the_curricula_score_tracking_with_their_own_kernel(curriculum_sigma):
 def test_curriculum_tracking_sigma_is_validated():
     with pytest.raises(ConfigError, match="curriculum_tracking_sigma: must be positive"):
         _smoke(rewards={"curriculum_tracking_sigma": 0.0})
+
+
+@pytest.mark.parametrize("keep", [False, True])
+def test_a_fall_while_pushed_keeps_its_level_when_configured(keep):
+    config = TerrainCurriculumConfig(num_levels=5, keep_level_after_pushed_falls=keep)
+    levels = np.array([2, 2, 2, 2])
+    timed_out = np.array([False, False, True, True])
+    terminated = ~timed_out
+    tracking = np.array([0.3, 0.3, 0.3, 0.9])
+    pushed = np.array([True, False, True, True])
+    new = update_terrain_levels(levels, timed_out, terminated, tracking, config, np.random.default_rng(0), pushed)
+    # Only a fall under the force is spared; a poorly tracked time-out is demoted, a good one promoted, as before.
+    np.testing.assert_array_equal(new, [2 if keep else 1, 1, 1, 3])
+
+
+@pytest.mark.parametrize("keep", [False, True])
+def test_the_env_spares_the_level_of_a_world_that_falls_inside_its_force_window(keep):
+    env = _smoke(num_envs=2, terrain={"keep_level_after_pushed_falls": keep})
+    env.curricula.terrain_levels[:] = 1
+    window_step = int(np.ceil(env.cfg.perturbation.window[0] * env.max_episode_length)) + 1
+    env.episode_length_buf[:] = window_step
+    env.episode_step_count[:] = window_step
+    env.episode_forces_W[:] = [30.0, 0.0, 0.0]
+    for world in range(2):  # both fall in this step: trunk on the ground, upside down
+        env.qpos[world, 2] = env.origins_W[world, 2] + 0.05
+        env.qpos[world, 3:7] = [0.0, 1.0, 0.0, 0.0]
+    env.episode_forces_W[1] = 0.0  # world 1 falls unpushed
+    _, _, dones, extras = env.step(torch.zeros(2, 12))
+    assert dones.all() and not extras["time_outs"].any()
+    np.testing.assert_array_equal(env.curricula.terrain_levels, [1 if keep else 0, 0])
