@@ -61,6 +61,11 @@ env:
     kick_interval: 10.0
     kick_max_linear_velocity_xy: 1.5
   terrain:
+    # A world that falls while its episode's constant force acts keeps its level (not in the paper, whose rule
+    # demotes every fall): with Fmax at 60 N, 73 % of a generation-5 teacher's falls came inside the force window
+    # (35 % of an episode), and its mean level fell from 0.93 to 0.59 in 250 iterations; 120 iterations with this
+    # rule took it from 0.59 to 1.00 (docs/issue13_generation5/README.md).
+    keep_level_after_pushed_falls: true
     num_levels: 6
     num_columns: 12
     # The student and the residual take the teacher's terrain levels, and for 300 s of simulated time (~625
