@@ -10,6 +10,8 @@ rsl_rl's mirror loss (PpoConfig.mirror_loss_coefficient) does (docs/issue13_gene
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import torch
 from tensordict import TensorDict
 
@@ -18,6 +20,7 @@ from paloco_drake.observation import OBSERVATION_SIZE
 from training.env.observations import CRITIC_PARTS
 
 
+@lru_cache(maxsize=4)
 def _critic_mirror(critic_size: int) -> symmetry.SignedPermutation:
     state_size = (
         critic_size - OBSERVATION_SIZE - privileged.FORCE_OBSERVATION_SIZE - privileged.TERRAIN_OBSERVATION_SIZE
