@@ -1,0 +1,32 @@
+#!/bin/bash
+# Generation 6 (issue 13): the keep-level teacher (docs/issue13_generation5/experiment_keep_level_teacher_1637.pt)
+# restored as a run (120 iterations, the first 30 training only a new critic, under paloco_teacher_restore.yaml),
+# a student (250 iterations) and a residual (100) under the cpu preset, and the suites. Run from anywhere; a
+# finished stage (its policy.pt present) is not run again.
+cd "$(dirname "$0")/../.." || exit 1
+. .venv/bin/activate
+out=docs/issue13_generation6
+mkdir -p logs
+if [ ! -f runs/teacher/paloco_gen6/policy.pt ]; then
+  python -m training.train teacher --variant paloco --preset $out/paloco_teacher_restore.yaml \
+    --init-from docs/issue13_generation5/experiment_keep_level_teacher_1637.pt --critic-warmup 30 \
+    --iterations 120 --run-dir runs/teacher/paloco_gen6 --no-progress > logs/teacher_paloco_gen6.log 2>&1
+  echo "teacher done $(date) rc=$?"
+fi
+if [ ! -f runs/student/paloco_gen6/policy.pt ]; then
+  python -m training.train student --variant paloco --teacher runs/teacher/paloco_gen6 --iterations 250 \
+    --run-dir runs/student/paloco_gen6 --no-progress > logs/student_paloco_gen6.log 2>&1
+  echo "student done $(date) rc=$?"
+fi
+if [ ! -f runs/residual/paloco_gen6/policy.pt ]; then
+  python -m training.train residual --student runs/student/paloco_gen6 --iterations 100 \
+    --run-dir runs/residual/paloco_gen6 --no-progress > logs/residual_paloco_gen6.log 2>&1
+  echo "residual done $(date) rc=$?"
+fi
+cp runs/teacher/paloco_gen6/policy.pt $out/paloco_teacher.pt
+cp runs/student/paloco_gen6/policy.pt $out/mefa.pt
+cp runs/residual/paloco_gen6/policy.pt $out/paloco.pt
+for name in paloco mefa paloco_teacher; do
+  python -m training.evaluation.suite --policy $out/$name.pt --out $out
+  echo "suite $name done $(date)"
+done
