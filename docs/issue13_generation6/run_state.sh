@@ -1,0 +1,33 @@
+#!/bin/bash
+# run_state.sh save | restore: generation 6's unfinished run folders between sessions (the work tree is laid anew,
+# runs/ is not in the repository). save keeps each unfinished run's config, log, TensorBoard events and newest
+# checkpoint in docs/issue13_generation6/carried_runs/ (stop the run first: SIGTERM checkpoints its last
+# iteration); restore copies them back into runs/ where runs/ lacks them.
+cd "$(dirname "$0")/../.." || exit 1
+carried=docs/issue13_generation6/carried_runs
+case "$1" in
+  save)
+    for dir in runs/teacher/*_gen6 runs/student/*_gen6; do
+      [ -d "$dir" ] || continue
+      [ -f "$dir/policy.pt" ] && continue
+      newest=$(ls "$dir"/checkpoint_*.pt 2> /dev/null | sort | tail -1)
+      [ -n "$newest" ] || continue
+      target=$carried/${dir#runs/}
+      rm -rf "$target" && mkdir -p "$target"
+      cp -r "$dir"/config.yaml "$dir"/train.log "$dir"/git "$dir"/events.out.tfevents.* "$newest" "$target"/
+      echo "saved $dir ($(basename "$newest")) in $target"
+    done
+    ;;
+  restore)
+    [ -d $carried ] || exit 0
+    for target in $carried/*/*; do
+      dir=runs/${target#$carried/}
+      [ -e "$dir" ] && continue
+      mkdir -p "$(dirname "$dir")" && cp -r "$target" "$dir" && echo "restored $dir from $target"
+    done
+    ;;
+  *)
+    echo "usage: run_state.sh save|restore" >&2
+    exit 2
+    ;;
+esac
