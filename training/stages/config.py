@@ -200,7 +200,7 @@ def check_teacher_variant(variant: str, where: str = "variant") -> None:
 def ppo_algorithm_config(ppo: PpoConfig) -> dict[str, Any]:
     """The ``algorithm`` section of rsl_rl's train_cfg for its PPO."""
     return {
-        "class_name": "PPO",
+        "class_name": "training.algorithms.ppo:MirrorPPO",
         "num_learning_epochs": ppo.num_learning_epochs,
         "num_mini_batches": ppo.num_mini_batches,
         "clip_param": ppo.clip_param,

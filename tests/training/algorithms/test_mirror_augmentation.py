@@ -120,3 +120,83 @@ def test_a_teacher_run_with_mirror_augmentation_trains_and_logs_the_mirror_loss(
     events.Reload()
     mirror_losses = [scalar.value for scalar in events.Scalars("Loss/symmetry")]
     assert len(mirror_losses) == 2 and all(np.isfinite(mirror_losses))
+
+
+def _mirror_loss_and_gradients(extension, actor, observations: TensorDict) -> tuple[float, list[torch.Tensor]]:
+    """The extension's mirror loss after a PPO-style stochastic pass over the augmented batch, and its gradient
+    (none when the loss is only logged)."""
+    from types import SimpleNamespace
+
+    augmented, _ = mirror_augmentation(obs=observations)
+    actor(augmented, stochastic_output=True)
+    loss = extension.compute_loss(actor, SimpleNamespace(observations=augmented), observations.batch_size[0])
+    if not loss.requires_grad:
+        return float(loss), []
+    parameters = [parameter for parameter in actor.parameters() if parameter.requires_grad]
+    gradients = torch.autograd.grad(loss, parameters, allow_unused=True)
+    return float(loss), [torch.zeros_like(p) if g is None else g for p, g in zip(parameters, gradients)]
+
+
+def _mirror_extensions(**flags):
+    from rsl_rl.extensions import Symmetry
+
+    from training.algorithms.ppo import SharedForwardSymmetry
+
+    arguments = dict(env=None, data_augmentation_func=mirror_augmentation, mirror_loss_coeff=0.1, **flags)
+    return Symmetry(**arguments), SharedForwardSymmetry(**arguments)
+
+
+def _small_actor(observations: TensorDict):
+    from rsl_rl.models import MLPModel
+
+    torch.manual_seed(3)
+    return MLPModel(
+        observations,
+        {"actor": ["policy"]},
+        "actor",
+        12,
+        hidden_dims=[32, 32],
+        distribution_cfg={"class_name": "GaussianDistribution", "init_std": 0.5},
+    )
+
+
+def test_the_shared_forward_mirror_loss_and_its_gradient_are_rsl_rls():
+    from paloco_drake.observation import OBSERVATION_SIZE
+
+    observations = TensorDict({"policy": torch.randn(64, OBSERVATION_SIZE)}, batch_size=[64])
+    actor = _small_actor(observations)
+    for flags in ({"use_data_augmentation": True, "use_mirror_loss": True}, {"use_data_augmentation": True}):
+        reference, shared = _mirror_extensions(**flags)
+        reference_loss, reference_gradients = _mirror_loss_and_gradients(reference, actor, observations)
+        shared_loss, shared_gradients = _mirror_loss_and_gradients(shared, actor, observations)
+        assert reference_loss > 1e-3  # an untrained actor is far from symmetric
+        assert shared_loss == pytest.approx(reference_loss, rel=1e-6)
+        for ours, theirs in zip(shared_gradients, reference_gradients):
+            torch.testing.assert_close(ours, theirs, rtol=1e-5, atol=1e-8)
+        assert len(shared_gradients) == len(reference_gradients)
+        if flags.get("use_mirror_loss"):
+            assert shared_gradients and max(float(gradient.abs().max()) for gradient in shared_gradients) > 1e-4
+
+
+def test_the_shared_forward_mirror_loss_refuses_a_pass_over_another_batch():
+    from types import SimpleNamespace
+
+    from paloco_drake.observation import OBSERVATION_SIZE
+
+    observations = TensorDict({"policy": torch.randn(8, OBSERVATION_SIZE)}, batch_size=[8])
+    actor = _small_actor(observations)
+    _, shared = _mirror_extensions(use_data_augmentation=True, use_mirror_loss=True)
+    augmented, _ = mirror_augmentation(obs=observations)
+    actor(observations, stochastic_output=True)  # the original half only
+    with pytest.raises(RuntimeError, match="not on this augmented mini-batch's 16"):
+        shared.compute_loss(actor, SimpleNamespace(observations=augmented), 8)
+
+
+def test_the_teacher_ppo_is_mirror_ppo_with_the_shared_forward_extension():
+    from rsl_rl.utils import resolve_callable
+
+    from training.algorithms.ppo import MirrorPPO, SharedForwardSymmetry
+
+    configuration = ppo_algorithm_config(PpoConfig(mirror_augmentation=True, mirror_loss_coefficient=0.1))
+    assert resolve_callable(configuration["class_name"]) is MirrorPPO
+    assert issubclass(SharedForwardSymmetry, __import__("rsl_rl").extensions.Symmetry)
