@@ -294,6 +294,10 @@ class TerrainCurriculumConfig:
     """Worlds start on levels 0..this."""
     roughness: tuple[float, float] = (0.01, 0.05)
     """m; half-width of the uniform height noise of rough tiles at the easiest and hardest level."""
+    roughness_resolution: float | None = None
+    """m; spacing of the rough tiles' random heights, interpolated bilinearly onto the map (legged_gym's
+    downsampled scale), so that a finer horizontal_resolution sharpens stair risers and block edges without making
+    the noise spikier; None: one random height per map sample."""
     slope: tuple[float, float] = (0.0, 0.4)
     """Rise over run of the slopes at the easiest and hardest level."""
     step_height: tuple[float, float] = (0.03, 0.15)
@@ -336,6 +340,13 @@ class TerrainCurriculumConfig:
             f"must be in [0, num_levels - 1 = {self.num_levels - 1}]",
         )
         require(self.platform_size <= self.tile_size, "platform_size", self.platform_size, "must fit in tile_size")
+        if self.roughness_resolution is not None:
+            require(
+                self.horizontal_resolution <= self.roughness_resolution < self.tile_size,
+                "roughness_resolution",
+                self.roughness_resolution,
+                f"must be in [horizontal_resolution = {self.horizontal_resolution:g}, tile_size)",
+            )
         require(
             self.horizontal_resolution < self.tile_size,
             "horizontal_resolution",

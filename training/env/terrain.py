@@ -70,7 +70,20 @@ def _distance_outside_platform(u: np.ndarray, v: np.ndarray, platform_size: floa
 
 def rough_flat_tile(u, v, difficulty, config: TerrainCurriculumConfig, rng: np.random.Generator) -> np.ndarray:
     roughness = _level_value(config.roughness, difficulty)
-    return rng.uniform(-roughness, roughness, size=u.shape)
+    if config.roughness_resolution is None:
+        return rng.uniform(-roughness, roughness, size=u.shape)
+    # Random heights on a coarser grid over the tile, bilinear between them at the map's samples.
+    spacing = config.roughness_resolution
+    half = config.tile_size / 2.0
+    count = int(np.ceil(config.tile_size / spacing)) + 1
+    coarse = rng.uniform(-roughness, roughness, size=(count, count))  # [iv, iu]
+    fu = np.clip((u + half) / spacing, 0.0, count - 1.000001)
+    fv = np.clip((v + half) / spacing, 0.0, count - 1.000001)
+    iu, iv = fu.astype(np.intp), fv.astype(np.intp)
+    tu, tv = fu - iu, fv - iv
+    return (coarse[iv, iu] * (1.0 - tu) + coarse[iv, iu + 1] * tu) * (1.0 - tv) + (
+        coarse[iv + 1, iu] * (1.0 - tu) + coarse[iv + 1, iu + 1] * tu
+    ) * tv
 
 
 def smooth_slope_tile(u, v, difficulty, config: TerrainCurriculumConfig, rng: np.random.Generator) -> np.ndarray:

@@ -61,6 +61,13 @@ env:
     kick_interval: 10.0
     kick_max_linear_velocity_xy: 1.5
   terrain:
+    # Stair risers and block edges 2.5 cm wide instead of 10 cm (the height field's riser is a ramp one sample
+    # wide): on the 10 cm map a 5 cm step is a 27 degree ramp that a foot slides up, and the generation-5 PA-LOCO
+    # policy that climbs 5 cm MuJoCo stairs in 97 % of 32 worlds at 0.1 m reached the top in 66 % at 0.025 m,
+    # 44 % at 0.02 m and 2 of 10 in Drake, whose risers are vertical (docs/issue13_generation6/README.md). The
+    # rough tiles keep their 0.1 m noise. Costs 31 % of the env's steps/s on the tiles (14.9k -> 10.3k).
+    horizontal_resolution: 0.025
+    roughness_resolution: 0.1
     # A world that falls while its episode's constant force acts keeps its level (not in the paper, whose rule
     # demotes every fall): with Fmax at 60 N, 73 % of a generation-5 teacher's falls came inside the force window
     # (35 % of an episode), and its mean level fell from 0.93 to 0.59 in 250 iterations; 120 iterations with this

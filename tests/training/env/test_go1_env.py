@@ -143,6 +143,83 @@ def test_terrain_heights_on_a_known_slope_and_stairs():
     np.testing.assert_allclose(sample_heights(stairs_up, stairs_up.tile_centers_W[0, 0]), -0.3, atol=1e-9)
 
 
+def _rough_tile(**config) -> np.ndarray:
+    terrain = generate_terrain(
+        TerrainCurriculumConfig(
+            num_levels=1,
+            max_initial_level=0,
+            num_columns=1,
+            tile_size=2.0,
+            border=0.0,
+            platform_size=1.0,
+            proportions={"rough_flat": 1.0},
+            roughness=(0.05, 0.05),
+            **config,
+        ),
+        np.random.default_rng(0),
+    )
+    return terrain.heights[:-1, :-1]  # the tile's samples (the map's last row and column are the border's)
+
+
+def _bilinear_between_nodes(heights: np.ndarray, factor: int) -> np.ndarray:
+    """heights[::factor, ::factor] interpolated bilinearly back onto the samples between them."""
+    nodes = heights[::factor, ::factor]
+    t = np.arange(factor) / factor
+    rows = nodes[:, :-1, None] * (1 - t) + nodes[:, 1:, None] * t  # (nv, nu - 1, factor)
+    rows = np.concatenate([rows.reshape(nodes.shape[0], -1), nodes[:, -1:]], axis=1)
+    columns = rows[:-1, None, :] * (1 - t[:, None]) + rows[1:, None, :] * t[:, None]
+    return np.concatenate([columns.reshape(-1, rows.shape[1]), rows[-1:]], axis=0)
+
+
+def test_rough_noise_at_its_own_resolution_is_bilinear_between_its_nodes():
+    fine = _rough_tile(horizontal_resolution=0.025, roughness_resolution=0.1)
+    interpolated = _bilinear_between_nodes(fine, 4)
+    assert np.abs(fine).max() <= 0.05 and fine.std() > 0.01
+    np.testing.assert_allclose(fine[: interpolated.shape[0], : interpolated.shape[1]], interpolated, atol=1e-12)
+    spiky = _rough_tile(horizontal_resolution=0.025)  # one random height per sample, the default
+    assert (
+        np.abs(spiky[: interpolated.shape[0], : interpolated.shape[1]] - _bilinear_between_nodes(spiky, 4)).max() > 0.02
+    )
+
+
+def test_the_roughness_resolution_is_checked():
+    with pytest.raises(ConfigError, match="roughness_resolution"):
+        TerrainCurriculumConfig(horizontal_resolution=0.1, roughness_resolution=0.05)
+
+
+@pytest.mark.parametrize("resolution", [0.1, 0.025])
+def test_a_stair_riser_in_mujoco_is_a_ramp_one_sample_wide(resolution):
+    """At 0.1 m a 5 cm riser is a 27 degree ramp that a foot slides up (policies trained on it stubbed their toes on
+    Drake's vertical risers); at 0.025 m it is 63 degrees."""
+    config = TerrainCurriculumConfig(
+        num_levels=2,
+        max_initial_level=1,
+        num_columns=1,
+        tile_size=4.0,
+        border=1.0,
+        platform_size=1.0,
+        proportions={"stairs_down": 1.0},
+        step_height=(0.05, 0.05),
+        step_width=0.5,
+        horizontal_resolution=resolution,
+    )
+    terrain = generate_terrain(config, np.random.default_rng(0))
+    model = build_training_model(PhysicsConfig(), terrain).model
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    center = terrain.tile_centers_W[0, 0]
+    geom = np.zeros(1, dtype=np.int32)
+    down = np.array([0.0, 0.0, -1.0])
+    # The first riser is 0.5 m in from the tile's +x edge: 0.05 m up going in, towards the platform.
+    xs = center[0] + 1.5 + np.arange(-0.05, 0.15, 0.001)
+    heights = np.array(
+        [5.0 - mujoco.mj_ray(model, data, np.array([x, center[1], 5.0]), down, None, 1, -1, geom) for x in xs]
+    )
+    assert heights[0] == pytest.approx(0.05, abs=1e-6) and heights[-1] == pytest.approx(0.0, abs=1e-6)
+    ramp_width = 0.001 * np.count_nonzero((heights > 0.0025) & (heights < 0.0475))  # 5..95 % of the rise
+    assert ramp_width == pytest.approx(0.9 * resolution, abs=0.003)
+
+
 @pytest.mark.parametrize("kind", ["smooth_slope", "stairs_down", "rough_slope"])
 def test_height_field_in_mujoco_matches_the_sampled_heights(kind):
     terrain = _known_terrain(kind)
