@@ -1,8 +1,9 @@
 #!/bin/bash
 # Generation 6 (issue 13): the keep-level teacher (docs/issue13_generation5/experiment_keep_level_teacher_1637.pt)
 # restored as a run (120 iterations, the first 30 training only a new critic, under paloco_teacher_restore.yaml),
-# a student (250 iterations) and a residual (100) under the cpu preset, and the suites. Run from anywhere; a
-# finished stage (its policy.pt present) is not run again.
+# then 300 iterations on the cpu preset's 0.025 m map (steep stair risers), a student (250 iterations) and a
+# residual (100) under the cpu preset, and the suites. Run from anywhere; a finished stage (its policy.pt present)
+# is not run again.
 cd "$(dirname "$0")/../.." || exit 1
 . .venv/bin/activate
 out=docs/issue13_generation6
@@ -13,8 +14,13 @@ if [ ! -f runs/teacher/paloco_gen6/policy.pt ]; then
     --iterations 120 --run-dir runs/teacher/paloco_gen6 --no-progress > logs/teacher_paloco_gen6.log 2>&1
   echo "teacher done $(date) rc=$?"
 fi
+if [ ! -f runs/teacher/paloco_gen6s/policy.pt ]; then
+  python -m training.train teacher --variant paloco --preset cpu --init-from runs/teacher/paloco_gen6 \
+    --iterations 300 --run-dir runs/teacher/paloco_gen6s --no-progress > logs/teacher_paloco_gen6s.log 2>&1
+  echo "sharp-stairs teacher done $(date) rc=$?"
+fi
 if [ ! -f runs/student/paloco_gen6/policy.pt ]; then
-  python -m training.train student --variant paloco --teacher runs/teacher/paloco_gen6 --iterations 250 \
+  python -m training.train student --variant paloco --teacher runs/teacher/paloco_gen6s --iterations 250 \
     --run-dir runs/student/paloco_gen6 --no-progress > logs/student_paloco_gen6.log 2>&1
   echo "student done $(date) rc=$?"
 fi
@@ -23,7 +29,8 @@ if [ ! -f runs/residual/paloco_gen6/policy.pt ]; then
     --run-dir runs/residual/paloco_gen6 --no-progress > logs/residual_paloco_gen6.log 2>&1
   echo "residual done $(date) rc=$?"
 fi
-cp runs/teacher/paloco_gen6/policy.pt $out/paloco_teacher.pt
+cp runs/teacher/paloco_gen6/policy.pt $out/paloco_teacher_restored.pt
+cp runs/teacher/paloco_gen6s/policy.pt $out/paloco_teacher.pt
 cp runs/student/paloco_gen6/policy.pt $out/mefa.pt
 cp runs/residual/paloco_gen6/policy.pt $out/paloco.pt
 for name in paloco mefa paloco_teacher; do
