@@ -9,6 +9,12 @@ force (N, world frame; worlds spawn facing +x, so FY > 0 pushes a robot walking 
 on the trunk for T0 <= t < T1. Figures are taken after --settle seconds, over the worlds that
 have not fallen yet; a world survives if its trunk never touched the ground.
 
+``--stairs M`` walks up instead: every world spawns on the platform of a stairs pit (one ``stairs_up`` tile of the
+preset's terrain: 8 steps of M m on 0.31 m treads, its map resolution, whose riser ramps are one sample wide) and
+climbs out onto the flat border; the figures add ``reached_top_rate``, the worlds upright at the end with the trunk
+0.5 m past the last riser (``protocols.stairs_top_x``). Drake's stairs (``paloco_drake.evaluate --terrain stairs``)
+have vertical risers.
+
 ``--lateral-impulse NS --trials K`` runs the paper's impact protocol instead: K worlds (one trial each) walk at
 the command; each is hit once, at its own random time uniform in [3 s, 4 s) (after a 3 s settling period; the
 1 s spread covers more than a stride, so hits land at every gait phase), by a 0.1 s force pulse of the given
@@ -41,7 +47,7 @@ from paloco_drake.cli import (
     check_seed,
     finite_float,
 )
-from training.evaluation.protocols import ACTUATOR_MODES
+from training.evaluation.protocols import ACTUATOR_MODES, STAIRS_MAX_STEP_HEIGHT_M
 
 MAX_WORLDS = 65536
 """Worlds (or trials) of one evaluation at most."""
@@ -77,6 +83,13 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
     )
     parser.add_argument("--trials", type=int, default=50, help="with --lateral-impulse: trials (one world each)")
     parser.add_argument(
+        "--stairs",
+        type=finite_float,
+        default=None,
+        metavar="M",
+        help="walk up out of a stairs pit of steps this high (m; the preset's map resolution) instead of flat ground",
+    )
+    parser.add_argument(
         "--joint-damping",
         type=finite_float,
         default=None,
@@ -108,6 +121,9 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
     check_range(parser, "--joint-friction", arguments.joint_friction, 0.0, MAX_JOINT_FRICTION)
     for component in arguments.constant_force or ():
         check_range(parser, "--constant-force", component, -MAX_FORCE_N, MAX_FORCE_N)
+    check_range(parser, "--stairs", arguments.stairs, 0.0, STAIRS_MAX_STEP_HEIGHT_M, low_open=True)
+    if arguments.stairs is not None and arguments.lateral_impulse is not None:
+        parser.error("--stairs is a walk; it does not go with --lateral-impulse")
     if (arguments.constant_force is None) != (arguments.force_window is None):
         parser.error("--constant-force and --force-window go together")
     if arguments.force_window is not None:
@@ -144,6 +160,7 @@ def main(argv: list[str] | None = None) -> int:
         imitation_probe,
         impact_env_config,
         json_line,
+        stairs_env_config,
         with_joint_losses,
     )
 
@@ -184,6 +201,8 @@ def main(argv: list[str] | None = None) -> int:
         arguments.actuators,
     )
     env_config = with_joint_losses(env_config, arguments.joint_damping, arguments.joint_friction)
+    if arguments.stairs is not None:
+        env_config = stairs_env_config(env_config, arguments.stairs)
     teacher = None
     if arguments.teacher is not None:
         try:
@@ -192,7 +211,9 @@ def main(argv: list[str] | None = None) -> int:
         except (PolicyLoadError, ValueError) as error:
             return fail(str(error))
     try:
-        figures = evaluate(policy, env_config, arguments.settle, arguments.constant_force, teacher)
+        figures = evaluate(
+            policy, env_config, arguments.settle, arguments.constant_force, teacher, stairs=arguments.stairs is not None
+        )
     except NonFiniteError as error:
         return fail(str(error))
     figures["policy"] = arguments.policy

@@ -40,6 +40,39 @@ def evaluation_env_config(
     )
 
 
+STAIRS_MAX_STEP_HEIGHT_M = 0.25
+"""m; a stair step at most for --stairs (the Go1's legs are 0.43 m from hip to foot)."""
+STAIRS_TOP_MARGIN_M = 0.5
+"""m; a stairs world reached the top if, upright at the end, its trunk is this far beyond the last riser (as
+Drake's stairs walk counts it)."""
+
+
+def stairs_env_config(config, step_height: float):
+    """config (an evaluation's) on one stairs_up tile of `step_height` m steps: worlds spawn on the pit's platform
+    (terrain.spawn_jitter around its centre, facing +x) and walk out, up every step of the tile, onto the flat border
+    at the top. The map keeps the preset's horizontal_resolution, whose riser ramps are one sample wide."""
+    if not 0.0 < step_height <= STAIRS_MAX_STEP_HEIGHT_M:
+        raise ValueError(f"stairs step height must be in (0, {STAIRS_MAX_STEP_HEIGHT_M:g}] m, got {step_height:g}")
+    terrain = replace(
+        config.terrain,
+        mode="curriculum",
+        num_levels=1,
+        num_columns=1,
+        max_initial_level=0,
+        proportions={"stairs_up": 1.0},
+        step_height=(step_height, step_height),
+    )
+    return replace(config, terrain=terrain)
+
+
+def stairs_top_x(env_config, terrain_map) -> float:
+    """m; world x past which a world of a stairs_env_config run has reached the top: STAIRS_TOP_MARGIN_M beyond the
+    last riser, one tread in from the tile's edge (the outermost tread is level with the flat border)."""
+    terrain = env_config.terrain
+    last_riser_x = float(terrain_map.tile_centers_W[0, 0, 0]) + terrain.tile_size / 2.0 - terrain.step_width
+    return last_riser_x + STAIRS_TOP_MARGIN_M
+
+
 ACTUATOR_MODES = ("nominal", "training", "low", "high", "weak")
 """How an evaluation sets the joints and motors (`--actuators`): 'nominal' the model's (no randomization, the
 default, so that figures compare across presets); 'training' the preset's per-episode ranges; 'low' / 'high'
@@ -175,8 +208,11 @@ FINAL_WINDOW_S = 1.0
 """s at the end of a walking evaluation over which final_second_forward_velocity is taken."""
 
 
-def evaluate(policy, env_config, settle: float, constant_force=None, teacher=None) -> dict:
+def evaluate(policy, env_config, settle: float, constant_force=None, teacher=None, stairs: bool = False) -> dict:
     """Runs one episode in every world and returns the figures (see the module docstring).
+
+    stairs: env_config is a stairs_env_config; the figures add ``reached_top_rate`` (worlds upright at the end with
+    the trunk past stairs_top_x) and ``step_height``.
 
     teacher: with a student or residual policy, also the student's imitation errors on its own rollout: the
     mean squared error of its latent against the teacher's latent and of its action (a residual policy's
@@ -200,7 +236,8 @@ def evaluate(policy, env_config, settle: float, constant_force=None, teacher=Non
     N = env.num_envs
     alive = np.ones(N, dtype=bool)
     records = {
-        name: [] for name in ("valid", "v_WB_B", "w_WB_B", "height", "lateral", "contact", "v_foot", "v_foot_sensor")
+        name: []
+        for name in ("valid", "v_WB_B", "w_WB_B", "height", "lateral", "x", "contact", "v_foot", "v_foot_sensor")
     }
     settle_steps = int(round(settle / env.dt))
     threshold = env_config.rewards.contact_force_threshold
@@ -227,12 +264,14 @@ def evaluate(policy, env_config, settle: float, constant_force=None, teacher=Non
         records["w_WB_B"].append(q.w_WB_B)
         records["height"].append(q.p_WB[:, 2] - env.origins_W[:, 2])
         records["lateral"].append(q.p_WB[:, 1] - env.origins_W[:, 1])
+        records["x"].append(q.p_WB[:, 0])
         records["contact"].append(np.linalg.norm(q.foot_force_W, axis=-1) > threshold)
         # Slip is the motion of the foot where it touches (not of the sphere's centre, which rolls), after
         # the contact forces of the step acted (the sensors' velocity is from before them).
         v_WF, w_WF = env.current_foot_velocities()
         records["v_foot"].append(foot_bottom_velocity(v_WF, w_WF, FOOT_RADIUS)[..., :2])
         records["v_foot_sensor"].append(q.v_WF[..., :2])
+    top_x = stairs_top_x(env_config, env.terrain_map) if stairs else None
     env.close()
     data = {name: np.stack(values) for name, values in records.items()}
     valid = data["valid"]
@@ -261,6 +300,9 @@ def evaluate(policy, env_config, settle: float, constant_force=None, teacher=Non
         "mean_foot_sensor_speed_in_contact": foot_slip_speed(data["v_foot_sensor"], data["contact"], valid),
         "duty_factor": [float(value) for value in duty_factors(data["contact"], valid)],
     }
+    if stairs:
+        figures["step_height"] = float(env_config.terrain.step_height[0])
+        figures["reached_top_rate"] = float(np.mean(alive & (data["x"][-1] > top_x)))
     if probe is not None:
         figures["imitation_latent_mse"] = float(np.concatenate(latent_errors).mean())
         figures["imitation_action_mse"] = float(np.concatenate(action_errors).mean())

@@ -22,6 +22,7 @@ from paloco_drake.cli import OneLineErrorParser, output_folder_problem
 
 FLAT = ["--command", "1", "0", "0", "--num-envs", "128", "--duration", "20", "--settle", "3"]
 IMPACT = ["--command", "1", "0", "0", "--trials", "50"]
+MUJOCO_STAIRS = ["--command", "1", "0", "0", "--num-envs", "32", "--duration", "10", "--settle", "1", "--stairs"]
 STAIRS = ["--protocol", "walk", "--terrain", "stairs", "--trials", "10"]
 SLOPE = ["--protocol", "walk", "--terrain", "slope", "--trials", "10"]
 
@@ -44,6 +45,11 @@ CASES: tuple[Case, ...] = (
     Case("flat_actuators_low", "mujoco", (*FLAT, "--actuators", "low")),
     Case("flat_actuators_high", "mujoco", (*FLAT, "--actuators", "high")),
     Case("flat_actuators_weak", "mujoco", (*FLAT, "--actuators", "weak")),
+    # The same step heights in the training simulator (a stairs pit of 8 steps at the preset's map resolution): a
+    # policy that climbs here and not in Drake meets a riser it never trained on (the map's are ramps one sample wide).
+    Case("mujoco_stairs_3cm", "mujoco", (*MUJOCO_STAIRS, "0.03")),
+    Case("mujoco_stairs_5cm", "mujoco", (*MUJOCO_STAIRS, "0.05")),
+    Case("mujoco_stairs_8cm", "mujoco", (*MUJOCO_STAIRS, "0.08")),
     Case("drake_stairs_3cm", "drake", (*STAIRS, "--step-height", "0.03")),
     Case("drake_stairs_5cm", "drake", (*STAIRS, "--step-height", "0.05")),
     Case("drake_stairs_8cm", "drake", (*STAIRS, "--step-height", "0.08")),

@@ -46,6 +46,8 @@ def nan_policy_file(tmp_path):
         (["--lateral-impulse", "-3"], "--lateral-impulse must be in [0, 100]"),
         (["--constant-force", "0", "1e5", "0", "--force-window", "8", "11"], "--constant-force must be in"),
         (["--constant-force", "0", "30", "0"], "go together"),
+        (["--stairs", "0"], "--stairs must be in (0, 0.25]"),
+        (["--stairs", "0.05", "--lateral-impulse", "16.6"], "--stairs is a walk"),
     ],
 )
 def test_evaluate_refuses_bad_numbers_before_any_work(arguments, message, capsys):

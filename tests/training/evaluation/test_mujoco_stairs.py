@@ -1,0 +1,60 @@
+"""The MuJoCo stairs walk: worlds spawn in a stairs pit and count as at the top only past its last riser."""
+
+import numpy as np
+import pytest
+
+from paloco_drake.policies import load_policy
+from training.env.config import load_env_config
+from training.env.terrain import generate_terrain, sample_heights
+from training.evaluation.protocols import (
+    STAIRS_TOP_MARGIN_M,
+    evaluate,
+    evaluation_env_config,
+    stairs_env_config,
+    stairs_top_x,
+)
+
+
+def _stairs_config(step_height: float, num_envs: int = 2, duration: float = 2.0):
+    base = evaluation_env_config(load_env_config("smoke"), num_envs, duration, (1.0, 0.0, 0.0), 1)
+    return stairs_env_config(base, step_height)
+
+
+def test_the_top_is_past_the_last_riser_of_a_pit_of_steps():
+    config = _stairs_config(0.05)
+    terrain = generate_terrain(config.terrain, np.random.default_rng(0))
+    top_x = stairs_top_x(config, terrain)
+    center = terrain.tile_centers_W[0, 0]
+    steps = int((config.terrain.tile_size - config.terrain.platform_size) / 2.0 // config.terrain.step_width)
+    assert sample_heights(terrain, center) == pytest.approx(-0.05 * steps)  # the spawn platform, at the pit's bottom
+    last_riser_x = top_x - STAIRS_TOP_MARGIN_M
+    assert sample_heights(terrain, [last_riser_x - 0.15, center[1]]) == pytest.approx(-0.05)  # the last tread below
+    for beyond in (0.15, STAIRS_TOP_MARGIN_M, STAIRS_TOP_MARGIN_M + 1.0):  # the top tread, then the flat border
+        assert sample_heights(terrain, [last_riser_x + beyond, center[1]]) == pytest.approx(0.0)
+
+
+def test_a_robot_that_stands_in_the_pit_does_not_reach_the_top():
+    figures = evaluate(load_policy("default_pose"), _stairs_config(0.05), settle=0.5, stairs=True)
+    assert figures["survival_rate"] == 1.0 and figures["reached_top_rate"] == 0.0
+    assert figures["step_height"] == 0.05
+
+
+def test_a_world_past_the_last_riser_counts_as_at_the_top(monkeypatch):
+    """The rule itself, with the trunk moved beyond the top: a world that is there upright at the end counts."""
+    from training.env.go1_env import Go1MujocoEnv
+
+    original = Go1MujocoEnv.robot_quantities
+
+    def beyond_the_top(env):
+        quantities = original(env)
+        quantities.p_WB[:, 0] = stairs_top_x(env.cfg, env.terrain_map) + 0.01
+        return quantities
+
+    monkeypatch.setattr(Go1MujocoEnv, "robot_quantities", beyond_the_top)
+    figures = evaluate(load_policy("default_pose"), _stairs_config(0.05), settle=0.5, stairs=True)
+    assert figures["reached_top_rate"] == 1.0
+
+
+def test_an_impossible_step_height_is_refused():
+    with pytest.raises(ValueError, match="stairs step height"):
+        _stairs_config(0.0)
