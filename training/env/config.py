@@ -391,6 +391,9 @@ class RewardConfig:
     """N; a foot is in contact when its normal contact force exceeds this."""
     duty_factor_floor: float = 0.4
     """The duty_factor_floor term penalizes each foot's running duty factor below this fraction."""
+    foot_clearance_target: float = 0.07
+    """m; the foot_clearance term penalizes a moving swing foot whose lowest point is less than this above the
+    terrain under it."""
     duty_factor_time_constant: float = 1.0
     """s; time constant of the running (exponentially weighted) duty factor, a few strides."""
     only_positive_total: bool = True
@@ -401,7 +404,9 @@ class RewardConfig:
         for name in ("yaw_rate_tracking_sigma", "curriculum_tracking_sigma"):
             value = getattr(self, name)
             require(value is None or value > 0, name, value, "must be positive (or null for tracking_sigma)")
-        require_non_negative(self, "base_height_target", "feet_air_time_target", "contact_force_threshold")
+        require_non_negative(
+            self, "base_height_target", "feet_air_time_target", "contact_force_threshold", "foot_clearance_target"
+        )
         require_fraction(self, "duty_factor_floor")
         require(
             0.0 < self.soft_dof_pos_limit <= 1.0, "soft_dof_pos_limit", self.soft_dof_pos_limit, "must be in (0, 1]"

@@ -145,6 +145,7 @@ class Go1MujocoEnv(VecEnv):
             foot_end_sigma=config.rewards.foot_end_sigma,
             soft_dof_pos_limit=config.rewards.soft_dof_pos_limit,
             duty_factor_floor=config.rewards.duty_factor_floor,
+            foot_clearance_target=config.rewards.foot_clearance_target,
         )
         self._terrain_map: TerrainMap | None = None
         if config.terrain.mode != "flat":
@@ -444,6 +445,10 @@ class Go1MujocoEnv(VecEnv):
         x, y = p_WB[:, 0], p_WB[:, 1]
         return (x < 0.0) | (x > size_x) | (y < 0.0) | (y > size_y)
 
+    def foot_clearance_above_ground(self, quantities: RobotQuantities) -> np.ndarray:
+        """m; (N, 4) each foot's lowest point (centre - radius) above the terrain height under its centre."""
+        return quantities.p_WF[..., 2] - constants.FOOT_RADIUS - self._ground_height(quantities.p_WF[..., :2])
+
     def _ground_height(self, points_W: np.ndarray) -> np.ndarray:
         terrain = self.terrain_map
         if terrain is None:
@@ -727,6 +732,7 @@ class Go1MujocoEnv(VecEnv):
             p_HipFoot_H_xy=self._foot_positions_in_hip_frames(quantities),
             v_foot_W_xy=quantities.v_WF[..., :2],
             foot_duty_average=self.gait.foot_duty_average,
+            foot_clearance_above_ground=self.foot_clearance_above_ground(quantities),
         )
         rewards, weighted_terms = compute_rewards(
             inputs, self._reward_parameters, config.weights, config.only_positive_total

@@ -6,8 +6,8 @@ from config and by the policy time step, logs it as ``reward/<name>``, sums the 
 previous joint velocities lives in the env's step, not here.
 
 The paper's table has 12 terms (tracking_lin_vel ... foot_end_position); dof_pos_limits is
-from its authors' code, foot_slip, duty_factor_floor and trot_symmetry are this project's additions (see the
-cpu preset).
+from its authors' code, foot_slip, duty_factor_floor, trot_symmetry and foot_clearance are this project's additions
+(see the cpu preset).
 """
 
 from __future__ import annotations
@@ -126,6 +126,16 @@ def trot_symmetry(foot_contact: np.ndarray, command_xy: np.ndarray) -> np.ndarra
     return agree * (np.linalg.norm(command_xy, axis=-1) > 0.1)
 
 
+def foot_clearance(
+    foot_clearance_above_ground: np.ndarray, foot_contact: np.ndarray, v_foot_W_xy: np.ndarray, target: float
+) -> np.ndarray:
+    """sum over feet off the ground of max(0, target - h_foot)^2 |v_foot_xy| (m^3/s), h_foot the foot's lowest point
+    above the terrain under it: a foot that swings forward low stubs on a riser that a blind student cannot see
+    (walk-these-ways' swing-height term, one-sided: a higher swing is not penalized here)."""
+    deficit = np.clip(target - foot_clearance_above_ground, 0.0, None)
+    return np.sum((1.0 - foot_contact) * deficit**2 * np.linalg.norm(v_foot_W_xy, axis=-1), axis=-1)
+
+
 @dataclass(frozen=True)
 class RewardInputs:
     """Everything the terms read, per world (leading axis N), for one policy step."""
@@ -168,6 +178,8 @@ class RewardInputs:
     """(N, 4, 2) m/s."""
     foot_duty_average: np.ndarray
     """(N, 4) running duty factor of each foot (exponential average of its contact, 0..1)."""
+    foot_clearance_above_ground: np.ndarray
+    """(N, 4) m; each foot's lowest point (centre - radius) above the terrain height under its centre."""
 
 
 @dataclass(frozen=True)
@@ -180,6 +192,7 @@ class RewardParameters:
     foot_end_sigma: float
     soft_dof_pos_limit: float
     duty_factor_floor: float
+    foot_clearance_target: float
 
 
 RewardFunction = Callable[[RewardInputs, RewardParameters], np.ndarray]
@@ -205,6 +218,9 @@ REWARD_TERMS: dict[str, RewardFunction] = {
     "foot_slip": lambda x, p: foot_slip(x.foot_contact, x.v_foot_W_xy),
     "duty_factor_floor": lambda x, p: duty_factor_floor(x.foot_duty_average, p.duty_factor_floor),
     "trot_symmetry": lambda x, p: trot_symmetry(x.foot_contact, x.command[:, :2]),
+    "foot_clearance": lambda x, p: foot_clearance(
+        x.foot_clearance_above_ground, x.foot_contact, x.v_foot_W_xy, p.foot_clearance_target
+    ),
 }
 """Name -> term; the names are the keys of the config's reward weights."""
 

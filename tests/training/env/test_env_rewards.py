@@ -83,6 +83,14 @@ def test_trot_symmetry_counts_diagonal_pairs_that_agree_while_walking():
     np.testing.assert_allclose(rewards.trot_symmetry(contact, np.zeros((4, 2))), 0.0)  # standing command
 
 
+def test_foot_clearance_penalizes_moving_swing_feet_below_the_target_only():
+    # Leg order FR, FL, RR, RL: low and moving in the air; low but standing (in contact); high in the air; low, still.
+    clearance = np.array([[0.02, 0.0, 0.10, 0.03]])
+    contact = np.array([[0.0, 1.0, 0.0, 0.0]])
+    v_xy = np.array([[[2.0, 0.0], [1.0, 0.0], [3.0, 4.0], [0.0, 0.0]]])
+    np.testing.assert_allclose(rewards.foot_clearance(clearance, contact, v_xy, 0.07), [0.05**2 * 2.0])
+
+
 def _inputs(num_worlds: int = 2) -> rewards.RewardInputs:
     zeros3, zeros12, zeros4 = np.zeros((num_worlds, 3)), np.zeros((num_worlds, 12)), np.zeros((num_worlds, 4))
     return rewards.RewardInputs(
@@ -105,6 +113,7 @@ def _inputs(num_worlds: int = 2) -> rewards.RewardInputs:
         p_HipFoot_H_xy=np.zeros((num_worlds, 4, 2)),
         v_foot_W_xy=np.zeros((num_worlds, 4, 2)),
         foot_duty_average=np.full((num_worlds, 4), 0.5),
+        foot_clearance_above_ground=zeros4,
     )
 
 
@@ -117,6 +126,7 @@ PARAMETERS = rewards.RewardParameters(
     foot_end_sigma=0.02,
     soft_dof_pos_limit=0.95,
     duty_factor_floor=0.4,
+    foot_clearance_target=0.07,
 )
 
 

@@ -241,6 +241,25 @@ def test_height_field_in_mujoco_matches_the_sampled_heights(kind):
             np.testing.assert_allclose(5.0 - distance, sample_heights(terrain, point), atol=1e-5)
 
 
+def test_standing_feet_have_no_clearance_and_a_lifted_foot_its_height_above_the_terrain():
+    env = _smoke(num_envs=4, terrain={"mode": "flat"})
+    zero = torch.zeros(env.num_envs, env.num_actions)
+    for _ in range(50):  # 1 s standing at the default pose
+        env.step(zero)
+    quantities = env.robot_quantities()
+    np.testing.assert_allclose(env.foot_clearance_above_ground(quantities), 0.0, atol=0.003)
+    quantities.p_WF[:, 0, 2] += 0.04
+    np.testing.assert_allclose(env.foot_clearance_above_ground(quantities)[:, 0], 0.04, atol=0.003)
+    # On the tiles it is measured from the terrain under the foot, not from z = 0.
+    tiles = _smoke(num_envs=4)
+    quantities = tiles.robot_quantities()
+    ground = sample_heights(tiles.terrain_map, quantities.p_WF[..., :2])
+    assert np.abs(ground).max() > 0.01
+    np.testing.assert_allclose(
+        tiles.foot_clearance_above_ground(quantities), quantities.p_WF[..., 2] - constants.FOOT_RADIUS - ground
+    )
+
+
 def test_env_terrain_sampler_equals_the_reference_sampler():
     env = _smoke(num_envs=8)
     assert env.terrain_map is not None
