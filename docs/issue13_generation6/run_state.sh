@@ -1,20 +1,21 @@
 #!/bin/bash
-# run_state.sh save | restore: generation 6's unfinished run folders between sessions (the work tree is laid anew,
-# runs/ is not in the repository). save keeps each unfinished run's config, log, TensorBoard events and newest
-# checkpoint in docs/issue13_generation6/carried_runs/ (stop the run first: SIGTERM checkpoints its last
-# iteration); restore copies them back into runs/ where runs/ lacks them.
+# run_state.sh save | restore: generation 6's run folders between sessions (the work tree is laid anew, runs/ is
+# not in the repository). save keeps each run's config, log, TensorBoard events, newest checkpoint (a later stage
+# starts from a finished run's; an unfinished one resumes from it) and policy.pt if it finished, in
+# docs/issue13_generation6/carried_runs/ (stop a running run first: SIGTERM checkpoints its last iteration);
+# restore copies them back into runs/ where runs/ lacks them.
 cd "$(dirname "$0")/../.." || exit 1
 carried=docs/issue13_generation6/carried_runs
 case "$1" in
   save)
-    for dir in runs/teacher/*_gen6 runs/student/*_gen6; do
+    for dir in runs/teacher/*_gen6* runs/student/*_gen6* runs/residual/*_gen6*; do
       [ -d "$dir" ] || continue
-      [ -f "$dir/policy.pt" ] && continue
       newest=$(ls "$dir"/checkpoint_*.pt 2> /dev/null | sort | tail -1)
       [ -n "$newest" ] || continue
       target=$carried/${dir#runs/}
       rm -rf "$target" && mkdir -p "$target"
       cp -r "$dir"/config.yaml "$dir"/train.log "$dir"/git "$dir"/events.out.tfevents.* "$newest" "$target"/
+      [ -f "$dir/policy.pt" ] && cp "$dir/policy.pt" "$target"/
       echo "saved $dir ($(basename "$newest")) in $target"
     done
     ;;
