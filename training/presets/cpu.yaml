@@ -109,10 +109,6 @@ env:
       dof_pos_limits: -1.0
       foot_slip: -0.25
       duty_factor_floor: -5.0
-      # Swing feet at least 7 cm above the terrain under them while they move (rewards.foot_clearance_target): on
-      # the 0.025 m map's steep risers the generation-6 teacher's stairs-up level fell from 1.53 to 0.58 in 300
-      # iterations; its swing feet were 3.5 cm up on average (16 worlds, flat, 1 m/s).
-      foot_clearance: -20.0
 teacher:
   # About 30-40 minutes on 2 cores for the flat-walking criterion; the terrain and force curricula keep
   # going after it (iterations can be raised, or a run resumed with more).
