@@ -3,32 +3,21 @@
 # restored as a run (120 iterations, the first 30 training only a new critic, under paloco_teacher_restore.yaml),
 # then 300 iterations on the cpu preset's 0.025 m map (steep stair risers), a student (250 iterations) and a
 # residual (100) under the cpu preset, and the suites. Run from anywhere; a finished stage (its policy.pt present)
-# is not run again.
+# is not run again, a stopped one resumes (run_state.sh restore brings back the folders a session carried).
 cd "$(dirname "$0")/../.." || exit 1
 . .venv/bin/activate
 out=docs/issue13_generation6
 mkdir -p logs
-if [ ! -f runs/teacher/paloco_gen6/policy.pt ]; then
-  python -m training.train teacher --variant paloco --preset $out/paloco_teacher_restore.yaml \
-    --init-from docs/issue13_generation5/experiment_keep_level_teacher_1637.pt --critic-warmup 30 \
-    --iterations 120 --run-dir runs/teacher/paloco_gen6 --no-progress > logs/teacher_paloco_gen6.log 2>&1
-  echo "teacher done $(date) rc=$?"
-fi
-if [ ! -f runs/teacher/paloco_gen6s/policy.pt ]; then
-  python -m training.train teacher --variant paloco --preset cpu --init-from runs/teacher/paloco_gen6 \
-    --iterations 300 --run-dir runs/teacher/paloco_gen6s --no-progress > logs/teacher_paloco_gen6s.log 2>&1
-  echo "sharp-stairs teacher done $(date) rc=$?"
-fi
-if [ ! -f runs/student/paloco_gen6/policy.pt ]; then
-  python -m training.train student --variant paloco --teacher runs/teacher/paloco_gen6s --iterations 250 \
-    --run-dir runs/student/paloco_gen6 --no-progress > logs/student_paloco_gen6.log 2>&1
-  echo "student done $(date) rc=$?"
-fi
-if [ ! -f runs/residual/paloco_gen6/policy.pt ]; then
-  python -m training.train residual --student runs/student/paloco_gen6 --iterations 100 \
-    --run-dir runs/residual/paloco_gen6 --no-progress > logs/residual_paloco_gen6.log 2>&1
-  echo "residual done $(date) rc=$?"
-fi
+$out/run_state.sh restore
+
+. $out/stage.sh
+
+stage teacher runs/teacher/paloco_gen6 --variant paloco --preset $out/paloco_teacher_restore.yaml \
+  --init-from docs/issue13_generation5/experiment_keep_level_teacher_1637.pt --critic-warmup 30 --iterations 120 || exit 1
+stage teacher runs/teacher/paloco_gen6s --variant paloco --preset cpu --init-from runs/teacher/paloco_gen6 \
+  --iterations 300 || exit 1
+stage student runs/student/paloco_gen6 --variant paloco --teacher runs/teacher/paloco_gen6s --iterations 250 || exit 1
+stage residual runs/residual/paloco_gen6 --student runs/student/paloco_gen6 --iterations 100 || exit 1
 cp runs/teacher/paloco_gen6/policy.pt $out/paloco_teacher_restored.pt
 cp runs/teacher/paloco_gen6s/policy.pt $out/paloco_teacher.pt
 cp runs/student/paloco_gen6/policy.pt $out/mefa.pt

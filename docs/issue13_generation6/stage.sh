@@ -1,0 +1,17 @@
+# Sourced by pipeline.sh and baselines.sh: stage NAME RUN_FOLDER ARGUMENTS... runs one training stage into
+# RUN_FOLDER: nothing when its policy.pt is there (finished), --resume when it holds a checkpoint (stopped),
+# else a new run with ARGUMENTS. Logs go to logs/<folder>_<stage>.log; returns the stage's exit status.
+stage() {
+  local name=$1 dir=$2
+  shift 2
+  [ -f "$dir/policy.pt" ] && return 0
+  local log="logs/$(basename "$dir")_$name.log"
+  if ls "$dir"/checkpoint_*.pt > /dev/null 2>&1; then
+    python -m training.train "$name" --resume "$dir" --no-progress >> "$log" 2>&1
+  else
+    python -m training.train "$name" "$@" --run-dir "$dir" --no-progress > "$log" 2>&1
+  fi
+  local status=$?
+  echo "$name $dir stopped $(date) rc=$status"
+  return $status
+}
