@@ -1,14 +1,18 @@
 #!/bin/bash
-# run_state.sh save | restore: generation 6's run folders between sessions (the work tree is laid anew, runs/ is
-# not in the repository). save keeps each run's config, log, TensorBoard events, newest checkpoint (a later stage
-# starts from a finished run's; an unfinished one resumes from it) and policy.pt if it finished, in
-# docs/issue13_generation6/carried_runs/ (stop a running run first: SIGTERM checkpoints its last iteration);
-# restore copies them back into runs/ where runs/ lacks them.
+# run_state.sh save [RUN...] | restore: generation 6's run folders between sessions (the work tree is laid anew,
+# runs/ is not in the repository). save keeps, for the RUN folders given (else every generation-6 run), the config,
+# log, TensorBoard events, newest checkpoint (a later stage starts from a finished run's; a stopped one resumes from
+# it) and policy.pt if it finished, in docs/issue13_generation6/carried_runs/ (stop a running run first: SIGTERM
+# checkpoints its last iteration); restore copies them back into runs/ where runs/ lacks them.
 cd "$(dirname "$0")/../.." || exit 1
 carried=docs/issue13_generation6/carried_runs
 case "$1" in
   save)
-    for dir in runs/teacher/*_gen6* runs/student/*_gen6* runs/residual/*_gen6*; do
+    shift
+    folders=("$@")
+    [ ${#folders[@]} -gt 0 ] || folders=(runs/teacher/*_gen6* runs/student/*_gen6* runs/residual/*_gen6*)
+    for dir in "${folders[@]}"; do
+      dir=${dir%/}
       [ -d "$dir" ] || continue
       newest=$(ls "$dir"/checkpoint_*.pt 2> /dev/null | sort | tail -1)
       [ -n "$newest" ] || continue
@@ -28,7 +32,7 @@ case "$1" in
     done
     ;;
   *)
-    echo "usage: run_state.sh save|restore" >&2
+    echo "usage: run_state.sh save [RUN...] | restore" >&2
     exit 2
     ;;
 esac
