@@ -132,7 +132,10 @@ teacher:
     # nearly symmetric (fine-tuning the generation-4 teacher with augmentation alone, the mirror loss rose from
     # 2.1 to 4.0 in 118 iterations, against a mean squared action of 3.3).
     mirror_augmentation: true
-    mirror_loss_coefficient: 0.1
+    # 1.0, not 0.1: at 0.1 the generation-6 teacher's mirror loss rose from 0.23 to 0.45 over 300 iterations on the
+    # steep-riser map and it turned at +0.111 rad/s under a zero yaw command; 60 iterations at 1.0 took the loss to
+    # 0.013 and the yaw rate to +0.001 rad/s, and its speed from 0.93 to 1.03 m/s (docs/issue13_generation6).
+    mirror_loss_coefficient: 1.0
 student:
   # Distillation is supervised and cheap per sample next to the 1024-world rollout with H_t; 1000
   # iterations is ~24 M samples. pi^S takes the teacher's shape (the cpu teacher's [256, 128, 64]).
