@@ -4,13 +4,7 @@
 # then a student (250 iterations) from each, then the suites. The runs take longer than a session: run_state.sh
 # save keeps a stopped run's folder in carried_runs/ (the work tree is laid anew between sessions), and this script
 # continues from there. Run from anywhere; a finished stage (its policy.pt present) is not run again.
-cd "$(dirname "$0")/../.." || exit 1
-. .venv/bin/activate
-out=docs/issue13_generation6
-mkdir -p logs
-$out/run_state.sh restore
-
-. $out/stage.sh
+. "$(dirname "$0")/stage.sh"
 
 stage teacher runs/teacher/sefa_gen6 --variant sefa --init-from sefa_teacher --critic-warmup 30 --iterations 2617 || exit 1
 stage teacher runs/teacher/robust_gen6 --variant robust --init-from robust_teacher --critic-warmup 30 \

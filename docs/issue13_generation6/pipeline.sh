@@ -4,13 +4,7 @@
 # then 300 iterations on the cpu preset's 0.025 m map (steep stair risers), a student (250 iterations) and a
 # residual (100) under the cpu preset, and the suites. Run from anywhere; a finished stage (its policy.pt present)
 # is not run again, a stopped one resumes (run_state.sh restore brings back the folders a session carried).
-cd "$(dirname "$0")/../.." || exit 1
-. .venv/bin/activate
-out=docs/issue13_generation6
-mkdir -p logs
-$out/run_state.sh restore
-
-. $out/stage.sh
+. "$(dirname "$0")/stage.sh"
 
 stage teacher runs/teacher/paloco_gen6 --variant paloco --preset $out/paloco_teacher_restore.yaml \
   --init-from docs/issue13_generation5/experiment_keep_level_teacher_1637.pt --critic-warmup 30 --iterations 120 || exit 1

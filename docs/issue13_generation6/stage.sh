@@ -1,4 +1,5 @@
-# Sourced by pipeline.sh and baselines.sh: stage NAME RUN_FOLDER ARGUMENTS... runs one training stage into
+# Sourced by pipeline.sh and baselines.sh: goes to the repository root, activates .venv, restores the carried run
+# folders (run_state.sh restore), and defines stage NAME RUN_FOLDER ARGUMENTS..., which runs one training stage into
 # RUN_FOLDER: nothing when its policy.pt is there (finished), --resume when it holds a checkpoint (stopped),
 # else a new run with ARGUMENTS. Logs go to logs/<folder>_<stage>.log; returns the stage's exit status.
 stage() {
@@ -15,3 +16,9 @@ stage() {
   echo "$name $dir stopped $(date) rc=$status"
   return $status
 }
+
+cd "$(dirname "${BASH_SOURCE[0]}")/../.." || exit 1
+. .venv/bin/activate
+out=docs/issue13_generation6
+mkdir -p logs
+$out/run_state.sh restore

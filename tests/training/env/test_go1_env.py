@@ -109,18 +109,21 @@ def test_kicks_every_interval():
     assert np.all(np.abs(kicks) <= 2.5) and np.abs(kicks).max() > 2.4
 
 
-def _known_terrain(kind: str) -> TerrainMap:
+def _known_terrain(kind: str, **overrides) -> TerrainMap:
     config = TerrainCurriculumConfig(
-        num_levels=2,
-        max_initial_level=1,
-        num_columns=1,
-        tile_size=4.0,
-        border=1.0,
-        platform_size=1.0,
-        proportions={kind: 1.0},
-        slope=(0.2, 0.2),
-        step_height=(0.1, 0.1),
-        step_width=0.5,
+        **{
+            "num_levels": 2,
+            "max_initial_level": 1,
+            "num_columns": 1,
+            "tile_size": 4.0,
+            "border": 1.0,
+            "platform_size": 1.0,
+            "proportions": {kind: 1.0},
+            "slope": (0.2, 0.2),
+            "step_height": (0.1, 0.1),
+            "step_width": 0.5,
+            **overrides,
+        }
     )
     return generate_terrain(config, np.random.default_rng(0))
 
@@ -191,19 +194,7 @@ def test_the_roughness_resolution_is_checked():
 def test_a_stair_riser_in_mujoco_is_a_ramp_one_sample_wide(resolution):
     """At 0.1 m a 5 cm riser is a 27 degree ramp that a foot slides up (policies trained on it stubbed their toes on
     Drake's vertical risers); at 0.025 m it is 63 degrees."""
-    config = TerrainCurriculumConfig(
-        num_levels=2,
-        max_initial_level=1,
-        num_columns=1,
-        tile_size=4.0,
-        border=1.0,
-        platform_size=1.0,
-        proportions={"stairs_down": 1.0},
-        step_height=(0.05, 0.05),
-        step_width=0.5,
-        horizontal_resolution=resolution,
-    )
-    terrain = generate_terrain(config, np.random.default_rng(0))
+    terrain = _known_terrain("stairs_down", step_height=(0.05, 0.05), horizontal_resolution=resolution)
     model = build_training_model(PhysicsConfig(), terrain).model
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
