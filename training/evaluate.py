@@ -10,7 +10,8 @@ on the trunk for T0 <= t < T1. Figures are taken after --settle seconds, over th
 have not fallen yet; a world survives if its trunk never touched the ground.
 
 ``--stairs M`` walks up instead: every world spawns on the platform of a stairs pit (one ``stairs_up`` tile of the
-preset's terrain: 8 steps of M m on 0.31 m treads, its map resolution, whose riser ramps are one sample wide) and
+preset's terrain, at its map resolution, whose riser ramps are one sample wide: in ``cpu`` 8 steps of M m on 0.31 m
+treads) and
 climbs out onto the flat border; the figures add ``reached_top_rate``, the worlds upright at the end with the trunk
 0.5 m past the last riser (``protocols.stairs_top_x``). Drake's stairs (``paloco_drake.evaluate --terrain stairs``)
 have vertical risers.

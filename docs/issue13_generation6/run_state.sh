@@ -13,7 +13,10 @@ case "$1" in
     [ ${#folders[@]} -gt 0 ] || folders=(runs/teacher/*_gen6* runs/student/*_gen6* runs/residual/*_gen6*)
     for dir in "${folders[@]}"; do
       dir=${dir%/}
-      [ -d "$dir" ] || continue
+      if [ ! -d "$dir" ]; then
+        [ $# -gt 0 ] && { echo "run_state.sh: $dir is not a run folder" >&2; exit 2; }
+        continue
+      fi
       newest=$(ls "$dir"/checkpoint_*.pt 2> /dev/null | sort | tail -1)
       [ -n "$newest" ] || continue
       target=$carried/${dir#runs/}
