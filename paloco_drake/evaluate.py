@@ -24,9 +24,13 @@ Same seed, same numbers.
 
 Terrains: ``flat``; ``slope`` (``--slope-degrees``, default 5, negative downhill; the whole ground tilted along
 the walk); ``stairs`` (10 steps of ``--step-height`` m, default 0.05, 0.30 m treads from x = 2.5 m, then a
-platform), where a trial also reports ``reached_top`` (upright at the end, trunk 0.5 m past the last step) and
-the summary ``reached_top_rate``. ``--joint-damping NMS`` gives the thigh and calf joints viscous damping (the
-abduction joints half), as ``training.evaluate --joint-damping`` does in MuJoCo; Drake has no dry joint friction.
+platform, all 4 m wide), where a trial also reports ``reached_top`` (upright at the end, the trunk 0.5 m past
+the last step and over the platform, not beside it) and the summary ``reached_top_rate``. ``--hold-heading``
+steers the yaw-rate command back to the start heading (legged_gym's heading command,
+``paloco_drake.systems.heading_hold``; the command's wz must be 0), as an operator would: under an open-loop
+command a yaw bias or a turn taken on a step carries the robot off the stairs' side. ``--joint-damping NMS`` gives
+the thigh and calf joints viscous damping (the abduction joints half), as ``training.evaluate --joint-damping``
+does in MuJoCo; Drake has no dry joint friction.
 """
 
 from __future__ import annotations
@@ -53,8 +57,10 @@ STAIR_TREAD = 0.30
 """m; tread depth of every step."""
 STAIR_COUNT = 10
 STAIR_START_X = 2.5
-"""m; the first step's front edge, reached about 1.5 s into the walk (before the earliest hit). The stairs are
-4 m wide and end in a 30 m platform at the top."""
+"""m; the first step's front edge, reached about 1.5 s into the walk (before the earliest hit). The stairs end
+in a 30 m platform at the top."""
+STAIR_WIDTH = 4.0
+"""m; the steps and the top platform, centred on y = 0."""
 MAX_STEP_HEIGHT = 0.25
 REACHED_TOP_MARGIN = 0.5
 """m; a stairs trial reached the top if its trunk ends this far beyond the last step's back edge, upright."""
@@ -63,16 +69,23 @@ REACHED_TOP_MARGIN = 0.5
 def stairs_terrain(step_height: float = STAIR_STEP_HEIGHT):
     from paloco_drake.scene import SceneTerrain, TerrainBox, stairs
 
-    steps = stairs(step_height, STAIR_TREAD, STAIR_COUNT, start_x=STAIR_START_X, width=4.0)
+    steps = stairs(step_height, STAIR_TREAD, STAIR_COUNT, start_x=STAIR_START_X, width=STAIR_WIDTH)
     top = STAIR_COUNT * step_height
     platform_start = STAIR_START_X + STAIR_COUNT * STAIR_TREAD
-    platform = TerrainBox("platform", (30.0, 4.0, top), (platform_start + 15.0, 0.0, top / 2.0))
+    platform = TerrainBox("platform", (30.0, STAIR_WIDTH, top), (platform_start + 15.0, 0.0, top / 2.0))
     return SceneTerrain(boxes=(*steps, platform))
 
 
 def stairs_end_x() -> float:
     """m; the back edge of the last step, where the top platform starts."""
     return STAIR_START_X + STAIR_COUNT * STAIR_TREAD
+
+
+def reached_stairs_top(fell: bool, p_WB_final: np.ndarray) -> bool:
+    """Whether a stairs trial ended upright on the top platform: the trunk REACHED_TOP_MARGIN past the last step
+    and within the platform's width (a robot that walked off the side and along the ground beside it has not)."""
+    x, y = float(p_WB_final[0]), float(p_WB_final[1])
+    return (not fell) and x > stairs_end_x() + REACHED_TOP_MARGIN and abs(y) < 0.5 * STAIR_WIDTH
 
 
 STAND_S = 1.0
@@ -113,6 +126,8 @@ class Protocol:
     """degrees; slope only, uphill towards +x when positive (None: SLOPE_DEGREES)."""
     joint_damping: float = 0.0
     """N m s/rad on the thigh and calf joints, abduction at constants.ABDUCTION_DAMPING_FACTOR of it (Scenario)."""
+    hold_heading: bool = False
+    """Steer wz back to the start heading (Scenario.heading_hold_gain, legged_gym's gain); the command's wz is 0."""
 
     def __post_init__(self) -> None:
         from paloco_drake.pendulum import PendulumConfig
@@ -133,6 +148,8 @@ class Protocol:
         if self.terrain not in TERRAINS:
             raise ValueError(f"unknown terrain {self.terrain!r}; choose one of {', '.join(TERRAINS)}")
         check_command(self.command)
+        if self.hold_heading and self.command[2] != 0.0:
+            raise ValueError("--hold-heading steers the yaw rate itself: give --command VX VY 0")
         if self.step_height is not None:
             if self.terrain != "stairs":
                 raise ValueError("--step-height goes with --terrain stairs")
@@ -173,6 +190,7 @@ def trial_scenario(protocol: Protocol, hit_time: float):
     from paloco_drake.pendulum import PendulumConfig
     from paloco_drake.scenarios import ForceWindow, PendulumStrike, Scenario
     from paloco_drake.scene import SceneTerrain
+    from paloco_drake.systems.heading_hold import HEADING_HOLD_GAIN
 
     if protocol.terrain == "stairs":
         terrain = stairs_terrain(protocol.step_height if protocol.step_height is not None else STAIR_STEP_HEIGHT)
@@ -208,6 +226,7 @@ def trial_scenario(protocol: Protocol, hit_time: float):
         terrain=terrain,
         pendulum=pendulum,
         joint_damping=protocol.joint_damping,
+        heading_hold_gain=HEADING_HOLD_GAIN if protocol.hold_heading else None,
     )
 
 
@@ -266,7 +285,8 @@ def run_trial(policy_module, protocol: Protocol, hit_time: float) -> dict:
         "final_x": float(log.p_WB[-1, 0]),
     }
     if protocol.terrain == "stairs":
-        trial["reached_top"] = bool(not trial["fell"] and trial["final_x"] > stairs_end_x() + REACHED_TOP_MARGIN)
+        trial["final_y"] = float(log.p_WB[-1, 1])
+        trial["reached_top"] = reached_stairs_top(trial["fell"], log.p_WB[-1])
     if protocol.name == "walk":
         trial["success"] = not trial["fell"]
         return trial
@@ -339,6 +359,8 @@ def evaluate(policy: str, protocol: Protocol, trials: int, seed: int, show_progr
         figures["slope_degrees"] = protocol.slope_degrees if protocol.slope_degrees is not None else SLOPE_DEGREES
     if protocol.joint_damping:
         figures["joint_damping"] = protocol.joint_damping
+    if protocol.hold_heading:
+        figures["hold_heading"] = True
     if protocol.name == "lateral_impulse":
         figures["lateral_impulse"] = protocol.impulse
     if protocol.name == "constant_force":
@@ -398,6 +420,11 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
         "friction, so the friction cases are training.evaluate's (--joint-friction)",
     )
     parser.add_argument("--command", type=float, nargs=3, default=(1.0, 0.0, 0.0), metavar=("VX", "VY", "WZ"))
+    parser.add_argument(
+        "--hold-heading",
+        action="store_true",
+        help="steer the yaw rate back to the start heading (legged_gym's heading command; --command's WZ must be 0)",
+    )
     parser.add_argument("--trials", type=int, default=20)
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--json", action="store_true", help="print one JSON line instead of a table")
@@ -427,6 +454,7 @@ def main(argv: list[str] | None = None) -> int:
             step_height=arguments.step_height,
             slope_degrees=arguments.slope_degrees,
             joint_damping=arguments.joint_damping,
+            hold_heading=arguments.hold_heading,
         )
     except ValueError as error:
         return fail(str(error).replace("takes no command", "takes no --command"))

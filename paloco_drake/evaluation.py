@@ -64,6 +64,7 @@ from paloco_drake.systems import (
     TorchPolicy,
     VelocityCommandSource,
 )
+from paloco_drake.systems.heading_hold import HeadingHold
 from paloco_drake.systems.privileged_observation import ForceHistory, PrivilegedState, TerrainScan
 from paloco_drake.systems.student_controller import ActionMixer
 
@@ -85,6 +86,8 @@ class EvaluationSystems:
     """The scenario's pendulum (its bob's contact force on the robot and motion are logged at the plant step)."""
     privileged: dict | None = None
     """A teacher's F_t, T_t, S_t systems (keys force, terrain, state); None for a student."""
+    heading_hold: HeadingHold | None = None
+    """Between the command source and the observation when the scenario holds the heading (heading_hold_gain)."""
 
     @property
     def history(self) -> ObservationHistory:
@@ -154,6 +157,13 @@ def add_evaluation_systems(
         # The 200 Hz PD from C++ primitives (the law of paloco_drake.action.pd_torque, as PdController).
         pd = add("pd_controller", PrimitivePdController(scene.indexing))
     command = add("velocity_command", VelocityCommandSource(scenario.command_schedule))
+    command_port = command.get_command_output_port()
+    heading_hold = None
+    if scenario.heading_hold_gain is not None:
+        heading_hold = add("heading_hold", HeadingHold(scene.indexing, gain=scenario.heading_hold_gain))
+        builder.Connect(command_port, heading_hold.get_command_input_port())
+        builder.Connect(scene.get_go1_state_output_port(), heading_hold.get_plant_state_input_port())
+        command_port = heading_hold.get_command_output_port()
     disturbance = add(
         "force_disturbance",
         ForceDisturbance(scene.trunk.index(), scene.p_BoBcm_B, scene.indexing, windows=scenario.all_force_windows),
@@ -226,7 +236,7 @@ def add_evaluation_systems(
         # Without windows the disturbance is only read by loggers (and a teacher's F_t), not at every plant step.
         builder.Connect(disturbance.get_spatial_forces_output_port(), plant.get_applied_spatial_force_input_port())
     builder.Connect(state_port, observation.get_plant_state_input_port())
-    builder.Connect(command.get_command_output_port(), observation.get_command_input_port())
+    builder.Connect(command_port, observation.get_command_input_port())
     builder.Connect(policy.get_action_output_port(), observation.get_last_action_input_port())
     builder.Connect(plant.get_contact_results_output_port(), foot_contacts.get_contact_results_input_port())
 
@@ -235,7 +245,7 @@ def add_evaluation_systems(
         "state": state_port,
         "joint_torque": joint_torque_port,
         "force_W": disturbance.get_force_W_output_port(),
-        "command": command.get_command_output_port(),
+        "command": command_port,
         "foot_contact": foot_contacts.get_foot_contact_output_port(),
         "joint_target": policy.get_joint_target_output_port(),
     }
@@ -245,6 +255,7 @@ def add_evaluation_systems(
         loggers[name].set_name(f"{name_prefix}log_{name}")
     systems = EvaluationSystems(scene, pd, command, disturbance, observation, controller, foot_contacts, loggers)
     systems.privileged = privileged_systems
+    systems.heading_hold = heading_hold
     return systems
 
 

@@ -151,12 +151,22 @@ class Scenario:
     the plant's context when a run starts (paloco_drake.scene.set_joint_damping). Drake's MultibodyPlant has
     no dry (Coulomb) joint friction, so a Drake scenario has none: the friction cases are measured in MuJoCo
     (``training.evaluate --joint-friction``)."""
+    heading_hold_gain: float | None = None
+    """1/s; None: the schedule's commands go to the policy as they are. A gain: the policy's yaw-rate command
+    steers the trunk's heading back to its start (zero), wz = clip(gain wrap(0 - yaw), +-1 rad/s), legged_gym's
+    heading command (paloco_drake.systems.heading_hold); the schedule's wz must then be zero."""
 
     def __post_init__(self) -> None:
         if not (self.duration > 0.0 and np.isfinite(self.duration)):
             raise ValueError(f"scenario {self.name!r}: the duration must be positive and finite, got {self.duration}")
         if not (np.isfinite(self.joint_damping) and self.joint_damping >= 0.0):
             raise ValueError(f"scenario {self.name!r}: joint_damping must be >= 0 and finite, got {self.joint_damping}")
+        if self.heading_hold_gain is not None:
+            gain = self.heading_hold_gain
+            if not (np.isfinite(gain) and gain > 0.0):
+                raise ValueError(f"scenario {self.name!r}: heading_hold_gain must be positive and finite, got {gain}")
+            if any(row[3] != 0.0 for row in self.command_schedule):
+                raise ValueError(f"scenario {self.name!r}: heading_hold_gain steers wz; the schedule's wz must be 0")
 
     @property
     def all_force_windows(self) -> tuple[ForceWindow, ...]:

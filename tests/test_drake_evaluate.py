@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import pytest
+from pydrake.math import RigidTransform, RotationMatrix
 
 from paloco_drake.evaluate import Protocol, evaluate, hit_times, main, trial_scenario, wilson_interval
 from paloco_drake.scene import terrain_height_and_normal
@@ -74,6 +75,7 @@ def test_the_wilson_interval_by_hand():
         (["--protocol", "walk", "--terrain", "slope", "--slope-degrees", "60"], "--slope-degrees 60.0 is outside"),
         (["--protocol", "walk", "--slope-degrees", "10"], "--slope-degrees goes with --terrain slope"),
         (["--protocol", "walk", "--joint-damping", "-1"], "--joint-damping -1.0 N m s/rad is outside"),
+        (["--protocol", "walk", "--hold-heading", "--command", "1", "0", "0.5"], "give --command VX VY 0"),
     ],
 )
 def test_bad_input_is_a_one_line_error_before_any_trial(arguments, message, capsys):
@@ -127,8 +129,44 @@ def test_a_stairs_trial_reports_whether_the_robot_reached_the_top():
     from paloco_drake.evaluate import run_trial
     from paloco_drake.policies import load_policy
 
-    protocol = Protocol("walk", terrain="stairs", step_height=0.03)
+    # The heading held: under the open-loop command the shipped paloco turns at about -0.09 rad/s here and ends
+    # upright 3.6 m to the right of the platform, which is not the top.
+    protocol = Protocol("walk", terrain="stairs", step_height=0.03, hold_heading=True)
     climbed = run_trial(load_policy("paloco"), protocol, 0.0)
-    assert climbed["reached_top"] and not climbed["fell"] and climbed["final_x"] > 6.0
+    assert climbed["reached_top"] and not climbed["fell"] and climbed["final_x"] > 6.0 and abs(climbed["final_y"]) < 2
     stood = run_trial(load_policy("default_pose"), protocol, 0.0)
     assert not stood["reached_top"] and stood["final_x"] < 1.0
+
+
+def test_the_top_of_the_stairs_is_on_the_platform_not_beside_it():
+    from paloco_drake.evaluate import STAIR_WIDTH, reached_stairs_top, stairs_end_x
+
+    past = stairs_end_x() + 1.0
+    assert reached_stairs_top(False, np.array([past, 0.4 * STAIR_WIDTH, 0.8]))
+    assert not reached_stairs_top(True, np.array([past, 0.0, 0.8]))  # fell
+    assert not reached_stairs_top(False, np.array([stairs_end_x(), 0.0, 0.8]))  # on the last step
+    # Walked off the side and along the ground next to the platform: as far, but not on top.
+    assert not reached_stairs_top(False, np.array([past, 0.6 * STAIR_WIDTH, 0.3]))
+    assert not reached_stairs_top(False, np.array([past, -0.6 * STAIR_WIDTH, 0.3]))
+
+
+def test_a_held_heading_trial_builds_its_hold_and_logs_the_held_command():
+    from paloco_drake.evaluation import build_evaluation_diagram
+    from paloco_drake.policies import load_policy
+    from paloco_drake.systems.heading_hold import HEADING_HOLD_GAIN
+
+    protocol = Protocol("walk", terrain="stairs", hold_heading=True)
+    scenario = trial_scenario(protocol, 0.0)
+    assert scenario.heading_hold_gain == HEADING_HOLD_GAIN
+    assert trial_scenario(Protocol("walk", terrain="stairs"), 0.0).heading_hold_gain is None
+    evaluation = build_evaluation_diagram(scenario, load_policy("default_pose"))
+    context = evaluation.diagram.CreateDefaultContext()
+    plant, trunk = evaluation.scene.plant, evaluation.scene.trunk
+    yaw = 0.4  # turned left of the start heading: the hold steers right, at the gain
+    pose = RigidTransform(RotationMatrix.MakeZRotation(yaw), [0.0, 0.0, 0.3])
+    plant.SetFreeBodyPose(plant.GetMyMutableContextFromRoot(context), trunk, pose)
+    observation_context = evaluation.observation.GetMyContextFromRoot(context)
+    command = evaluation.observation.get_command_input_port().Eval(observation_context)
+    np.testing.assert_allclose(command[2], -HEADING_HOLD_GAIN * yaw, atol=1e-9)
+    logged = evaluation.loggers["command"]
+    assert logged.get_input_port().Eval(logged.GetMyContextFromRoot(context))[2] == pytest.approx(command[2])

@@ -63,6 +63,11 @@ def test_every_coded_scenario_round_trips_through_yaml(name):
         (lambda d: d["terrain"]["boxes"][0].update(size=[1, 2, True]), "scenario.terrain.boxes[0].size[2]"),
         (lambda d: d["random_pushes"].update(seed=1.5), "scenario.random_pushes.seed: expected an integer"),
         (lambda d: d.pop("duration"), "missing key scenario.duration in Scenario"),
+        (lambda d: d.update(heading_hold_gain=0.0), "heading_hold_gain must be positive and finite"),
+        (
+            lambda d: d.update(heading_hold_gain=0.5, command_schedule=[[0.0, 1.0, 0.0, 0.3]]),
+            "heading_hold_gain steers wz; the schedule's wz must be 0",
+        ),
     ],
 )
 def test_bad_yaml_is_a_one_line_error_naming_the_field(edit, message):

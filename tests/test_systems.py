@@ -16,6 +16,7 @@ from paloco_drake.scenarios import ForceWindow, RandomPushes
 from paloco_drake.scene import add_go1_scene, encode_state
 from paloco_drake.systems import (
     ForceDisturbance,
+    HeadingHold,
     ObservationHistory,
     PdController,
     PrimitivePdController,
@@ -82,6 +83,45 @@ def test_velocity_command_schedule():
         np.testing.assert_allclose(source.get_command_output_port().Eval(context), expected)
     with pytest.raises(ValueError, match="non-decreasing"):
         VelocityCommandSource([(1.0, 0, 0, 0), (0.5, 0, 0, 0)])
+
+
+@pytest.mark.parametrize(
+    "yaw, expected_wz",
+    [
+        (0.0, 0.0),
+        (0.4, -0.2),  # turned left: steer right at the gain, 0.5 (0 - 0.4)
+        (-0.3, 0.15),
+        (3.0, -1.0),  # 3 rad off: clipped to the command range
+        (np.pi - 0.1, -1.0),
+        (-np.pi + 0.1, 1.0),
+    ],
+)
+def test_heading_hold_steers_the_yaw_rate_back_to_the_start_heading(scene, yaw, expected_wz):
+    hold = HeadingHold(scene.indexing, gain=0.5, max_yaw_rate=1.0)
+    context = hold.CreateDefaultContext()
+    hold.get_command_input_port().FixValue(context, [0.8, -0.1, 0.7])  # its wz is replaced
+    quaternion = [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]
+    hold.get_plant_state_input_port().FixValue(context, make_state(scene, quaternion=quaternion))
+    np.testing.assert_allclose(hold.get_command_output_port().Eval(context), [0.8, -0.1, expected_wz], atol=1e-12)
+
+
+def test_heading_hold_wraps_the_error_the_short_way_round(scene):
+    # Target 3.0 rad, yaw -3.0 rad: 0.28 rad apart across +-pi (turning right, through -pi), not 6 rad to the left
+    # (which would clip to +1).
+    hold = HeadingHold(scene.indexing, target_heading=3.0, gain=0.5)
+    context = hold.CreateDefaultContext()
+    hold.get_command_input_port().FixValue(context, [1.0, 0.0, 0.0])
+    quaternion = [np.cos(-1.5), 0.0, 0.0, np.sin(-1.5)]
+    hold.get_plant_state_input_port().FixValue(context, make_state(scene, quaternion=quaternion))
+    wz = hold.get_command_output_port().Eval(context)[2]
+    assert wz == pytest.approx(0.5 * (6.0 - 2.0 * np.pi), abs=1e-9)
+    assert wz < 0.0
+
+
+@pytest.mark.parametrize("keyword, value", [("gain", 0.0), ("gain", np.nan), ("max_yaw_rate", -1.0)])
+def test_heading_hold_refuses_a_bad_gain_or_bound(scene, keyword, value):
+    with pytest.raises(ValueError, match=keyword):
+        HeadingHold(scene.indexing, **{keyword: value})
 
 
 def test_force_disturbance_timing_and_frames(scene):

@@ -53,6 +53,11 @@ CASES: tuple[Case, ...] = (
     Case("drake_stairs_3cm", "drake", (*STAIRS, "--step-height", "0.03")),
     Case("drake_stairs_5cm", "drake", (*STAIRS, "--step-height", "0.05")),
     Case("drake_stairs_8cm", "drake", (*STAIRS, "--step-height", "0.08")),
+    # The same stairs with the heading held (legged_gym's heading command): open loop, a yaw bias or a turn taken on
+    # a step walks the robot off the 4 m wide stairs' side, which the cases above count as a miss.
+    Case("drake_stairs_3cm_heading", "drake", (*STAIRS, "--step-height", "0.03", "--hold-heading")),
+    Case("drake_stairs_5cm_heading", "drake", (*STAIRS, "--step-height", "0.05", "--hold-heading")),
+    Case("drake_stairs_8cm_heading", "drake", (*STAIRS, "--step-height", "0.08", "--hold-heading")),
     Case("drake_slope_up_20", "drake", (*SLOPE, "--slope-degrees", "20")),
     Case("drake_slope_down_20", "drake", (*SLOPE, "--slope-degrees", "-20")),
 )
