@@ -1,7 +1,8 @@
 # Sourced by pipeline.sh and baselines.sh: goes to the repository root, activates .venv, restores the carried run
 # folders (run_state.sh restore), and defines stage NAME RUN_FOLDER ARGUMENTS..., which runs one training stage into
 # RUN_FOLDER: nothing when its policy.pt is there (finished), --resume when it holds a checkpoint (stopped),
-# else a new run with ARGUMENTS. Logs go to logs/<folder>_<stage>.log; returns the stage's exit status.
+# else a new run with ARGUMENTS; the folder is then kept in carried_runs/ (run_state.sh save). Logs go to
+# logs/<folder>_<stage>.log; returns the stage's exit status.
 stage() {
   local name=$1 dir=$2
   shift 2
@@ -14,6 +15,8 @@ stage() {
   fi
   local status=$?
   echo "$name $dir stopped $(date) rc=$status"
+  # Kept at once: a session's end lays the work tree anew, and the shipping line's run folders were lost that way.
+  docs/issue13_generation6/run_state.sh save "$dir"
   return $status
 }
 
