@@ -147,6 +147,10 @@ student:
   # One gradient step per time step of the rollout (the authors' code sums 4): 24 instead of 6 Adam steps per
   # iteration for about the same compute, since the cpu budget is ~300 iterations, not the paper's 6000.
   gradient_length: 1
+  # Each mini-batch with its left-right mirror, labelled with the mirror of the teacher's actions (not in the
+  # paper): generation 6's student, distilled without it from a teacher that walks straight (+0.002 m/s sideways),
+  # stepped left at +0.023 m/s on flat ground and +0.05 on stairs, and walked off the side of Drake's stairs.
+  mirror_augmentation: true
 residual:
   iterations: 1000
   # The critic is the teacher's (its shape too) when the student run names a teacher run; this is only

@@ -131,6 +131,9 @@ class StudentStageConfig:
     """Updates per decay factor (the authors' 0.995 every 10 updates)."""
     latent_loss_weight: float = 1.0
     """Weight of MSE(l_teacher, l_student) beside MSE(a_teacher, a_student)."""
+    mirror_augmentation: bool = False
+    """Append each mini-batch's left-right mirror, labelled with the mirror of the teacher's actions (not in the
+    paper; training.algorithms.distillation)."""
     max_grad_norm: float = 1.0
     """Gradient-norm clip of a step; 0 disables it."""
     history_hidden: tuple[int, ...] = (1024, 512, 256)
@@ -276,6 +279,7 @@ def rsl_rl_student_config(
             "learning_rate_decay": stage.learning_rate_decay,
             "learning_rate_decay_every": stage.learning_rate_decay_every,
             "latent_loss_weight": stage.latent_loss_weight,
+            "mirror_augmentation": stage.mirror_augmentation,
             "max_grad_norm": stage.max_grad_norm or None,
         },
         "student": {

@@ -82,3 +82,59 @@ def test_residual_policy_mixes_actions_as_the_paper():
         a_student.detach().double().numpy(), residual_action=a_residual.detach().double().numpy()
     )
     torch.testing.assert_close(torch.as_tensor(q_star), torch.as_tensor(expected), rtol=0, atol=1e-6)
+
+
+class _FixedBatchStorage:
+    """The part of rsl_rl's RolloutStorage an update reads: one fixed mini-batch per pass."""
+
+    num_transitions_per_env = 1
+
+    def __init__(self, batch):
+        self.batch = batch
+
+    def generator(self):
+        yield self.batch
+
+    def clear(self):
+        pass
+
+
+def _distilled_mirror_error(mirror_augmentation: bool) -> tuple[float, float]:
+    """(student's mirror error, its logged value) after 300 updates on 8 fixed observations."""
+    from types import SimpleNamespace
+
+    from paloco_drake import symmetry
+
+    torch.manual_seed(0)
+    obs = observations(batch=8)
+    groups = {"teacher": ["policy", "force", "terrain", "state"], "student": ["history"]}
+    teacher = TeacherActorModel(obs, groups, "teacher", 12)
+    student = StudentActorModel(obs, groups, "student", 12, history_hidden=(64, 32))
+    with torch.no_grad():
+        labels = teacher(obs)
+    algorithm = LatentDistillation(
+        student,
+        teacher,
+        _FixedBatchStorage(SimpleNamespace(observations=obs, privileged_actions=labels)),
+        gradient_length=1,
+        learning_rate=3e-3,
+        learning_rate_decay=1.0,
+        mirror_augmentation=mirror_augmentation,
+    )
+    for _ in range(300):
+        logged = algorithm.update()
+    from training.algorithms.symmetry import mirror_observations
+
+    with torch.no_grad():
+        error = torch.nn.functional.mse_loss(student(mirror_observations(obs)), symmetry.ACTION(student(obs)))
+    return error.item(), logged["mirror"]
+
+
+def test_mirror_augmentation_teaches_the_student_the_mirrored_gait():
+    # The teacher is untrained, so not symmetric: only the augmentation makes pi(mirror o) = mirror pi(o).
+    augmented, logged_augmented = _distilled_mirror_error(True)
+    plain, logged_plain = _distilled_mirror_error(False)
+    assert augmented < 0.02 * plain
+    # The logged figure is the same measure (one update before the last weights).
+    assert logged_augmented == pytest.approx(augmented, rel=0.3, abs=1e-5)
+    assert logged_plain == pytest.approx(plain, rel=0.3)

@@ -122,6 +122,26 @@ def test_a_teacher_run_with_mirror_augmentation_trains_and_logs_the_mirror_loss(
     assert len(mirror_losses) == 2 and all(np.isfinite(mirror_losses))
 
 
+def test_a_student_run_with_mirror_augmentation_trains_and_logs_its_mirror_error(tmp_path):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    from training import train
+    from training.typed_config import read_preset
+
+    _, document = read_preset("smoke")
+    document.setdefault("student", {})["mirror_augmentation"] = True
+    preset = tmp_path / "mirrored.yaml"
+    preset.write_text(yaml.safe_dump(document))
+    run = tmp_path / "run"
+    arguments = ["student", "--teacher", "paloco_teacher", "--preset", str(preset), "--run-dir", str(run)]
+    assert train.main([*arguments, "--no-progress"]) == 0
+    events = EventAccumulator(str(next(run.glob("events.out.tfevents*"))))
+    events.Reload()
+    mirror_errors = [scalar.value for scalar in events.Scalars("Loss/mirror")]
+    assert len(mirror_errors) >= 1 and all(np.isfinite(mirror_errors))
+    assert yaml.safe_load((run / "config.yaml").read_text())["student"]["mirror_augmentation"] is True
+
+
 def _mirror_loss_and_gradients(extension, actor, observations: TensorDict) -> tuple[float, list[torch.Tensor]]:
     """The extension's mirror loss after a PPO-style stochastic pass over the augmented batch, and its gradient
     (none when the loss is only logged)."""
