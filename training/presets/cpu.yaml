@@ -20,6 +20,14 @@
 #   20 s interval is one decision per ~40 iterations.
 env:
   num_envs: 1024
+  # The policy's raw action clipped at 10 (legged_gym's, and the config's default, 100): a student rolls out
+  # itself, and an early student's large actions enter o_t as its last action, where the teacher labelling it has
+  # never seen them and answers with larger ones still. Distilling generation 6's PA-LOCO teacher at 100 went
+  # from a behaviour loss of 2.7 to 148 in 32 iterations (episodes from 278 steps down to 55, o_t at its +-100
+  # clip); at 10 it
+  # fell to 0.46 and the episodes grew to 620 steps. (The teacher's largest action at one step of 1024 walking
+  # worlds: 4.3.)
+  action_clip: 10.0
   commands:
     # Issue 13's straight walking: a quarter of the commands ask for a zero yaw rate exactly, and the yaw
     # rate term's kernel is narrower (0.1 instead of 0.25 (rad/s)^2); the first cpu policies turned at

@@ -1,0 +1,22 @@
+#!/bin/bash
+# The PA-LOCO line to ship, again (issue 13), with the student distilled under left-right mirror augmentation
+# (student.mirror_augmentation, on in the cpu preset since commit 36a7740): pipeline_ship.sh's stages into new run
+# folders (*_gen6u; pipeline_ship.sh's were lost at a session change), then the suites, into ship_mirror/. The
+# mirror-fix teacher (runs/teacher/paloco_gen6m1, carried) trained 150 more iterations, a student (250) and a
+# residual (100) from it. Run from anywhere; a finished stage (its policy.pt present) is not run again, a stopped
+# one resumes; each stage's folder is kept in carried_runs/ when it stops.
+. "$(dirname "$0")/stage.sh"
+ship=$out/ship_mirror
+mkdir -p $ship
+
+stage teacher runs/teacher/paloco_gen6u --variant paloco --preset cpu --init-from runs/teacher/paloco_gen6m1 \
+  --iterations 150 || exit 1
+stage student runs/student/paloco_gen6u --variant paloco --teacher runs/teacher/paloco_gen6u --iterations 250 || exit 1
+stage residual runs/residual/paloco_gen6u --student runs/student/paloco_gen6u --iterations 100 || exit 1
+cp runs/teacher/paloco_gen6u/policy.pt $ship/paloco_teacher.pt
+cp runs/student/paloco_gen6u/policy.pt $ship/mefa.pt
+cp runs/residual/paloco_gen6u/policy.pt $ship/paloco.pt
+for name in mefa paloco paloco_teacher; do
+  python -m training.evaluation.suite --policy $ship/$name.pt --out $ship
+  echo "suite $name done $(date)"
+done
