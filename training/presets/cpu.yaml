@@ -24,9 +24,8 @@ env:
   # itself, and an early student's large actions enter o_t as its last action, where the teacher labelling it has
   # never seen them and answers with larger ones still. Distilling generation 6's PA-LOCO teacher at 100 went
   # from a behaviour loss of 2.7 to 148 in 32 iterations (episodes from 278 steps down to 55, o_t at its +-100
-  # clip); at 10 it
-  # fell to 0.46 and the episodes grew to 620 steps. (The teacher's largest action at one step of 1024 walking
-  # worlds: 4.3.)
+  # clip); at 10 it fell to 0.46 and the episodes grew to 620 steps. (The teacher's largest action at one step of
+  # 1024 walking worlds: 4.3.)
   action_clip: 10.0
   commands:
     # Issue 13's straight walking: a quarter of the commands ask for a zero yaw rate exactly, and the yaw
