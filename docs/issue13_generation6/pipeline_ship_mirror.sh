@@ -1,6 +1,8 @@
 #!/bin/bash
 # The PA-LOCO line to ship, again (issue 13), with the student distilled under left-right mirror augmentation
-# (student.mirror_augmentation, on in the cpu preset since commit 36a7740): pipeline_ship.sh's stages into new run
+# (student.mirror_augmentation, on in the cpu preset since commit 36a7740) and the raw action clipped at 10
+# (env.action_clip, since 5189eba; the student's run folder of this script was started anew then, its first
+# run at 100 having diverged: experiments/student_action_clip/): pipeline_ship.sh's stages into new run
 # folders (*_gen6u; pipeline_ship.sh's were lost at a session change), then the suites, into ship_mirror/. The
 # mirror-fix teacher (runs/teacher/paloco_gen6m1, carried) trained 150 more iterations, a student (250) and a
 # residual (100) from it. Run from anywhere; a finished stage (its policy.pt present) is not run again, a stopped
