@@ -156,7 +156,7 @@ student:
   gradient_length: 1
   # Each mini-batch with its left-right mirror, labelled with the mirror of the teacher's actions (not in the
   # paper): generation 6's student, distilled without it from a teacher that walks straight (+0.002 m/s sideways),
-  # stepped left at +0.023 m/s on flat ground and +0.05 on stairs, and walked off the side of Drake's stairs.
+  # stepped left at +0.029 m/s on flat ground and +0.066 on stairs, and walked off the side of Drake's stairs.
   mirror_augmentation: true
 residual:
   iterations: 1000
