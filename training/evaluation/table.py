@@ -66,7 +66,13 @@ def suite_table(columns: list[tuple[str, Path]]) -> str:
         cells = []
         for _, prefix in columns:
             path = prefix.parent / f"{prefix.name}_eval_{case}.json"
-            cells.append(cell_format(case)(json.loads(path.read_text())) if path.is_file() else "-")
+            if not path.is_file():
+                cells.append("-")
+                continue
+            try:
+                cells.append(cell_format(case)(json.loads(path.read_text())))
+            except (ValueError, KeyError, TypeError) as error:
+                raise ValueError(f"{path}: not a suite case's figures ({type(error).__name__}: {error})") from None
         if any(cell != "-" for cell in cells):
             rows.append(f"| {case} | " + " | ".join(cells) + " |")
     header = "| case | " + " | ".join(label for label, _ in columns) + " |"
@@ -86,7 +92,11 @@ def main(argv: list[str] | None = None) -> int:
         if not any(Path(prefix).parent.glob(f"{Path(prefix).name}_eval_*.json")):
             parser.error(f"{column!r}: no {prefix}_eval_*.json files")
         columns.append((label, Path(prefix)))
-    print(suite_table(columns))
+    try:
+        table = suite_table(columns)
+    except ValueError as error:
+        parser.error(str(error))
+    print(table)
     return 0
 
 

@@ -45,3 +45,12 @@ def test_a_column_without_files_is_a_one_line_error(tmp_path, capsys):
     assert exit_.value.code == 2
     err = capsys.readouterr().err
     assert "no " in err and "_eval_*.json files" in err and len(err.strip().splitlines()) == 1
+
+
+def test_a_file_that_is_not_a_cases_figures_is_named_in_one_line(tmp_path, capsys):
+    (tmp_path / "a_eval_flat.json").write_text("not json\n")
+    with pytest.raises(SystemExit) as exit_:
+        table.main([f"A={tmp_path / 'a'}"])
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err
+    assert "a_eval_flat.json: not a suite case's figures" in err and len(err.strip().splitlines()) == 1
