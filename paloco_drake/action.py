@@ -3,6 +3,10 @@
 q* = q_default + ACTION_SCALE * s * a, where s is HIP_ACTION_FACTOR on the hip abduction
 joints and 1 elsewhere (the authors' code); with the residual policy,
 q* = q_default + s * (ACTION_SCALE * a_student + RESIDUAL_ACTION_SCALE * a_residual).
+
+The action is clipped to +-clip before it is mapped and before it becomes the next o_t's last action
+(the authors' code clips at 100). The clip a policy was trained with travels in its policy file (the
+modules' ``action_clip``), so that the MuJoCo env and the Drake systems clip alike.
 """
 
 from __future__ import annotations
@@ -14,11 +18,26 @@ from paloco_drake.models.go1 import constants
 ACTION_SCALE = 0.25
 RESIDUAL_ACTION_SCALE = 0.1
 HIP_ACTION_FACTOR = 0.5
+DEFAULT_ACTION_CLIP = 100.0
+"""The authors' clip; the clip of every policy file that does not name its own."""
 
 JOINT_ACTION_FACTORS = np.array(
     [HIP_ACTION_FACTOR if kind == "hip" else 1.0 for _ in constants.LEG_NAMES for kind in constants.JOINT_KINDS]
 )
 """Per-joint factor s on top of the action scales, joint order."""
+
+
+def validated_action_clip(clip: float) -> float:
+    """`clip` as a float; ValueError naming it unless it is a finite number > 0."""
+    value = float(clip)
+    if not (np.isfinite(value) and value > 0.0):
+        raise ValueError(f"action_clip must be a finite number > 0, got {clip!r}")
+    return value
+
+
+def clip_action(action: np.ndarray, clip: float = DEFAULT_ACTION_CLIP) -> np.ndarray:
+    """The action clipped to [-clip, clip] (policy units), batched; what both simulators map and feed back."""
+    return np.clip(np.asarray(action, dtype=float), -clip, clip)
 
 
 def joint_targets_from_action(action: np.ndarray, residual_action: np.ndarray | None = None) -> np.ndarray:

@@ -113,7 +113,13 @@ def add_policy_controller(
     )
     encoder = add("history_encoder", HistoryEncoder(_network(student.history_encoder, backend), student.history_length))
     actor = add("student_actor", StudentActor(_network(student.actor, backend), student.latent_dim))
-    mixer = add("action_mixer", ActionMixer(has_residual=residual_network is not None, period=period, offset=offset))
+    # The clip of the module that runs (a residual clips the combined action), as its training env clipped.
+    mixer = add(
+        "action_mixer",
+        ActionMixer(
+            has_residual=residual_network is not None, period=period, offset=offset, action_clip=module.action_clip
+        ),
+    )
     builder.Connect(observation_port, history.get_observation_input_port())
     builder.Connect(history.get_history_output_port(), encoder.get_observation_history_input_port())
     builder.Connect(observation_port, actor.get_observation_input_port())
@@ -190,7 +196,9 @@ def add_teacher_controller(
     for k, system in enumerate(encoders.values()):
         builder.Connect(system.output_port(), mux.get_input_port(k))
     actor = add("teacher_actor", LatentActor(_network(teacher.actor, backend), encoder.latent_dim, "teacher_action"))
-    mixer = add("action_mixer", ActionMixer(has_residual=False, period=period, offset=offset))
+    mixer = add(
+        "action_mixer", ActionMixer(has_residual=False, period=period, offset=offset, action_clip=teacher.action_clip)
+    )
     builder.Connect(observation_port, actor.get_observation_input_port())
     builder.Connect(mux.get_output_port(0), actor.get_latent_input_port())
     builder.Connect(actor.get_action_output_port(), mixer.get_student_action_input_port())

@@ -7,7 +7,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import PassThrough
 
-from paloco_drake.action import joint_targets_from_action
+from paloco_drake.action import DEFAULT_ACTION_CLIP, combined_action, joint_targets_from_action
 from paloco_drake.controller import add_policy_controller
 from paloco_drake.observation import HISTORY_LENGTH, OBSERVATION_SIZE
 from paloco_drake.policies import DEPLOYABLE_POLICIES, load_policy
@@ -17,7 +17,7 @@ from paloco_drake.systems import TorchPolicy
 RNG = np.random.default_rng(11)
 
 
-def controller_outputs(policy: str, history: np.ndarray, backend: str) -> dict[str, np.ndarray]:
+def controller_outputs(policy: str | torch.nn.Module, history: np.ndarray, backend: str) -> dict[str, np.ndarray]:
     """The controller's ports after its initialization event, with H_t = `history` (oldest first)."""
     builder = DiagramBuilder()
     observation = builder.AddSystem(PassThrough(OBSERVATION_SIZE))
@@ -50,8 +50,8 @@ def controller_outputs(policy: str, history: np.ndarray, backend: str) -> dict[s
     return outputs | evaluate(held)
 
 
-def torch_outputs(policy: str, history: np.ndarray) -> dict[str, np.ndarray]:
-    module = load_policy(policy)
+def torch_outputs(policy: str | torch.nn.Module, history: np.ndarray) -> dict[str, np.ndarray]:
+    module = load_policy(policy) if isinstance(policy, str) else policy
     student = module.student if isinstance(module, ResidualPolicy) else module
     H = torch.as_tensor(history, dtype=torch.float32)[None]
     with torch.inference_mode():
@@ -95,3 +95,36 @@ def test_other_history_policies_run_as_one_torch_system():
     mefa = add_policy_controller(builder, "mefa", observation.get_output_port(), offset=0.015, name_prefix="mefa_")
     with pytest.raises(RuntimeError, match="no residual"):
         mefa.get_residual_action_output_port()
+
+
+@pytest.mark.parametrize("policy", ["mefa", "paloco"])
+def test_the_mixer_clips_the_action_at_the_policy_files_clip_as_the_module_does(policy):
+    """A policy trained in an env that clips at c is run in Drake clipped at c: both the held action (the next
+    o_t's last action) and q*, as the env maps the clipped action."""
+    module = load_policy(policy)
+    history = RNG.normal(size=(HISTORY_LENGTH, OBSERVATION_SIZE))
+    # The median of the actions at the file's clip (100, which these do not reach): half of them are clipped.
+    clip = float(np.median(np.abs(torch_outputs(module, history)["action"])))
+    module.action_clip = clip
+    drake = controller_outputs(module, history, "matrix")
+    expected = torch_outputs(module, history)
+    unclipped = combined_action(drake["student_action"], drake.get("residual_action"))
+    assert np.abs(unclipped).max() > clip and np.abs(unclipped).min() < clip
+    np.testing.assert_allclose(drake["action"], np.clip(unclipped, -clip, clip), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(drake["action"], expected["action"], rtol=0, atol=1e-5)
+    np.testing.assert_allclose(drake["joint_target"], joint_targets_from_action(drake["action"]), rtol=0, atol=1e-12)
+
+
+def test_a_policy_file_without_a_clip_was_trained_at_the_authors_clip_and_a_bad_clip_is_refused(tmp_path):
+    from paloco_drake.policies import PolicyLoadError, load_policy_file, read_policy_payload, save_policy
+
+    assert "action_clip" not in read_policy_payload("mefa")["kwargs"]
+    assert load_policy("mefa").action_clip == DEFAULT_ACTION_CLIP == 100.0
+    module = load_policy("mefa")
+    kwargs = module.policy_kwargs()
+    assert kwargs["action_clip"] == DEFAULT_ACTION_CLIP
+    save_policy(module, "student", kwargs | {"action_clip": 10.0}, tmp_path / "clipped.pt")
+    assert load_policy_file(tmp_path / "clipped.pt").action_clip == 10.0
+    save_policy(module, "student", kwargs | {"action_clip": -1.0}, tmp_path / "negative.pt")
+    with pytest.raises(PolicyLoadError, match="action_clip must be a finite number > 0, got -1.0"):
+        load_policy_file(tmp_path / "negative.pt")

@@ -202,10 +202,20 @@ def test_the_privileged_state_of_a_standing_robot_is_the_mujoco_envs(mujoco_env)
     np.testing.assert_array_equal(mujoco_S[slices["thigh_calf_contacts"]], 0.0)
 
 
+@pytest.mark.parametrize("clipped", [False, True], ids=["file_clip", "clip_at_the_median_action"])
 @pytest.mark.parametrize("name", TEACHERS)
-def test_the_teacher_chain_equals_the_torch_module(name):
+def test_the_teacher_chain_equals_the_torch_module(name, clipped):
     teacher = load_policy(name)
     PRIVILEGED_SIZES = privileged_sizes(teacher)
+    values = {
+        group: RNG.normal(size=size) for group, size in {"observation": OBSERVATION_SIZE, **PRIVILEGED_SIZES}.items()
+    }
+    tensors = {group: torch.as_tensor(value, dtype=torch.float32)[None] for group, value in values.items()}
+    if clipped:
+        # Half of the actions beyond the clip: the Drake chain must clip them as the module (and the env) does.
+        with torch.inference_mode():
+            unclipped = teacher(tensors["observation"], tensors["force"], tensors["terrain"], tensors["state"])
+        teacher.action_clip = float(unclipped.abs().median())
     builder = DiagramBuilder()
     sources = {}
     for group, size in {"observation": OBSERVATION_SIZE, **PRIVILEGED_SIZES}.items():
@@ -220,9 +230,6 @@ def test_the_teacher_chain_equals_the_torch_module(name):
     )
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()
-    values = {
-        group: RNG.normal(size=size) for group, size in {"observation": OBSERVATION_SIZE, **PRIVILEGED_SIZES}.items()
-    }
     for k, group in enumerate(("observation", *PRIVILEGED_SIZES)):
         diagram.get_input_port(k).FixValue(context, values[group])
     latent = controller.get_latent_output_port().Eval(controller.latent_mux.GetMyContextFromRoot(context))
@@ -230,7 +237,6 @@ def test_the_teacher_chain_equals_the_torch_module(name):
     mixer_context = controller.mixer.GetMyContextFromRoot(context)
     action = controller.get_action_output_port().Eval(mixer_context)
     q_target = controller.get_joint_target_output_port().Eval(mixer_context)
-    tensors = {group: torch.as_tensor(value, dtype=torch.float32)[None] for group, value in values.items()}
     with torch.inference_mode():
         expected_latent = teacher.latent(tensors["force"], tensors["terrain"], tensors["state"])[0].double().numpy()
         expected = teacher(tensors["observation"], tensors["force"], tensors["terrain"], tensors["state"])
@@ -239,6 +245,8 @@ def test_the_teacher_chain_equals_the_torch_module(name):
     np.testing.assert_allclose(action, expected, rtol=0, atol=1e-5)
     np.testing.assert_allclose(q_target, joint_targets_from_action(expected), rtol=0, atol=1e-5)
     assert np.abs(expected).max() > 0.1
+    if clipped:
+        assert np.sum(np.abs(action) == teacher.action_clip) >= 6
     expected_groups = {"paloco_teacher": 3, "sefa_teacher": 1, "robust_teacher": 2}[name]
     assert len(controller.privileged_encoders) == expected_groups
 

@@ -5,6 +5,9 @@
 equivalent action a_s + (RESIDUAL_ACTION_SCALE / ACTION_SCALE) a_r, so that the
 library's ``joint_targets_from_action`` gives q* = q_default + s (0.25 a_s + 0.1 a_r)
 and the Drake ``TorchPolicy`` runs both kinds unchanged.
+
+Both return their action clipped to +-``action_clip``, the clip of the env they were trained in
+(``paloco_drake.action``; a policy file without one was trained at ``DEFAULT_ACTION_CLIP``).
 """
 
 from __future__ import annotations
@@ -13,7 +16,7 @@ from collections.abc import Sequence
 
 import torch
 
-from paloco_drake.action import ACTION_SCALE, RESIDUAL_ACTION_SCALE
+from paloco_drake.action import ACTION_SCALE, DEFAULT_ACTION_CLIP, RESIDUAL_ACTION_SCALE, validated_action_clip
 from paloco_drake.models.go1.constants import NUM_JOINTS
 from paloco_drake.observation import HISTORY_LENGTH, OBSERVATION_SIZE
 from paloco_drake.policy.networks import mlp
@@ -29,8 +32,10 @@ class StudentPolicy(torch.nn.Module):
         actor_hidden: Sequence[int] = (512, 256, 128),
         history_length: int = HISTORY_LENGTH,
         activation: str = "elu",
+        action_clip: float = DEFAULT_ACTION_CLIP,
     ):
         super().__init__()
+        self.action_clip = validated_action_clip(action_clip)
         self.history_length = int(history_length)
         self.latent_dim = int(latent_dim)
         self.history_hidden = tuple(int(width) for width in history_hidden)
@@ -47,6 +52,7 @@ class StudentPolicy(torch.nn.Module):
             "actor_hidden": list(self.actor_hidden),
             "history_length": self.history_length,
             "activation": self.activation,
+            "action_clip": self.action_clip,
         }
 
     def latent(self, observation_history: torch.Tensor) -> torch.Tensor:
@@ -57,7 +63,8 @@ class StudentPolicy(torch.nn.Module):
         return self.actor(torch.cat([observation_history[:, -1, :], latent], dim=-1))
 
     def forward(self, observation_history: torch.Tensor) -> torch.Tensor:
-        return self.act(observation_history, self.latent(observation_history))
+        action = self.act(observation_history, self.latent(observation_history))
+        return action.clamp(-self.action_clip, self.action_clip)
 
 
 class ResidualPolicy(torch.nn.Module):
@@ -71,8 +78,11 @@ class ResidualPolicy(torch.nn.Module):
         student: StudentPolicy | dict,
         residual_hidden: Sequence[int] = (256, 128, 64),
         activation: str = "elu",
+        action_clip: float = DEFAULT_ACTION_CLIP,
     ):
         super().__init__()
+        self.action_clip = validated_action_clip(action_clip)
+        """Clips the combined action (the student's own clip is not applied inside)."""
         self.student = StudentPolicy(**student) if isinstance(student, dict) else student
         self.residual_hidden = tuple(int(width) for width in residual_hidden)
         self.activation = activation
@@ -84,6 +94,7 @@ class ResidualPolicy(torch.nn.Module):
             "student": self.student.policy_kwargs(),
             "residual_hidden": list(self.residual_hidden),
             "activation": self.activation,
+            "action_clip": self.action_clip,
         }
 
     def residual_action(self, observation_history: torch.Tensor, latent: torch.Tensor) -> torch.Tensor:
@@ -92,4 +103,5 @@ class ResidualPolicy(torch.nn.Module):
     def forward(self, observation_history: torch.Tensor) -> torch.Tensor:
         latent = self.student.latent(observation_history)
         student_action = self.student.act(observation_history, latent)
-        return student_action + self.residual_weight * self.residual_action(observation_history, latent)
+        action = student_action + self.residual_weight * self.residual_action(observation_history, latent)
+        return action.clamp(-self.action_clip, self.action_clip)

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import torch
 
+from paloco_drake.action import DEFAULT_ACTION_CLIP, validated_action_clip
 from paloco_drake.policy.networks import mlp
 from paloco_drake.privileged import FORCE_OBSERVATION_SIZE as FORCE_SIZE
 from paloco_drake.privileged import STATE_INPUT_SIZES
@@ -125,8 +126,11 @@ class TeacherPolicy(torch.nn.Module):
         actor_hidden: Sequence[int] = (512, 256, 128),
         encoder_sizes: dict | None = None,
         activation: str = "elu",
+        action_clip: float = DEFAULT_ACTION_CLIP,
     ):
         super().__init__()
+        self.action_clip = validated_action_clip(action_clip)
+        """The env's clip in training (paloco_drake.action); the action is clipped to +-this."""
         self.variant = variant
         sizes = EncoderSizes(
             **{key: tuple(v) if isinstance(v, list) else v for key, v in (encoder_sizes or {}).items()}
@@ -142,4 +146,5 @@ class TeacherPolicy(torch.nn.Module):
     def forward(
         self, observation: torch.Tensor, force: torch.Tensor, terrain: torch.Tensor, state: torch.Tensor
     ) -> torch.Tensor:
-        return self.actor(torch.cat([observation, self.encoder(force, terrain, state)], dim=-1))
+        action = self.actor(torch.cat([observation, self.encoder(force, terrain, state)], dim=-1))
+        return action.clamp(-self.action_clip, self.action_clip)

@@ -15,7 +15,13 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import Context, DiscreteValues, InputPort, LeafSystem, OutputPort
 
-from paloco_drake.action import combined_action, joint_targets_from_action
+from paloco_drake.action import (
+    DEFAULT_ACTION_CLIP,
+    clip_action,
+    combined_action,
+    joint_targets_from_action,
+    validated_action_clip,
+)
 from paloco_drake.models.go1 import constants
 from paloco_drake.observation import HISTORY_LENGTH, OBSERVATION_SIZE
 from paloco_drake.systems.network import NetworkFunction, NetworkSystem
@@ -84,7 +90,8 @@ class Residual(LatentActor):
 class ActionMixer(LeafSystem):
     """Holds q* = q_default + s (0.25 a_s + 0.1 a_r) and the combined action, updated by a periodic event.
 
-    Without a residual (MEFA, SEFA, Robust, teachers) a_r = 0. Both outputs are discrete state,
+    Without a residual (MEFA, SEFA, Robust, teachers) a_r = 0. The combined action is clipped to
+    +-action_clip (the policy file's, as the training env clipped) before both outputs. Both are discrete state,
     updated only by the policy event (period 20 ms, plus once at initialization): a zero-order
     hold with no direct feedthrough, so the observation's last action can read it.
 
@@ -95,12 +102,19 @@ class ActionMixer(LeafSystem):
         - residual_action    # a_r, policy units (only with has_residual)
         output_ports:
         - joint_target       # q*, rad, joint order
-        - action             # a_s + (0.1 / 0.25) a_r: the last action of the next o_t
+        - action             # clip(a_s + (0.1 / 0.25) a_r): the last action of the next o_t
     """
 
-    def __init__(self, has_residual: bool, period: float = constants.POLICY_TIME_STEP, offset: float = 0.0):
+    def __init__(
+        self,
+        has_residual: bool,
+        period: float = constants.POLICY_TIME_STEP,
+        offset: float = 0.0,
+        action_clip: float = DEFAULT_ACTION_CLIP,
+    ):
         super().__init__()
         self._has_residual = bool(has_residual)
+        self._action_clip = validated_action_clip(action_clip)
         self._student_action = self.DeclareVectorInputPort("student_action", constants.NUM_JOINTS)
         self._residual_action = (
             self.DeclareVectorInputPort("residual_action", constants.NUM_JOINTS) if has_residual else None
@@ -116,6 +130,10 @@ class ActionMixer(LeafSystem):
     @property
     def has_residual(self) -> bool:
         return self._has_residual
+
+    @property
+    def action_clip(self) -> float:
+        return self._action_clip
 
     def get_student_action_input_port(self) -> InputPort:
         return self._student_action
@@ -134,7 +152,6 @@ class ActionMixer(LeafSystem):
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
         student = self._student_action.Eval(context)
         residual = self._residual_action.Eval(context) if self._residual_action is not None else None
-        discrete_state.get_mutable_vector(self._action_state).SetFromVector(combined_action(student, residual))
-        discrete_state.get_mutable_vector(self._joint_target_state).SetFromVector(
-            joint_targets_from_action(student, residual)
-        )
+        action = clip_action(combined_action(student, residual), self._action_clip)
+        discrete_state.get_mutable_vector(self._action_state).SetFromVector(action)
+        discrete_state.get_mutable_vector(self._joint_target_state).SetFromVector(joint_targets_from_action(action))

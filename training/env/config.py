@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from paloco_drake import privileged
+from paloco_drake.action import DEFAULT_ACTION_CLIP
 from paloco_drake.cli import SEED_LIMIT
 from paloco_drake.models.go1 import constants
 from paloco_drake.observation import TRAINED_COMMAND_LIMITS
@@ -425,8 +426,8 @@ class EnvConfig:
     """m; trunk height above the terrain at spawn (in the air, at the default pose)."""
     spawn_random_yaw: bool = True
     """Spawn with a uniform random heading (else facing +x)."""
-    action_clip: float = 100.0
-    """Actions are clipped to +-this (the authors' code)."""
+    action_clip: float = DEFAULT_ACTION_CLIP
+    """Actions are clipped to +-this (the authors' code: 100); exported policy files carry it (``action_clip``)."""
     physics: PhysicsConfig = field(default_factory=PhysicsConfig)
     commands: CommandConfig = field(default_factory=CommandConfig)
     domain_randomization: DomainRandomizationConfig = field(default_factory=DomainRandomizationConfig)

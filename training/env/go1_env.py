@@ -35,7 +35,7 @@ from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
 from paloco_drake import privileged
-from paloco_drake.action import joint_targets_from_action
+from paloco_drake.action import clip_action, joint_targets_from_action
 from paloco_drake.go1_state import Go1State, mujoco_qpos_qvel
 from paloco_drake.models.go1 import constants
 from paloco_drake.observation import proprioceptive_observation
@@ -632,8 +632,7 @@ class Go1MujocoEnv(VecEnv):
 
     def _apply_actions(self, actions: torch.Tensor) -> None:
         """Clipped actions -> joint targets q* in the batch's ctrl rows (the PD runs inside MuJoCo)."""
-        clip = self.cfg.action_clip
-        self.actions = np.clip(actions.detach().cpu().numpy().astype(np.float64), -clip, clip)
+        self.actions = clip_action(actions.detach().cpu().numpy().astype(np.float64), self.cfg.action_clip)
         self._targets = joint_targets_from_action(self.actions)
         self._ctrl[:, self.training_model.actuators] = self._targets
 

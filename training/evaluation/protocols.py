@@ -124,12 +124,15 @@ def with_joint_losses(config, damping: float | None, friction: float | None):
 
 
 def env_config_for_policy(config, policy):
-    """config whose state group is what `policy` reads: S_t, or S_t with A_t for a teacher trained observing its
-    joints and motors (a student or residual policy reads only H_t, and takes config as it is)."""
+    """config as `policy` was trained: its action clip (a policy module's ``action_clip``; a module without one
+    keeps config's), and its state group, S_t or S_t with A_t for a teacher trained observing its joints and
+    motors (a student or residual policy reads only H_t)."""
     from paloco_drake import privileged
     from paloco_drake.policy.teacher import TeacherPolicy
     from training.env.config import actuators_observed
 
+    if hasattr(policy, "action_clip"):
+        config = replace(config, action_clip=float(policy.action_clip))
     if not isinstance(policy, TeacherPolicy):
         return config
     return actuators_observed(config, policy.state_size == privileged.STATE_WITH_ACTUATORS_SIZE)

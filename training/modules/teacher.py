@@ -14,6 +14,7 @@ import torch
 from rsl_rl.models import MLPModel
 from tensordict import TensorDict
 
+from paloco_drake.action import DEFAULT_ACTION_CLIP
 from paloco_drake.observation import OBSERVATION_SIZE
 from paloco_drake.policy.teacher import (
     ENCODERS,
@@ -125,15 +126,16 @@ class TeacherActorModel(MLPModel):
     def get_latent(self, obs: TensorDict, masks: torch.Tensor | None = None, hidden_state=None) -> torch.Tensor:
         return torch.cat([obs[OBSERVATION_GROUP], self.privileged_latent(obs)], dim=-1)
 
-    def to_teacher_policy(self) -> TeacherPolicy:
-        """The deterministic teacher as a torch-only module (mean action)."""
-        policy = TeacherPolicy(**self.teacher_policy_kwargs())
+    def to_teacher_policy(self, action_clip: float = DEFAULT_ACTION_CLIP) -> TeacherPolicy:
+        """The deterministic teacher as a torch-only module (mean action, clipped as the env clips)."""
+        policy = TeacherPolicy(**self.teacher_policy_kwargs(action_clip))
         policy.encoder.load_state_dict(self.encoder.state_dict())
         policy.actor.load_state_dict(self.mlp.state_dict())
         return policy.eval()
 
-    def teacher_policy_kwargs(self) -> dict:
-        """Plain keyword arguments of the equivalent TeacherPolicy (what a policy file stores)."""
+    def teacher_policy_kwargs(self, action_clip: float = DEFAULT_ACTION_CLIP) -> dict:
+        """Plain keyword arguments of the equivalent TeacherPolicy (what a policy file stores); `action_clip` is
+        the training env's."""
         return {
             "variant": self.variant,
             "observation_size": self._observation_dim,
@@ -144,6 +146,7 @@ class TeacherActorModel(MLPModel):
                 for key, value in dataclasses.asdict(self.encoder_sizes).items()
             },
             "activation": self.activation,
+            "action_clip": float(action_clip),
         }
 
     def as_jit(self) -> torch.nn.Module:

@@ -285,7 +285,8 @@ def teacher_actor(run: RunFolder, payload: dict[str, Any]) -> TeacherActorModel:
 
 def student_policy(run: RunFolder, payload: dict[str, Any]) -> StudentPolicy:
     """The deployable StudentPolicy of a student run's checkpoint."""
-    policy = StudentPolicy(**run.config.student_policy_kwargs)
+    # A policy file carries the clip of the env it was trained in, so that Drake clips as that env did.
+    policy = StudentPolicy(**{**run.config.student_policy_kwargs, "action_clip": run.config.env.action_clip})
     # StudentActorModel names pi^S "mlp" (rsl_rl's), StudentPolicy names it "actor"; E^H is the same module.
     weights = {
         (f"actor.{name.removeprefix('mlp.')}" if name.startswith("mlp.") else name): tensor
@@ -297,7 +298,9 @@ def student_policy(run: RunFolder, payload: dict[str, Any]) -> StudentPolicy:
 
 def residual_policy(run: RunFolder, payload: dict[str, Any]) -> ResidualPolicy:
     """The deployable PA-LOCO policy (frozen student + R) of a residual run's checkpoint."""
-    policy = ResidualPolicy(run.config.student_policy_kwargs, run.config.residual.residual_hidden)
+    policy = ResidualPolicy(
+        run.config.student_policy_kwargs, run.config.residual.residual_hidden, action_clip=run.config.env.action_clip
+    )
     # ResidualActorModel names R "mlp" (rsl_rl's), ResidualPolicy "residual"; its std is not part of the policy.
     weights = {
         (f"residual.{name.removeprefix('mlp.')}" if name.startswith("mlp.") else name): tensor
@@ -316,6 +319,7 @@ def policy_from_checkpoint(
     _, payload = run.checkpoint(checkpoint)
     if run.stage == "teacher":
         actor = teacher_actor(run, payload)
-        return actor.to_teacher_policy(), "teacher", actor.teacher_policy_kwargs(), payload
+        action_clip = run.config.env.action_clip
+        return actor.to_teacher_policy(action_clip), "teacher", actor.teacher_policy_kwargs(action_clip), payload
     policy = student_policy(run, payload) if run.stage == "student" else residual_policy(run, payload)
     return policy, run.stage, policy.policy_kwargs(), payload

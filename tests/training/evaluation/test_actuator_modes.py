@@ -71,3 +71,18 @@ def test_the_cli_records_a_non_nominal_mode(capsys):
         == 0
     )
     assert '"actuators": "weak"' in capsys.readouterr().out
+
+
+def test_a_policy_is_evaluated_at_the_action_clip_it_was_trained_with():
+    from paloco_drake.policies import load_policy
+    from training.evaluation.protocols import env_config_for_policy
+
+    cpu = load_env_config("cpu")
+    assert cpu.action_clip == 10.0
+    # The shipped students were trained at the authors' clip (their files name none), not at the preset's.
+    mefa = load_policy("mefa")
+    assert env_config_for_policy(cpu, mefa).action_clip == 100.0
+    mefa.action_clip = 3.0
+    assert env_config_for_policy(cpu, mefa).action_clip == 3.0
+    # A module of one's own without a clip runs at the preset's.
+    assert env_config_for_policy(cpu, load_policy("default_pose")).action_clip == 10.0

@@ -8,8 +8,11 @@ import yaml
 from tensordict import TensorDict
 
 from paloco_drake.action import joint_targets_from_action
+from paloco_drake.observation import OBSERVATION_SIZE
 from paloco_drake.policies import load_policy_file
 from paloco_drake.policy.student import ResidualPolicy, StudentPolicy
+from paloco_drake.privileged import FORCE_OBSERVATION_SIZE as FORCE_SIZE
+from paloco_drake.privileged import TERRAIN_OBSERVATION_SIZE as TERRAIN_SIZE
 from training import train
 from training.modules.student import ResidualActorModel
 from training.stages.checkpoints import load_checkpoint
@@ -265,6 +268,34 @@ def test_export_from_a_checkpoint_of_each_stage_gives_the_saved_policy(runs, sta
     assert type(exported) is type(saved)
     history = torch.randn(3, 50, 45, generator=torch.Generator().manual_seed(2))
     torch.testing.assert_close(exported(history), saved(history), rtol=0, atol=0)
+
+
+@pytest.mark.parametrize("stage", ["teacher", "student", "residual"])
+def test_a_policy_file_carries_the_action_clip_of_its_runs_env(runs, stage, tmp_path):
+    """The exported module clips as the env of its run did, so that Drake (which reads the file) clips alike."""
+    import shutil
+
+    from paloco_drake.policies import read_policy_payload
+    from training import export
+
+    run = tmp_path / stage
+    shutil.copytree(runs / stage, run)
+    config = yaml.safe_load((run / "config.yaml").read_text())
+    assert config["env"]["action_clip"] == 100.0  # the smoke preset's, the authors' clip
+    config["env"]["action_clip"] = 0.05
+    (run / "config.yaml").write_text(yaml.safe_dump(config))
+    out = tmp_path / "policy.pt"
+    assert export.main(["--run", str(run), "--out", str(out)]) == 0
+    assert read_policy_payload(out)["kwargs"]["action_clip"] == 0.05
+    module = load_policy_file(out)
+    assert module.action_clip == 0.05
+    if stage == "teacher":
+        inputs = [torch.randn(64, size) for size in (OBSERVATION_SIZE, FORCE_SIZE, TERRAIN_SIZE, module.state_size)]
+    else:
+        inputs = [torch.randn(64, 50, 45, generator=torch.Generator().manual_seed(3))]
+    with torch.inference_mode():
+        action = module(*inputs)
+    assert action.abs().max() == pytest.approx(0.05) and (action.abs() < 0.05).any()
 
 
 @pytest.mark.slow
