@@ -15,9 +15,11 @@ stage teacher runs/teacher/paloco_gen6u --variant paloco --preset cpu --init-fro
   --iterations 150 || exit 1
 stage student runs/student/paloco_gen6u --variant paloco --teacher runs/teacher/paloco_gen6u --iterations 250 || exit 1
 stage residual runs/residual/paloco_gen6u --student runs/student/paloco_gen6u --iterations 100 || exit 1
-cp runs/teacher/paloco_gen6u/policy.pt $ship/paloco_teacher.pt
-cp runs/student/paloco_gen6u/policy.pt $ship/mefa.pt
-cp runs/residual/paloco_gen6u/policy.pt $ship/paloco.pt
+# Exported from the run folders rather than copied: policy files carry their training env's action clip (kwargs
+# action_clip) since the export learnt it, after these stages had written theirs.
+python -m training.export --run runs/teacher/paloco_gen6u --out $ship/paloco_teacher.pt || exit 1
+python -m training.export --run runs/student/paloco_gen6u --out $ship/mefa.pt || exit 1
+python -m training.export --run runs/residual/paloco_gen6u --out $ship/paloco.pt || exit 1
 for name in mefa paloco paloco_teacher; do
   python -m training.evaluation.suite --policy $ship/$name.pt --out $ship
   echo "suite $name done $(date)"
