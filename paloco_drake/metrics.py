@@ -20,6 +20,21 @@ def masked_mean(values: np.ndarray, valid: np.ndarray) -> float:
     return float(values[mask].mean()) if mask.any() else float("nan")
 
 
+def mean_abs_per_world_mean(values: np.ndarray, valid: np.ndarray) -> float:
+    """Mean over the worlds (with a valid sample) of |the world's mean of values (T, N) over its valid samples|.
+
+    Of the yaw rate: how far each robot turns on average, which a mean over all worlds hides when some turn left
+    and others right."""
+    values = np.asarray(values, dtype=float)
+    mask = np.asarray(valid, dtype=bool)
+    counts = mask.sum(axis=0)
+    seen = counts > 0
+    if not seen.any():
+        return float("nan")
+    sums = np.where(mask, values, 0.0).sum(axis=0)
+    return float(np.abs(sums[seen] / counts[seen]).mean())
+
+
 def duty_factors(foot_contact: np.ndarray, valid: np.ndarray) -> np.ndarray:
     """Fraction of the valid samples in which each foot is in contact, (4,)."""
     contact = np.asarray(foot_contact, dtype=bool)

@@ -27,7 +27,9 @@ defines them (RT's tolerances: ``RecoveryTolerances``).
 
 Besides its means, a walk reports figures of its whole window, so that a late stop, a crouch or a turn shows:
 ``final_second_forward_velocity``, ``lowest_trunk_height`` (m above the ground at spawn, over every sample after
---settle) and ``max_lateral_drift`` (m, the largest |y| from spawn of a world still up at the end; spawns face +x).
+--settle) and ``max_lateral_drift`` (m, the largest |y| from spawn of a world still up at the end; spawns face +x);
+and ``mean_abs_world_yaw_rate`` (rad/s), the mean over the worlds of |a world's mean yaw rate|, which
+``mean_yaw_rate`` hides when some robots turn left and others right.
 
 Every number given is checked before any work: finite, counts and durations within the MAX_* limits below,
 commands within the trained range (paloco_drake.observation.TRAINED_COMMAND_LIMITS), seeds in [0, 2^32). A policy file

@@ -223,7 +223,13 @@ def evaluate(policy, env_config, settle: float, constant_force=None, teacher=Non
     """
     import torch
 
-    from paloco_drake.metrics import duty_factors, foot_bottom_velocity, foot_slip_speed, masked_mean
+    from paloco_drake.metrics import (
+        duty_factors,
+        foot_bottom_velocity,
+        foot_slip_speed,
+        masked_mean,
+        mean_abs_per_world_mean,
+    )
     from paloco_drake.models.go1.constants import FOOT_RADIUS
     from training.env.go1_env import Go1MujocoEnv
 
@@ -290,6 +296,7 @@ def evaluate(policy, env_config, settle: float, constant_force=None, teacher=Non
         "mean_forward_velocity": masked_mean(data["v_WB_B"][..., 0], valid),
         "mean_lateral_velocity": masked_mean(data["v_WB_B"][..., 1], valid),
         "mean_yaw_rate": masked_mean(data["w_WB_B"][..., 2], valid),
+        "mean_abs_world_yaw_rate": mean_abs_per_world_mean(data["w_WB_B"][..., 2], valid),
         "tracking_error_vx": masked_mean(np.abs(data["v_WB_B"][..., 0] - command[0]), valid),
         "tracking_error_vy": masked_mean(np.abs(data["v_WB_B"][..., 1] - command[1]), valid),
         "tracking_error_wz": masked_mean(np.abs(data["w_WB_B"][..., 2] - command[2]), valid),

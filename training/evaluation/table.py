@@ -21,9 +21,12 @@ def _percent(value: float) -> str:
 
 def _walk(figures: dict) -> str:
     duty = ", ".join(f"{value:.2f}" for value in figures["duty_factor"])
+    # Files written before the per-world figure have only the mean over all worlds.
+    per_world = figures.get("mean_abs_world_yaw_rate")
+    yaw = f"yaw {figures['mean_yaw_rate']:+.3f}" + ("" if per_world is None else f" (per world {per_world:.3f})")
     return (
         f"{_percent(figures['survival_rate'])}, {figures['mean_forward_velocity']:.3f} m/s, "
-        f"yaw {figures['mean_yaw_rate']:+.3f}; slip {figures['mean_foot_slip_speed']:.3f}, "
+        f"{yaw}; slip {figures['mean_foot_slip_speed']:.3f}, "
         f"lowest {figures['lowest_trunk_height']:.3f} m; duty {duty}"
     )
 

@@ -21,7 +21,7 @@ def test_cells_are_read_from_each_policys_files_and_a_missing_case_is_a_dash(tmp
         "duty_factor": [0.45, 0.46, 0.5, 0.51],
     }
     write(tmp_path, "a", "flat", walk)
-    write(tmp_path, "b", "flat", {**walk, "survival_rate": 0.5})
+    write(tmp_path, "b", "flat", {**walk, "survival_rate": 0.5, "mean_abs_world_yaw_rate": 0.0312})
     trials = [
         {"fell": False, "reached_top": True},
         {"fell": False, "reached_top": False},  # beside the platform
@@ -35,7 +35,7 @@ def test_cells_are_read_from_each_policys_files_and_a_missing_case_is_a_dash(tmp
     rows = {line.split(" | ")[0][2:]: line.split(" | ")[1:] for line in lines[2:]}
     assert set(rows) == {"flat", "drake_stairs_5cm"}  # no column has the other cases
     assert rows["flat"][0].startswith("98 %, 0.951 m/s, yaw -0.012; slip 0.050, lowest 0.361 m")
-    assert rows["flat"][1].startswith("50 %")
+    assert rows["flat"][1].startswith("50 %, 0.951 m/s, yaw -0.012 (per world 0.031); slip")
     assert rows["drake_stairs_5cm"] == ["1/3 top, 2/3 upright, 0.81 m/s", "- |"]
 
 

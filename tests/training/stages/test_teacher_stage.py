@@ -12,7 +12,7 @@ import pytest
 import torch
 import yaml
 
-from paloco_drake.metrics import duty_factors, foot_slip_speed, masked_mean
+from paloco_drake.metrics import duty_factors, foot_slip_speed, masked_mean, mean_abs_per_world_mean
 from paloco_drake.policies import load_policy_file
 from training import evaluate, export, train
 from training.stages.checkpoints import CheckpointError, load_checkpoint, save_checkpoint
@@ -170,6 +170,11 @@ def test_gait_metrics_on_a_synthetic_trajectory():
     heights = np.full((T, N), 0.3)
     heights[3, 1] = 0.0
     assert masked_mean(heights, valid) == pytest.approx(0.3)
+    # One robot turns left, one right: the mean over all worlds is 0, each world's own mean is not.
+    yaw_rates = np.array([[0.1, -0.2], [0.1, -0.2], [0.1, -0.2], [0.1, 5.0]])  # world 1's last sample is invalid
+    assert masked_mean(yaw_rates, valid) == pytest.approx((0.4 - 0.6) / 7)
+    assert mean_abs_per_world_mean(yaw_rates, valid) == pytest.approx((0.1 + 0.2) / 2)
+    assert np.isnan(mean_abs_per_world_mean(yaw_rates, np.zeros((T, N), dtype=bool)))
 
 
 @pytest.mark.slow
