@@ -3,7 +3,8 @@
 Writes, per run, <out>/<run name>_curves.png (mean reward, linear-velocity tracking, episode length,
 terrain level and force curriculum Fmax against iteration; for a student run also the action and latent
 imitation losses) and the numbers beside it as a CSV. A run started with ``--init-from`` another run's
-checkpoint is drawn with that run's history before it, and a dashed line where the fine-tune began.
+checkpoint is drawn with that run's history before it (and that run's own source's, as far back as the folders are
+there), with a dashed line where each fine-tune began.
 """
 
 from __future__ import annotations
@@ -41,38 +42,51 @@ def read_scalars(run_dir: Path) -> dict[str, list[tuple[int, float]]]:
 
 
 def _init_from_run(run_dir: Path) -> tuple[Path, int] | None:
-    """(source run folder, first iteration of this run) of a run made with --init-from, else None."""
+    """(source run folder, first iteration of this run) of a run made with --init-from a run's checkpoint; None for
+    a new run, a fine-tune from a policy file, or a source whose folder or checkpoint is no longer there."""
     import yaml
+
+    from training.stages.checkpoints import CheckpointError, load_checkpoint
 
     config_file = run_dir / "config.yaml"
     if not config_file.is_file():
         return None
     saved = yaml.safe_load(config_file.read_text())
     init_from = saved.get("init_from")
-    if not init_from or "critic_warmup_iterations" in saved:
-        return None  # a new run, or a fine-tune from a policy file: no earlier training history to join
-    from training.stages.checkpoints import load_checkpoint
+    # A fine-tune from a policy file records its critic warm-up; one from a run's checkpoint records None.
+    if not init_from or saved.get("critic_warmup_iterations") is not None:
+        return None
+    source = Path(init_from).parent
+    if not (source / "config.yaml").is_file():
+        return None
+    try:
+        return source, int(load_checkpoint(Path(init_from))["completed_iterations"])
+    except CheckpointError:
+        return None
 
-    return Path(init_from).parent, int(load_checkpoint(Path(init_from))["completed_iterations"])
+
+Scalars = dict[str, list[tuple[int, float]]]
+"""TensorBoard tag -> (iteration, value) points."""
 
 
-def run_scalars(run_dir: Path) -> tuple[dict[str, list[tuple[int, float]]], int | None]:
-    """The run's scalars, with a --init-from source run's before the fine-tune's first iteration (returned too)."""
+def run_scalars(run_dir: Path, seen: frozenset[Path] = frozenset()) -> tuple[Scalars, list[int]]:
+    """The run's scalars joined with those of the runs it was fine-tuned from (--init-from a run's checkpoint, as far
+    back as their folders are there), each before the next one's first iteration; and those first iterations."""
     scalars = read_scalars(run_dir)
     source = _init_from_run(run_dir)
-    if source is None or not (source[0] / "config.yaml").is_file():
-        return scalars, None
+    if source is None or source[0].resolve() in seen:
+        return scalars, []
     source_dir, start = source
-    earlier = read_scalars(source_dir)
+    earlier, starts = run_scalars(source_dir, seen | {run_dir.resolve()})
     merged = {
         tag: [point for point in earlier.get(tag, []) if point[0] < start] + scalars.get(tag, [])
         for tag in set(earlier) | set(scalars)
     }
-    return merged, start
+    return merged, [*starts, start]
 
 
 def plot_run(run_dir: Path, out_dir: Path) -> Path:
-    scalars, fine_tune_start = run_scalars(run_dir)
+    scalars, fine_tune_starts = run_scalars(run_dir)
     if not scalars:
         raise ValueError(f"{str(run_dir)!r} holds no TensorBoard scalars")
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -82,12 +96,13 @@ def plot_run(run_dir: Path, out_dir: Path) -> Path:
         points = scalars.get(tag, [])
         if points:
             ax.plot([step for step, _ in points], [value for _, value in points])
-        if fine_tune_start is not None:
-            ax.axvline(fine_tune_start, color="k", linestyle="--", linewidth=0.8)
+        for start in fine_tune_starts:
+            ax.axvline(start, color="k", linestyle="--", linewidth=0.8)
         ax.set_ylabel(label, fontsize=8)
         ax.grid(True, alpha=0.3)
     axes[-1].set_xlabel("iteration")
-    title = run_dir.name if fine_tune_start is None else f"{run_dir.name} (fine-tune from iteration {fine_tune_start})"
+    starts = ", ".join(str(start) for start in fine_tune_starts)
+    title = f"{run_dir.name} (fine-tuned at iteration {starts})" if fine_tune_starts else run_dir.name
     figure.suptitle(title)
     figure.tight_layout()
     png = out_dir / f"{run_dir.name}_curves.png"

@@ -1,0 +1,64 @@
+"""analysis.training_curves joins a fine-tuned run's curves with those of the runs it started from."""
+
+import csv
+
+import yaml
+from torch.utils.tensorboard import SummaryWriter
+
+from analysis import training_curves
+from training.stages.checkpoints import CHECKPOINT_FORMAT, CHECKPOINT_VERSION, save_checkpoint
+
+TAG = "Train/mean_reward"
+
+
+def make_run(folder, iterations, value, init_from=None, critic_warmup=None):
+    """A run folder with TAG = value at each iteration, a checkpoint at its last, and the config keys that say
+    where it started (as training.train writes them)."""
+    folder.mkdir(parents=True)
+    writer = SummaryWriter(log_dir=str(folder))
+    for iteration in iterations:
+        writer.add_scalar(TAG, value, iteration)
+    writer.close()
+    config = {"init_from": None if init_from is None else str(init_from), "critic_warmup_iterations": critic_warmup}
+    (folder / "config.yaml").write_text(yaml.safe_dump(config))
+    checkpoint = folder / f"checkpoint_{iterations[-1] + 1:06d}.pt"
+    payload = {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, "completed_iterations": iterations[-1] + 1}
+    save_checkpoint(payload, checkpoint)
+    return checkpoint
+
+
+def points(csv_file):
+    with csv_file.open() as file:
+        return [(int(row["iteration"]), float(row["value"])) for row in csv.DictReader(file) if row["tag"] == TAG]
+
+
+def test_a_chain_of_fine_tunes_is_drawn_as_one_history(tmp_path):
+    first = make_run(tmp_path / "a", range(0, 10), 1.0)
+    # b starts from a's checkpoint at 10 but runs to 15 and is fine-tuned from its iteration-15 checkpoint by c.
+    second = make_run(tmp_path / "b", range(10, 15), 2.0, init_from=first)
+    make_run(tmp_path / "c", range(15, 18), 3.0, init_from=second)
+    scalars, starts = training_curves.run_scalars(tmp_path / "c")
+    assert starts == [10, 15]
+    assert scalars[TAG] == [(k, 1.0) for k in range(10)] + [(k, 2.0) for k in range(10, 15)] + [
+        (15, 3.0),
+        (16, 3.0),
+        (17, 3.0),
+    ]
+    assert training_curves.main([str(tmp_path / "c"), "--out", str(tmp_path / "out")]) == 0
+    assert points(tmp_path / "out" / "c_curves.csv") == scalars[TAG]
+
+
+def test_the_history_stops_where_a_source_is_gone_or_is_a_policy_file(tmp_path):
+    first = make_run(tmp_path / "a", range(0, 10), 1.0)
+    make_run(tmp_path / "b", range(10, 12), 2.0, init_from=first)
+    # A fine-tune from a policy file records its critic warm-up: no run history to join.
+    make_run(tmp_path / "p", range(0, 3), 4.0, init_from=first, critic_warmup=30)
+    assert training_curves.run_scalars(tmp_path / "p") == ({TAG: [(0, 4.0), (1, 4.0), (2, 4.0)]}, [])
+    (tmp_path / "a" / "config.yaml").unlink()  # a's folder no longer a run
+    assert training_curves.run_scalars(tmp_path / "b") == ({TAG: [(10, 2.0), (11, 2.0)]}, [])
+
+
+def test_a_folder_without_scalars_is_a_one_line_error(tmp_path, capsys):
+    (tmp_path / "empty").mkdir()
+    assert training_curves.main([str(tmp_path / "empty")]) == 2
+    assert capsys.readouterr().err.strip() == f"error: {str(tmp_path / 'empty')!r} holds no TensorBoard scalars"
