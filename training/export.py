@@ -7,7 +7,8 @@
     writes DIR/<name>.torchscript.pt and DIR/<name>.onnx of a policy, encoders included. A history policy
     (student, residual) takes ``observation_history`` (B, 50, 45: the last 50 o_t, oldest first, the command
     inside o_t) and returns ``action`` (B, 12), the action of ``paloco_drake.action.joint_targets_from_action``
-    (q* = q_default + s 0.25 a; a residual's is the equivalent a_s + 0.4 a_r). A teacher takes
+    (q* = q_default + s 0.25 a; a residual's is the equivalent a_s + 0.4 a_r), clipped to the policy's
+    ``action_clip``. A teacher takes
     ``observation``, ``force``, ``terrain``, ``state``. The batch size is free in both files.
 """
 

@@ -7,7 +7,10 @@ that a downloaded file can never run code:
      "kwargs": {...plain values...}, "state_dict": {...tensors...}}
 
 NAME is a key of ``ARCHITECTURES``. Names in ``SHIPPED_POLICIES`` resolve to a file in
-this folder, or to a module built in code (``default_pose``).
+this folder, or to a module built in code (``default_pose``). The kwargs of a teacher, student or
+residual file carry ``action_clip``, the clip of the env it was trained in: the module clips its
+action there, and so do the Drake systems that run it (a file without one was trained at
+``paloco_drake.action.DEFAULT_ACTION_CLIP``).
 """
 
 from __future__ import annotations
