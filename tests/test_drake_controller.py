@@ -118,11 +118,11 @@ def test_the_mixer_clips_the_action_at_the_policy_files_clip_as_the_module_does(
 def test_a_policy_file_without_a_clip_was_trained_at_the_authors_clip_and_a_bad_clip_is_refused(tmp_path):
     from paloco_drake.policies import PolicyLoadError, load_policy_file, read_policy_payload, save_policy
 
-    assert "action_clip" not in read_policy_payload("mefa")["kwargs"]
-    assert load_policy("mefa").action_clip == DEFAULT_ACTION_CLIP == 100.0
     module = load_policy("mefa")
-    kwargs = module.policy_kwargs()
-    assert kwargs["action_clip"] == DEFAULT_ACTION_CLIP
+    kwargs = {name: value for name, value in module.policy_kwargs().items() if name != "action_clip"}
+    save_policy(module, "student", kwargs, tmp_path / "unclipped.pt")  # as files written before the clip was kept
+    assert "action_clip" not in read_policy_payload(tmp_path / "unclipped.pt")["kwargs"]
+    assert load_policy_file(tmp_path / "unclipped.pt").action_clip == DEFAULT_ACTION_CLIP == 100.0
     save_policy(module, "student", kwargs | {"action_clip": 10.0}, tmp_path / "clipped.pt")
     assert load_policy_file(tmp_path / "clipped.pt").action_clip == 10.0
     save_policy(module, "student", kwargs | {"action_clip": -1.0}, tmp_path / "negative.pt")

@@ -157,6 +157,7 @@ def main(argv: list[str] | None = None) -> int:
     from training.env.config import load_env_config
     from training.evaluation.protocols import (
         NonFiniteError,
+        env_config_for_policy,
         evaluate,
         evaluate_impacts,
         evaluation_env_config,
@@ -180,6 +181,7 @@ def main(argv: list[str] | None = None) -> int:
         except NonFiniteError as error:
             return fail(str(error))
         figures["policy"] = arguments.policy
+        figures["action_clip"] = env_config_for_policy(env_config, policy).action_clip
         figures.update(_joint_record(arguments))
         if arguments.json:
             print(json_line(figures))
@@ -220,6 +222,7 @@ def main(argv: list[str] | None = None) -> int:
     except NonFiniteError as error:
         return fail(str(error))
     figures["policy"] = arguments.policy
+    figures["action_clip"] = env_config_for_policy(env_config, policy).action_clip
     figures.update(_joint_record(arguments))
     if teacher is not None:
         figures["teacher"] = arguments.teacher

@@ -36,6 +36,11 @@ if [ ${#missing[@]} -gt 0 ]; then
 fi
 curves=$(mktemp -d)
 trap 'rm -rf "$curves"' EXIT
+# The curves first, so that a failure there leaves the target as it was.
+for name in "${names[@]}"; do
+  mkdir "$curves/$name"
+  python -m analysis.training_curves "${run[$name]}" --out "$curves/$name" > /dev/null || exit 1
+done
 for name in "${names[@]}"; do
   source=${prefix[$name]}
   rm -f "$target/${name}"_eval_*.json
@@ -44,8 +49,6 @@ for name in "${names[@]}"; do
     cp "$file" "$target/${name}_eval_${file#"${source}"_eval_}"
   done
   cp "${run[$name]}/config.yaml" "$target/$name.yaml"
-  mkdir "$curves/$name"
-  python -m analysis.training_curves "${run[$name]}" --out "$curves/$name" > /dev/null || exit 1
   base=$(basename "${run[$name]}")
   cp "$curves/$name/${base}_curves.png" "$target/${name}_curves.png"
   cp "$curves/$name/${base}_curves.csv" "$target/${name}_curves.csv"

@@ -6,8 +6,8 @@
                                                  Residual --residual_action--------------+
 
 The encoder, actor and residual have no state (they are evaluated when the mixer's 50 Hz event
-reads them); the mixer holds q* = q_default + s (0.25 a_s + 0.1 a_r) and the combined action in
-discrete state (``paloco_drake.action``).
+reads them); the mixer holds the combined action a_s + 0.4 a_r, clipped at the policy's action_clip,
+and its q* = q_default + s (0.25 a_s + 0.1 a_r) in discrete state (``paloco_drake.action``).
 """
 
 from __future__ import annotations
@@ -88,7 +88,7 @@ class Residual(LatentActor):
 
 
 class ActionMixer(LeafSystem):
-    """Holds q* = q_default + s (0.25 a_s + 0.1 a_r) and the combined action, updated by a periodic event.
+    """Holds the combined action a = clip(a_s + 0.4 a_r) and q* = q_default + s 0.25 a, updated by a periodic event.
 
     Without a residual (MEFA, SEFA, Robust, teachers) a_r = 0. The combined action is clipped to
     +-action_clip (the policy file's, as the training env clipped) before both outputs. Both are discrete state,

@@ -2,8 +2,8 @@
 
 A history policy (student, residual) takes ``observation_history`` (B, 50, 45: the last 50 o_t, oldest first,
 the command inside o_t) and returns ``action`` (B, 12), the action of
-``paloco_drake.action.joint_targets_from_action``. A teacher takes ``observation``, ``force``, ``terrain``,
-``state``. The batch size is free in both files.
+``paloco_drake.action.joint_targets_from_action``, clipped to the policy's ``action_clip``. A teacher takes
+``observation``, ``force``, ``terrain``, ``state``. The batch size is free in both files.
 """
 
 from __future__ import annotations

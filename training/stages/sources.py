@@ -75,7 +75,7 @@ def resolve_teacher(reference: str) -> TeacherSource:
         teacher_run.print_notes()
         actor = teacher_actor(teacher_run, payload)
         return TeacherSource(
-            policy=actor.to_teacher_policy(),
+            policy=actor.to_teacher_policy(teacher_run.config.env.action_clip),
             actor_kwargs=teacher_actor_kwargs(actor.teacher_policy_kwargs()),
             reference=str(Path(reference).resolve()),
             run_dir=teacher_run.path.resolve(),

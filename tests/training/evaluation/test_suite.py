@@ -4,6 +4,7 @@ import json
 
 import pytest
 
+from paloco_drake.policies import load_policy
 from training.evaluation import suite
 
 TINY = (
@@ -22,6 +23,7 @@ def test_each_case_writes_its_json_and_an_existing_file_is_kept(tiny_cases, tmp_
     assert suite.main(["--policy", "paloco_teacher", "--out", str(tmp_path), "--cases", "flat", "drake_walk"]) == 0
     figures = json.loads((tmp_path / "paloco_teacher_eval_flat.json").read_text())
     assert figures["policy"] == "paloco_teacher" and 0.0 <= figures["survival_rate"] <= 1.0
+    assert figures["action_clip"] == load_policy("paloco_teacher").action_clip  # the clip it ran at, the file's
     assert not (tmp_path / "paloco_teacher_eval_drake_walk.json").exists()  # teachers: MuJoCo only
     (tmp_path / "paloco_teacher_eval_flat.json").write_text("kept\n")
     assert suite.main(["--policy", "paloco_teacher", "--out", str(tmp_path), "--cases", "flat"]) == 0
