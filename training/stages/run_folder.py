@@ -298,8 +298,11 @@ def student_policy(run: RunFolder, payload: dict[str, Any]) -> StudentPolicy:
 
 def residual_policy(run: RunFolder, payload: dict[str, Any]) -> ResidualPolicy:
     """The deployable PA-LOCO policy (frozen student + R) of a residual run's checkpoint."""
+    # The frozen student was trained at its own run's clip, but inside PA-LOCO it runs in the residual's env; its
+    # kwargs carry that env's clip, so that a probe of the student alone (evaluate --teacher) clips as the env did.
+    clip = run.config.env.action_clip
     policy = ResidualPolicy(
-        run.config.student_policy_kwargs, run.config.residual.residual_hidden, action_clip=run.config.env.action_clip
+        {**run.config.student_policy_kwargs, "action_clip": clip}, run.config.residual.residual_hidden, action_clip=clip
     )
     # ResidualActorModel names R "mlp" (rsl_rl's), ResidualPolicy "residual"; its std is not part of the policy.
     weights = {

@@ -289,6 +289,8 @@ def test_a_policy_file_carries_the_action_clip_of_its_runs_env(runs, stage, tmp_
     assert read_policy_payload(out)["kwargs"]["action_clip"] == 0.05
     module = load_policy_file(out)
     assert module.action_clip == 0.05
+    if stage == "residual":
+        assert module.student.action_clip == 0.05
     if stage == "teacher":
         inputs = [torch.randn(64, size) for size in (OBSERVATION_SIZE, FORCE_SIZE, TERRAIN_SIZE, module.state_size)]
     else:
