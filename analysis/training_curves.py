@@ -51,7 +51,14 @@ def _init_from_run(run_dir: Path) -> tuple[Path, int] | None:
     config_file = run_dir / "config.yaml"
     if not config_file.is_file():
         return None
-    saved = yaml.safe_load(config_file.read_text())
+    try:
+        saved = yaml.safe_load(config_file.read_text())
+    except yaml.YAMLError as error:
+        mark = getattr(error, "problem_mark", None)
+        where = f" (line {mark.line + 1})" if mark is not None else ""
+        raise ValueError(f"{str(config_file)!r} is not valid YAML{where}") from None
+    if not isinstance(saved, dict):
+        raise ValueError(f"{str(config_file)!r} holds no run config (a mapping of keys)")
     init_from = saved.get("init_from")
     # A fine-tune from a policy file records its critic warm-up; one from a run's checkpoint records None.
     if not init_from or saved.get("critic_warmup_iterations") is not None:
@@ -122,6 +129,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("runs", type=Path, nargs="+")
     parser.add_argument("--out", type=Path, default=None, help="folder for the figures (default: each run's)")
     arguments = parser.parse_args(argv)
+    missing = [str(run) for run in arguments.runs if not run.is_dir()]
+    if missing:
+        print(f"error: not a run folder: {', '.join(missing)}", file=sys.stderr)
+        return 2
     for run in arguments.runs:
         try:
             print(plot_run(run, arguments.out or run))

@@ -62,3 +62,18 @@ def test_a_folder_without_scalars_is_a_one_line_error(tmp_path, capsys):
     (tmp_path / "empty").mkdir()
     assert training_curves.main([str(tmp_path / "empty")]) == 2
     assert capsys.readouterr().err.strip() == f"error: {str(tmp_path / 'empty')!r} holds no TensorBoard scalars"
+
+
+def test_a_broken_config_or_a_missing_folder_is_a_one_line_error_before_any_figure(tmp_path, capsys):
+    make_run(tmp_path / "good", range(0, 3), 1.0)
+    make_run(tmp_path / "bad", range(0, 3), 1.0)
+    (tmp_path / "bad" / "config.yaml").write_text("env: [unclosed\n")
+    assert training_curves.main([str(tmp_path / "bad")]) == 2
+    config_file = str(tmp_path / "bad" / "config.yaml")
+    assert capsys.readouterr().err.strip() == f"error: {config_file!r} is not valid YAML (line 2)"
+    (tmp_path / "bad" / "config.yaml").write_text("- a list\n")
+    assert training_curves.main([str(tmp_path / "bad")]) == 2
+    assert "holds no run config" in capsys.readouterr().err
+    assert training_curves.main([str(tmp_path / "good"), str(tmp_path / "nowhere")]) == 2
+    assert capsys.readouterr().err.strip() == f"error: not a run folder: {tmp_path / 'nowhere'}"
+    assert not (tmp_path / "good" / "good_curves.png").exists()

@@ -5,6 +5,8 @@ python docs/issue13_generation6/experiments/damping/speed_and_torque_by_damping.
 thigh and calf joint at the given damping (N m s/rad; abduction at the randomization's factor of it), no friction.
 """
 
+import argparse
+import math
 import sys
 
 import numpy as np
@@ -58,5 +60,24 @@ def main(policy_name: str, dampings: list[float]) -> None:
             )
 
 
+def dampings(text: str) -> list[float]:
+    """N m s/rad; a comma-separated list of finite values >= 0."""
+    try:
+        values = [float(value) for value in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a comma-separated list of numbers: {text!r}") from None
+    if not values or not all(math.isfinite(value) and value >= 0.0 for value in values):
+        raise argparse.ArgumentTypeError(f"dampings must be finite and >= 0, got {text!r}")
+    return values
+
+
 if __name__ == "__main__":
-    main(sys.argv[1], [float(value) for value in sys.argv[2].split(",")])
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("policy", help="a shipped policy's name or a policy file")
+    parser.add_argument("dampings", type=dampings, help="N m s/rad, e.g. 0,1,2")
+    arguments = parser.parse_args()
+    try:
+        load_policy(arguments.policy)
+    except (ValueError, OSError) as error:
+        sys.exit(f"error: {error}")
+    main(arguments.policy, arguments.dampings)

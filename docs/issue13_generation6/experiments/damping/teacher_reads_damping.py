@@ -46,4 +46,14 @@ def main(policy_name: str) -> None:
 
 
 if __name__ == "__main__":
+    if len(sys.argv) != 2:
+        sys.exit(f"usage: {sys.argv[0]} TEACHER_POLICY (a teacher trained observing A_t)")
+    try:
+        teacher = load_policy(sys.argv[1])
+    except (ValueError, OSError) as error:
+        sys.exit(f"error: {error}")
+    if getattr(teacher, "state_size", None) != privileged.STATE_WITH_ACTUATORS_SIZE:
+        sys.exit(
+            f"error: {sys.argv[1]} is not a teacher that observes A_t (S_t of {privileged.STATE_WITH_ACTUATORS_SIZE})"
+        )
     main(sys.argv[1])
