@@ -7,12 +7,15 @@ q* = q_default + s * (ACTION_SCALE * a_student + RESIDUAL_ACTION_SCALE * a_resid
 The action is clipped to +-clip before it is mapped and before it becomes the next o_t's last action
 (the authors' code clips at 100). The clip a policy was trained with travels in its policy file (the
 modules' ``action_clip``), so that the MuJoCo env and the Drake systems clip alike.
+
+The batched functions take numpy arrays or torch tensors (paloco_drake.arrays).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from paloco_drake.arrays import as_float, constant, namespace
 from paloco_drake.models.go1 import constants
 
 ACTION_SCALE = 0.25
@@ -37,15 +40,17 @@ def validated_action_clip(clip: float) -> float:
 
 def clip_action(action: np.ndarray, clip: float = DEFAULT_ACTION_CLIP) -> np.ndarray:
     """The action clipped to [-clip, clip] (policy units), batched; what both simulators map and feed back."""
-    return np.clip(np.asarray(action, dtype=float), -clip, clip)
+    xp = namespace(action)
+    return xp.clip(as_float(action, xp), min=-clip, max=clip)
 
 
 def joint_targets_from_action(action: np.ndarray, residual_action: np.ndarray | None = None) -> np.ndarray:
     """PD targets q* (rad, joint order) from a policy action (and an optional residual action), batched."""
-    offset = ACTION_SCALE * np.asarray(action, dtype=float)
+    xp = namespace(action, residual_action)
+    offset = ACTION_SCALE * as_float(action, xp)
     if residual_action is not None:
-        offset = offset + RESIDUAL_ACTION_SCALE * np.asarray(residual_action, dtype=float)
-    return constants.DEFAULT_JOINT_ANGLES + JOINT_ACTION_FACTORS * offset
+        offset = offset + RESIDUAL_ACTION_SCALE * as_float(residual_action, xp, offset)
+    return constant(constants.DEFAULT_JOINT_ANGLES, offset) + constant(JOINT_ACTION_FACTORS, offset) * offset
 
 
 def combined_action(action: np.ndarray, residual_action: np.ndarray | None = None) -> np.ndarray:

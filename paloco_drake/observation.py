@@ -16,6 +16,9 @@ last_action        12    the policy's previous action                           
 Noise is uniform in +-(noise * scale), i.e. the noise amplitudes below are in the
 quantity's own units, before scaling (the authors' convention, noise level 1.0).
 The history H_t stacks the last ``HISTORY_LENGTH`` o_t, oldest first.
+
+projected_gravity, proprioceptive_observation and add_observation_noise take numpy arrays or torch tensors
+(paloco_drake.arrays); the history helpers are numpy (the Drake systems').
 """
 
 from __future__ import annotations
@@ -24,8 +27,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from paloco_drake.arrays import as_float, constant, namespace
 from paloco_drake.models.go1 import constants
-from paloco_drake.rotations import express_in_body
+from paloco_drake.rotations import rotate_transposed, rotation_matrix_from_quaternion
 
 GRAVITY_DIRECTION_W = np.array([0.0, 0.0, -1.0])
 
@@ -80,8 +84,8 @@ assert OBSERVATION_SIZE == 45
 
 def projected_gravity(quaternion_WB_wxyz: np.ndarray) -> np.ndarray:
     """Unit gravity direction expressed in the trunk frame, (..., 3)."""
-    quaternion = np.asarray(quaternion_WB_wxyz, dtype=float)
-    return express_in_body(quaternion, np.broadcast_to(GRAVITY_DIRECTION_W, quaternion.shape[:-1] + (3,)))
+    R_WB = rotation_matrix_from_quaternion(quaternion_WB_wxyz)
+    return rotate_transposed(R_WB, constant(GRAVITY_DIRECTION_W, R_WB))
 
 
 def proprioceptive_observation(
@@ -106,26 +110,29 @@ def proprioceptive_observation(
         projected_gravity_B: projected_gravity(quaternion_WB_wxyz), if the caller has it already (a caller that
             rotates w_WB_W into the trunk frame can rotate gravity with the same rotation matrix).
     """
+    xp = namespace(w_WB_B, quaternion_WB_wxyz, command, joint_positions, joint_velocities, last_action)
     if projected_gravity_B is None:
         projected_gravity_B = projected_gravity(quaternion_WB_wxyz)
-    raw = np.concatenate(
+    like = as_float(joint_positions, xp)
+    raw = xp.concat(
         [
-            np.asarray(w_WB_B, dtype=float),
-            np.asarray(projected_gravity_B, dtype=float),
-            np.asarray(command, dtype=float),
-            np.asarray(joint_positions, dtype=float) - constants.DEFAULT_JOINT_ANGLES,
-            np.asarray(joint_velocities, dtype=float),
-            np.asarray(last_action, dtype=float),
+            as_float(w_WB_B, xp, like),
+            as_float(projected_gravity_B, xp, like),
+            as_float(command, xp, like),
+            like - constant(constants.DEFAULT_JOINT_ANGLES, like),
+            as_float(joint_velocities, xp, like),
+            as_float(last_action, xp, like),
         ],
         axis=-1,
     )
-    return raw * OBSERVATION_SCALES
+    return raw * constant(OBSERVATION_SCALES, like)
 
 
 def add_observation_noise(observation: np.ndarray, rng: np.random.Generator, noise_level: float = 1.0) -> np.ndarray:
-    """o_t plus uniform noise of half-width noise_level * OBSERVATION_NOISE per component."""
-    half_width = noise_level * OBSERVATION_NOISE
-    return observation + rng.uniform(-1.0, 1.0, size=np.shape(observation)) * half_width
+    """o_t plus uniform noise of half-width noise_level * OBSERVATION_NOISE per component; rng draws arrays of
+    observation's kind (a numpy Generator, or paloco_drake.arrays.TorchRandom for tensors)."""
+    half_width = noise_level * constant(OBSERVATION_NOISE, observation)
+    return observation + rng.uniform(-1.0, 1.0, size=tuple(observation.shape)) * half_width
 
 
 def initial_history(observation: np.ndarray) -> np.ndarray:

@@ -1,7 +1,8 @@
 """Privileged observations of the teacher and critic: F_t (30), T_t (187) and S_t (28, or 40 with A_t).
 
 Defined once, as data plus pure functions of arrays batched over leading axes, so that the
-MuJoCo training env and any Drake system compute the same numbers (numpy only, no simulator).
+MuJoCo training env and any Drake system compute the same numbers (no simulator; numpy arrays or torch tensors,
+paloco_drake.arrays).
 
 ========  ====  ============================================================================
 group     size  content
@@ -24,6 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from paloco_drake.arrays import as_float, constant, namespace
 from paloco_drake.models.go1 import constants
 from paloco_drake.observation import ObservationTerm, term_slices
 
@@ -108,14 +110,17 @@ def terrain_sample_points_W(p_WB_xy: np.ndarray, yaw_WB: np.ndarray) -> np.ndarr
 
 def terrain_observation(trunk_height_W: np.ndarray, terrain_heights_W: np.ndarray) -> np.ndarray:
     """T_t (..., 187) from the trunk's world height (...) and the terrain heights at the samples (..., 187)."""
-    relative = np.asarray(trunk_height_W)[..., None] - TERRAIN_HEIGHT_OFFSET - np.asarray(terrain_heights_W)
-    return np.clip(relative, -TERRAIN_CLIP, TERRAIN_CLIP) * TERRAIN_SCALE
+    xp = namespace(trunk_height_W, terrain_heights_W)
+    terrain_heights_W = xp.asarray(terrain_heights_W)
+    relative = xp.asarray(trunk_height_W)[..., None] - TERRAIN_HEIGHT_OFFSET - terrain_heights_W
+    return xp.clip(relative, min=-TERRAIN_CLIP, max=TERRAIN_CLIP) * TERRAIN_SCALE
 
 
 def force_observation(force_history_B: np.ndarray) -> np.ndarray:
     """F_t (..., 30) from the trunk-frame forces of the last 10 policy steps (..., 10, 3), oldest first."""
-    force_history_B = np.asarray(force_history_B, dtype=float)
-    return force_history_B.reshape(force_history_B.shape[:-2] + (FORCE_OBSERVATION_SIZE,)) * FORCE_SCALE
+    xp = namespace(force_history_B)
+    force_history_B = as_float(force_history_B, xp)
+    return xp.reshape(force_history_B, (*force_history_B.shape[:-2], FORCE_OBSERVATION_SIZE)) * FORCE_SCALE
 
 
 def state_observation(
@@ -138,22 +143,24 @@ def state_observation(
         thigh_contact: 1 where a thigh touches the terrain (..., 4), leg order.
         calf_contact: 1 where a calf touches the terrain (..., 4), leg order.
     """
-    foot_forces_B = np.asarray(foot_forces_B, dtype=float)
-    leading = foot_forces_B.shape[:-2]
-    raw = np.concatenate(
+    xp = namespace(v_WB_B, added_mass, friction, com_displacement_B, foot_forces_B, thigh_contact, calf_contact)
+    foot_forces_B = as_float(foot_forces_B, xp)
+    leading = tuple(foot_forces_B.shape[:-2])
+    contacts = xp.stack(
+        [as_float(thigh_contact, xp, foot_forces_B), as_float(calf_contact, xp, foot_forces_B)], axis=-1
+    )
+    raw = xp.concat(
         [
-            np.asarray(v_WB_B, dtype=float),
-            np.asarray(added_mass, dtype=float)[..., None],
-            np.asarray(friction, dtype=float)[..., None],
-            np.asarray(com_displacement_B, dtype=float),
-            foot_forces_B.reshape(leading + (3 * constants.NUM_LEGS,)),
-            np.stack([np.asarray(thigh_contact, dtype=float), np.asarray(calf_contact, dtype=float)], axis=-1).reshape(
-                leading + (2 * constants.NUM_LEGS,)
-            ),
+            as_float(v_WB_B, xp, foot_forces_B),
+            as_float(added_mass, xp, foot_forces_B)[..., None],
+            as_float(friction, xp, foot_forces_B)[..., None],
+            as_float(com_displacement_B, xp, foot_forces_B),
+            xp.reshape(foot_forces_B, (*leading, 3 * constants.NUM_LEGS)),
+            xp.reshape(contacts, (*leading, 2 * constants.NUM_LEGS)),
         ],
         axis=-1,
     )
-    return raw * STATE_SCALES
+    return raw * constant(STATE_SCALES, raw)
 
 
 def actuator_observation(
@@ -173,13 +180,16 @@ def actuator_observation(
         motor_strength: the torque limit (and output) over the model's (...).
         delay_steps: physics steps by which new joint targets reach the PD (...), 0 or 1.
     """
-    raw = np.concatenate(
+    xp = namespace(leg_joint_damping, leg_joint_friction, kp_ratio, kd_ratio, motor_strength, delay_steps)
+    like = as_float(leg_joint_damping, xp)
+    ratios = [as_float(value, xp, like) - 1.0 for value in (kp_ratio, kd_ratio, motor_strength)]
+    raw = xp.concat(
         [
-            np.asarray(leg_joint_damping, dtype=float),
-            np.asarray(leg_joint_friction, dtype=float),
-            np.stack([np.asarray(value, dtype=float) - 1.0 for value in (kp_ratio, kd_ratio, motor_strength)], axis=-1),
-            np.asarray(delay_steps, dtype=float)[..., None],
+            like,
+            as_float(leg_joint_friction, xp, like),
+            xp.stack(ratios, axis=-1),
+            as_float(delay_steps, xp, like)[..., None],
         ],
         axis=-1,
     )
-    return raw * ACTUATOR_SCALES
+    return raw * constant(ACTUATOR_SCALES, raw)

@@ -1,6 +1,7 @@
 """Parity of the training env's two physics backends: the same worlds, seeds and actions in C MuJoCo and MuJoCo Warp.
 
-    python -m training.backend_parity [--terrain flat|curriculum] [--steps 200] [--num-envs 16] [--json]
+    python -m training.backend_parity [--terrain flat|curriculum] [--steps 200] [--num-envs 16]
+                                      [--arrays numpy|torch] [--json]
 
 The actions come from the shipped PA-LOCO teacher acting on the C MuJoCo env's observations, and both envs get
 them. Two figures per quantity (trunk position, joint angles, noise-free o_t, reward):
@@ -13,6 +14,9 @@ them. Two figures per quantity (trunk position, joint angles, noise-free o_t, re
 
 On flat ground both agree closely; on the terrain's height field they do not collide alike (MuJoCo Warp runs the
 general convex collision on its prisms, C MuJoCo its own height-field routine), which the figures show.
+
+``--arrays torch`` runs the warp env's own arithmetic on torch tensors over MuJoCo Warp's arrays (the GPU path,
+physics.arrays), in float32; the reference stays C MuJoCo with numpy.
 """
 
 from __future__ import annotations
@@ -24,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from paloco_drake.arrays import TorchRandom, host_array
 from paloco_drake.cli import OneLineErrorParser, check_range
 from training.env.backends import BackendError
 from training.env.config import load_env_config
@@ -43,29 +48,48 @@ class StepRecord:
 
 
 def parity_envs(
-    terrain: str, num_envs: int, seed: int = 0, preset: str = "cpu", policy=None
+    terrain: str, num_envs: int, seed: int = 0, preset: str = "cpu", policy=None, arrays: str = "numpy"
 ) -> tuple[Go1MujocoEnv, Go1MujocoEnv]:
-    """(C MuJoCo env, MuJoCo Warp env on the CPU), alike in everything else; their state group is what `policy`
-    reads (training.evaluation.protocols.env_config_for_policy) when one is given."""
+    """(C MuJoCo env, MuJoCo Warp env on the CPU with its arithmetic on `arrays`), alike in everything else; their
+    state group is what `policy` reads (training.evaluation.protocols.env_config_for_policy) when one is given."""
     overrides = {"num_envs": num_envs, "seed": seed, "terrain": {"mode": terrain}}
     configs = [
-        load_env_config(preset, {**overrides, "physics": {"backend": backend}}) for backend in ("mujoco", "warp")
+        load_env_config(preset, {**overrides, "physics": {"backend": backend, "arrays": kind}})
+        for backend, kind in (("mujoco", "numpy"), ("warp", arrays))
     ]
     if policy is not None:
         configs = [env_config_for_policy(config, policy) for config in configs]
-    return tuple(Go1MujocoEnv(config) for config in configs)
+    reference, candidate = configs
+    # The same worlds: on torch arrays the warp env replays numpy's draws of the same seed (its own stream, a torch
+    # Generator, would draw other commands, masses and noise).
+    stream = None
+    if arrays == "torch":
+        stream = TorchRandom(candidate.seed, "cpu", torch.float32, host=np.random.default_rng(candidate.seed))
+    return Go1MujocoEnv(reference), Go1MujocoEnv(candidate, random_stream=stream)
 
 
 def _record(env: Go1MujocoEnv, rewards, dones) -> StepRecord:
+    qpos = host_array(env.qpos).astype(np.float64)
     return StepRecord(
-        trunk_position=np.array(env.qpos[:, 0:3], dtype=np.float64),
-        joint_positions=np.array(env.qpos[:, env.training_model.joint_qpos], dtype=np.float64),
+        trunk_position=qpos[:, 0:3],
+        joint_positions=qpos[:, env.training_model.joint_qpos],
         # Noise-free: once two worlds end an episode at different steps, the shared random stream (noise included)
         # is drawn differently in the two envs.
-        observation=env.noise_free_observation(),
-        reward=rewards.numpy().astype(np.float64),
-        done=dones.numpy().copy(),
+        observation=host_array(env.noise_free_observation()).astype(np.float64),
+        reward=host_array(rewards).astype(np.float64),
+        done=host_array(dones).copy(),
     )
+
+
+def copy_state(source: Go1MujocoEnv, target: Go1MujocoEnv) -> None:
+    """target's worlds put in source's state (qpos, qvel), whatever the arrays of each."""
+    for name in ("qpos", "qvel"):
+        destination = getattr(target, name)
+        values = host_array(getattr(source, name))
+        if isinstance(destination, torch.Tensor):
+            destination[:] = torch.as_tensor(values, dtype=destination.dtype, device=destination.device)
+        else:
+            destination[:] = values
 
 
 def run_parity(
@@ -80,8 +104,7 @@ def run_parity(
                 observations["policy"], observations["force"], observations["terrain"], observations["state"]
             )
         if resync:
-            candidate.qpos[:] = reference.qpos
-            candidate.qvel[:] = reference.qvel
+            copy_state(reference, candidate)
         for env, log in zip((reference, candidate), records):
             step_observations, rewards, dones, _ = env.step(actions)
             log.append(_record(env, rewards, dones))
@@ -125,6 +148,9 @@ def _arguments(argv: list[str] | None):
     parser.add_argument("--steps", type=int, default=200, help="policy steps (50 Hz)")
     parser.add_argument("--num-envs", type=int, default=16)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--arrays", choices=("numpy", "torch"), default="numpy", help="the warp env's arithmetic (physics.arrays)"
+    )
     parser.add_argument("--json", action="store_true", help="print the figures as one JSON object")
     arguments = parser.parse_args(argv)
     check_range(parser, "--steps", arguments.steps, 1, 100_000)
@@ -138,10 +164,17 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         policy = load_policy("paloco_teacher")
-        results = {"terrain": arguments.terrain, "num_envs": arguments.num_envs, "seed": arguments.seed}
+        results = {
+            "terrain": arguments.terrain,
+            "num_envs": arguments.num_envs,
+            "seed": arguments.seed,
+            "arrays": arguments.arrays,
+        }
         checkpoints = [k - 1 for k in (1, 10, 50, 100, 200, 500, 1000) if k <= arguments.steps]
         for mode, resync in (("free_running", False), ("one_step", True)):
-            reference, candidate = parity_envs(arguments.terrain, arguments.num_envs, arguments.seed, policy=policy)
+            reference, candidate = parity_envs(
+                arguments.terrain, arguments.num_envs, arguments.seed, policy=policy, arrays=arguments.arrays
+            )
             records = run_parity(reference, candidate, policy, arguments.steps, resync)
             results[mode] = summarize(*records, checkpoints)
     except BackendError as error:
@@ -150,7 +183,10 @@ def main(argv: list[str] | None = None) -> int:
     if arguments.json:
         print(json.dumps(results, indent=1))
         return 0
-    print(f"backend parity, {arguments.terrain}, {arguments.num_envs} worlds, {arguments.steps} policy steps")
+    print(
+        f"backend parity, {arguments.terrain}, {arguments.num_envs} worlds, {arguments.steps} policy steps, "
+        f"warp env on {arguments.arrays}"
+    )
     for mode in ("free_running", "one_step"):
         print(f"{mode}: episode ends that differ: {results[mode]['episode_end_disagreements']}")
         for quantity, figures in results[mode]["quantities"].items():

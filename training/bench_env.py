@@ -1,7 +1,7 @@
 """Benchmark: the env's policy steps per second against MuJoCo's raw physics on the same model and batch.
 
     python -m training.bench_env --num-envs 1024 [--json] [--preset cpu] [--terrain flat|curriculum]
-        [--backend warp [--device cuda]]
+        [--backend warp [--device cuda] [--arrays numpy|torch]] [--torch-arrays]
 
 Measures, interleaved over --repeats rounds (the best of each is kept, since other jobs on
 the machine only ever slow a round down):
@@ -13,7 +13,9 @@ the machine only ever slow a round down):
 - the env: ``Go1MujocoEnv.step`` with random actions (normal, --action-std), observations,
   rewards, randomization, perturbations, kicks and resets, and where its time goes;
 - the same physics under the env's own random actions (the batch alone, replaying the env's
-  targets), which separates the env's overhead from the dearer physics of a flailing robot.
+  targets), which separates the env's overhead from the dearer physics of a flailing robot;
+- with --backend warp, the env on MuJoCo Warp (its arithmetic on --arrays), and with --torch-arrays the C MuJoCo
+  env with its arithmetic on torch tensors (physics.arrays torch) instead of numpy, in the same rounds.
 """
 
 from __future__ import annotations
@@ -115,15 +117,22 @@ def run_benchmark(
     seed: int,
     backend: str = "mujoco",
     device: str = "cpu",
+    arrays: str = "auto",
+    torch_arrays: bool = False,
 ) -> dict:
-    """The figures above; with backend 'warp' also the same env on MuJoCo Warp (on device), timed in the same
-    rounds with the same actions, and its ratio to the C MuJoCo env."""
+    """The figures above; with backend 'warp' also the same env on MuJoCo Warp (on device, its arithmetic on
+    `arrays`), and with torch_arrays the C MuJoCo env on torch arrays, each timed in the same rounds with the same
+    actions, with its ratio to the C MuJoCo env on numpy."""
     config = load_env_config(preset, {"num_envs": num_envs, "seed": seed, "terrain": {"mode": terrain_mode}})
+    config = dataclasses.replace(config, physics=dataclasses.replace(config.physics, arrays="numpy"))
     env = Go1MujocoEnv(config)
-    warp_env = None
+    warp_env = torch_env = None
     if backend == "warp":
-        warp_physics = dataclasses.replace(config.physics, backend="warp", device=device)
+        warp_physics = dataclasses.replace(config.physics, backend="warp", device=device, arrays=arrays)
         warp_env = Go1MujocoEnv(dataclasses.replace(config, physics=warp_physics))
+    if torch_arrays:
+        torch_physics = dataclasses.replace(config.physics, arrays="torch")
+        torch_env = Go1MujocoEnv(dataclasses.replace(config, physics=torch_physics))
     model = env.training_model.model
     decimation = config.physics.decimation
     rng = np.random.default_rng(seed)
@@ -145,7 +154,9 @@ def run_benchmark(
         env.step(actions[k])
         if warp_env is not None:
             warp_env.step(actions[k])  # the first call also compiles (or loads) MuJoCo Warp's kernels
-    best = {"rollout": 0.0, "batch_standing": 0.0, "env": 0.0, "batch_same_actions": 0.0}
+        if torch_env is not None:
+            torch_env.step(actions[k])
+    best = {"rollout": 0.0, "batch_standing": 0.0, "env": 0.0, "batch_same_actions": 0.0, "torch_env": 0.0}
     best_warp_timing, best_warp_rate = None, 0.0
     best_timing, best_env_rate = None, 0.0
     for _ in range(repeats):
@@ -168,6 +179,8 @@ def run_benchmark(
             warp_rate = _time_env(warp_env, actions)
             if warp_rate > best_warp_rate:
                 best_warp_rate, best_warp_timing = warp_rate, dict(warp_env.timing)
+        if torch_env is not None:
+            best["torch_env"] = max(best["torch_env"], _time_env(torch_env, actions))
     rollout.close()
 
     physics_limit = max(best["rollout"], best["batch_standing"])
@@ -177,6 +190,7 @@ def run_benchmark(
         warp_total = sum(best_warp_timing.values())
         warp = {
             "warp_device": device,
+            "warp_arrays": warp_env.arrays,
             "warp_env_policy_steps_per_s": round(best_warp_rate),
             "warp_vs_mujoco_env": round(best_warp_rate / best["env"], 3),
             "warp_env_step_ms": round(1000.0 * warp_total / num_policy_steps, 2),
@@ -184,6 +198,9 @@ def run_benchmark(
                 k: round(1000.0 * best_warp_timing[k] / num_policy_steps, 2) for k in TIMING_SECTIONS
             },
         }
+    if torch_env is not None:
+        warp["torch_arrays_env_policy_steps_per_s"] = round(best["torch_env"])
+        warp["torch_arrays_vs_numpy_env"] = round(best["torch_env"] / best["env"], 3)
     return {
         "num_envs": num_envs,
         "preset": preset,
@@ -222,6 +239,15 @@ def main() -> None:
         help="warp: also time the env on MuJoCo Warp, beside the C MuJoCo env, in the same rounds",
     )
     parser.add_argument("--device", default="cpu", help="MuJoCo Warp's device with --backend warp: cpu, cuda, cuda:N")
+    parser.add_argument(
+        "--arrays",
+        choices=("auto", "numpy", "torch"),
+        default="auto",
+        help="the warp env's arithmetic (physics.arrays; auto: torch on a GPU, numpy on the CPU)",
+    )
+    parser.add_argument(
+        "--torch-arrays", action="store_true", help="also time the C MuJoCo env with its arithmetic on torch tensors"
+    )
     arguments = parser.parse_args()
     check_range(parser, "--num-envs", arguments.num_envs, 1, 65536)
     check_range(parser, "--steps", arguments.steps, 1, 100_000)
@@ -240,6 +266,8 @@ def main() -> None:
             arguments.seed,
             arguments.backend,
             arguments.device,
+            arguments.arrays,
+            arguments.torch_arrays,
         )
     except (ConfigError, BackendError) as error:
         print(f"error: {error}", file=sys.stderr)
@@ -269,12 +297,18 @@ def main() -> None:
         )
     if "warp_env_policy_steps_per_s" in result:
         print(
-            f"  env on MuJoCo Warp ({result['warp_device']}):      {result['warp_env_policy_steps_per_s']:>9,} policy "
-            f"steps/s  warp / C MuJoCo env {result['warp_vs_mujoco_env']:.3f}"
+            f"  env on MuJoCo Warp ({result['warp_device']}, {result['warp_arrays']}): "
+            f"{result['warp_env_policy_steps_per_s']:>9,} policy steps/s  warp / C MuJoCo env "
+            f"{result['warp_vs_mujoco_env']:.3f}"
         )
         print(f"  warp env step {result['warp_env_step_ms']:.2f} ms:")
         for section in TIMING_SECTIONS:
             print(f"    {section:<13} {result['warp_env_step_breakdown_ms'][section]:7.2f} ms")
+    if "torch_arrays_env_policy_steps_per_s" in result:
+        print(
+            f"  env on torch arrays (C MuJoCo):    {result['torch_arrays_env_policy_steps_per_s']:>9,} policy steps/s"
+            f"  torch / numpy env {result['torch_arrays_vs_numpy_env']:.3f}"
+        )
 
 
 if __name__ == "__main__":

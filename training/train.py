@@ -91,6 +91,13 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
             help="physics of the env: C MuJoCo on the CPU, or MuJoCo Warp (default: the preset's, mujoco)",
         )
         stage.add_argument(
+            "--arrays",
+            choices=("auto", "numpy", "torch"),
+            default=None,
+            help="the env's own arithmetic: numpy on the host, or torch tensors over the simulator's arrays on its "
+            "device (default: the preset's physics.arrays, auto: torch on a GPU)",
+        )
+        stage.add_argument(
             "--device",
             default="cpu",
             help="torch device of the networks, and of MuJoCo Warp with --backend warp: cpu, cuda or cuda:N "
@@ -118,6 +125,7 @@ def main(argv: list[str] | None = None) -> int:
             show_progress=not arguments.no_progress,
             backend=arguments.backend,
             device=arguments.device,
+            arrays=arguments.arrays,
         )
         distributed.setup(options.device)
         return _train(arguments, options)

@@ -18,19 +18,27 @@ over numpy (N, ...) arrays that the backend binds:
 ``WarpPhysics`` runs the same compiled MjModel in MuJoCo Warp (float32): on warp's CPU device its arrays are the
 bound numpy arrays themselves (no copies); on a CUDA device the bound arrays are host mirrors, written to the device
 before and read back after each call (about 1.3 kB a world and policy step: qpos, qvel, ctrl, xfrc_applied,
-sensordata), and the physics steps of a call run as one captured CUDA graph. Keeping the env's own arithmetic on
-the GPU (torch tensors over warp's arrays) is not done yet: see the README's scale-out section.
+sensordata), and the physics steps of a call run as one captured CUDA graph.
+
+With ``arrays='torch'`` a backend binds torch tensors instead: ``torch.from_numpy`` views of the Batch's arrays
+(mujoco, float64), or ``warp.to_torch`` views of MuJoCo Warp's device arrays (float32, on the GPU too: nothing is
+copied between host and device in the step loop); ids and the per-world failure flags are then tensors too, on the
+same device. The env above runs its arithmetic on whatever the backend binds (paloco_drake.arrays).
 """
 
 from __future__ import annotations
 
+import contextlib
+import warnings
 from typing import Protocol
 
 import mujoco
 import mujoco.batch
 import numpy as np
+import torch
 
 BACKENDS = ("mujoco", "warp")
+ARRAY_LIBRARIES = ("auto", "numpy", "torch")
 
 _INTEGRATION = mujoco.mjtState.mjSTATE_INTEGRATION
 
@@ -77,25 +85,40 @@ class MujocoBatchPhysics:
             raise AttributeError(name)
         return getattr(self.batch, name)
 
-    def __init__(self, model: mujoco.MjModel, num_worlds: int, num_threads: int) -> None:
+    def __init__(self, model: mujoco.MjModel, num_worlds: int, num_threads: int, arrays: str = "numpy") -> None:
+        """arrays: 'numpy' (the Batch's own arrays) or 'torch' (CPU tensors over them, float64, no copies)."""
         self.num_worlds = int(num_worlds)
+        self.arrays = "torch" if arrays == "torch" else "numpy"
         self.batch = mujoco.batch.Batch(model, num_worlds, nthread=num_threads)
         self._sensordata = self.batch.bind("sensordata")
         self._warnings_seen = np.array(self.batch.warning[:, :, 1])
 
+    def _out(self, array: np.ndarray):
+        if self.arrays == "numpy":
+            return array
+        with warnings.catch_warnings():
+            # sensordata is bound read-only (MuJoCo writes it); the env only reads it, on either path.
+            warnings.filterwarnings("ignore", message="The given NumPy array is not writable")
+            return torch.from_numpy(array)
+
+    @staticmethod
+    def _ids(ids) -> np.ndarray:
+        return ids.numpy() if isinstance(ids, torch.Tensor) else ids
+
     def bind(self, name: str) -> np.ndarray:
-        return self.batch.bind(name)
+        return self._out(self.batch.bind(name))
 
     def expand(self, name: str) -> np.ndarray:
-        return self.batch.expand(name)
+        return self._out(self.batch.expand(name))
 
     def set_const(self, ids: np.ndarray) -> None:
-        self.batch.set_const(ids)
+        self.batch.set_const(self._ids(ids))
 
     def reset_state(self, ids: np.ndarray, state: np.ndarray) -> None:
-        self.batch.state[ids] = state
+        self.batch.state[self._ids(ids)] = state
 
     def forward(self, ids: np.ndarray) -> None:
+        ids = self._ids(ids)
         self.batch.forward(ids)
         # A warning raised while computing a fresh state is not a failure of the coming steps.
         self._warnings_seen[ids] = self.batch.warning[ids, :, 1]
@@ -106,7 +129,7 @@ class MujocoBatchPhysics:
             self.batch.step(nstep=nstep)
         except mujoco.batch.SimulationError as error:
             failed[np.asarray(error.ids)] = True
-        return failed
+        return self._out(failed)
 
     def failures(self) -> np.ndarray:
         # MuJoCo resets a simulation that blows up and counts a warning; a non-finite state is caught too.
@@ -114,7 +137,7 @@ class MujocoBatchPhysics:
         failed = np.any(warnings != self._warnings_seen, axis=1)
         self._warnings_seen = np.array(warnings)
         finite = np.isfinite(self.batch.state).all(axis=1) & np.isfinite(self._sensordata).all(axis=1)
-        return failed | ~finite
+        return self._out(failed | ~finite)
 
 
 def _import_warp():
@@ -144,9 +167,11 @@ class WarpPhysics:
         contacts_per_world: int = 32,
         constraints_per_world: int = 192,
         host_mirrors: bool | None = None,
+        arrays: str = "numpy",
     ) -> None:
-        """host_mirrors: bound arrays are host copies synchronized around each call (default: on a GPU only;
-        True on the CPU runs the GPU's synchronization where tests can reach it)."""
+        """host_mirrors: bound numpy arrays are host copies synchronized around each call (default: on a GPU only;
+        True on the CPU runs the GPU's synchronization where tests can reach it). arrays: 'numpy', or 'torch' for
+        tensors over the device arrays themselves (no mirrors, on a GPU too)."""
         wp, mjw = _import_warp()
         self._wp, self._mjw = wp, mjw
         wp.init()
@@ -155,7 +180,15 @@ class WarpPhysics:
         except (RuntimeError, ValueError) as error:
             raise BackendError(f"physics.device {device!r} is not a warp device here ({error})") from None
         self.num_worlds = int(num_worlds)
+        self.arrays = "torch" if arrays == "torch" else "numpy"
+        if self.arrays == "torch":
+            if host_mirrors:
+                raise BackendError("host mirrors are numpy arrays; arrays 'torch' binds the device arrays themselves")
+            host_mirrors = False
         self._mirrored = self.device.is_cuda if host_mirrors is None else bool(host_mirrors)
+        self._initial_states: dict[int, tuple[np.ndarray, torch.Tensor]] = {}
+        self._overflow_view: torch.Tensor | None = None
+        self._state_rows_view: torch.Tensor | None = None
         with wp.ScopedDevice(self.device):
             try:
                 self.model = mjw.put_model(model)
@@ -180,16 +213,33 @@ class WarpPhysics:
         self._fatal_overflows = int(mjw.OverflowType.ALL & ~limits)
         # Kernels print the iteration limits as they hit them; C MuJoCo does not, and neither is a failure.
         self.model.opt.warn_overflow = int(self.model.opt.warn_overflow) & ~int(limits)
+        self._torch_device = torch.device("cuda", self.device.ordinal) if self.device.is_cuda else torch.device("cpu")
         for name in ("qpos", "qvel", "sensordata"):  # failures() reads them
             self.bind(name)
 
     # Arrays between the env (numpy) and the device -----------------------------------------------
 
     def _view(self, array) -> np.ndarray:
-        host = array.numpy()
+        host = self._wp.to_torch(array) if self.arrays == "torch" else array.numpy()
         if host.ndim == 1:  # a per-world scalar field
             host = host.reshape(self.num_worlds)
         return host
+
+    def _stream(self):
+        """Warp's launches go on torch's current stream when torch tensors are bound on a GPU, so that they are
+        ordered with the env's torch arithmetic on them (warp's own stream would race it)."""
+        if self.arrays == "torch" and self.device.is_cuda:
+            return self._wp.ScopedStream(self._wp.stream_from_torch(torch.cuda.current_stream(self.device.alias)))
+        return contextlib.nullcontext()
+
+    def _mask(self, ids):
+        """(N,) bool of the worlds ids, an array of the bound kind."""
+        if self.arrays == "torch":
+            mask = torch.zeros(self.num_worlds, dtype=torch.bool, device=self._torch_device)
+        else:
+            mask = np.zeros(self.num_worlds, dtype=bool)
+        mask[ids] = True
+        return mask
 
     def bind(self, name: str) -> np.ndarray:
         if name not in self._host:
@@ -228,7 +278,7 @@ class WarpPhysics:
         setattr(self.model, name, array)
         # Graphs captured before hold the shared array's address.
         self._graphs.clear()
-        self._model_host[name] = array.numpy() if not self._mirrored else per_world
+        self._model_host[name] = self._view(array) if not self._mirrored else per_world
 
     def _push(self) -> None:
         if not self._mirrored:
@@ -250,33 +300,44 @@ class WarpPhysics:
     def set_const(self, ids: np.ndarray) -> None:
         """MuJoCo Warp recomputes the constants of every world (those of worlds not in ids do not change)."""
         self._push()
-        with self._wp.ScopedDevice(self.device):
+        with self._wp.ScopedDevice(self.device), self._stream():
             self._mjw.set_const(self.model, self.data)
         self._pull()
 
     def reset_state(self, ids: np.ndarray, state: np.ndarray) -> None:
         wp = self._wp
         self._push()
-        active = np.zeros(self.num_worlds, dtype=bool)
-        active[ids] = True
-        rows = np.zeros((self.num_worlds, self._state_size))
-        rows[ids] = state
-        with wp.ScopedDevice(self.device):
-            self._state_rows.assign(rows.astype(np.float32))
-            self._mjw.set_state(
-                self.model, self.data, self._state_rows, int(_INTEGRATION), wp.array(active, dtype=bool)
-            )
+        active = self._mask(ids)
+        with wp.ScopedDevice(self.device), self._stream():
+            if self.arrays == "torch":
+                if self._state_rows_view is None:
+                    self._state_rows_view = wp.to_torch(self._state_rows)
+                self._state_rows_view[ids] = self._device_state(state)
+                active = wp.from_torch(active)
+            else:
+                rows = np.zeros((self.num_worlds, self._state_size))
+                rows[ids] = state
+                self._state_rows.assign(rows.astype(np.float32))
+                active = wp.array(active, dtype=bool)
+            self._mjw.set_state(self.model, self.data, self._state_rows, int(_INTEGRATION), active)
         self._pull()
+
+    def _device_state(self, state: np.ndarray) -> torch.Tensor:
+        """state (a host array the env keeps, e.g. its initial state) on the device, copied there once."""
+        cached = self._initial_states.get(id(state))
+        if cached is None or cached[0] is not state:
+            cached = (state, torch.as_tensor(np.asarray(state, dtype=np.float32), device=self._torch_device))
+            self._initial_states[id(state)] = cached
+        return cached[1]
 
     def forward(self, ids: np.ndarray) -> None:
         """MuJoCo Warp's forward runs every world: the other worlds' sensors are put back as they were, since
         theirs describe the state before their last physics step (as inside mj_step), not the state now."""
         sensordata = self.bind("sensordata")
-        kept = np.ones(self.num_worlds, dtype=bool)
-        kept[ids] = False
-        saved = sensordata[kept].copy()
+        kept = ~self._mask(ids)
+        saved = sensordata[kept]  # advanced indexing: a copy
         self._push()
-        with self._wp.ScopedDevice(self.device):
+        with self._wp.ScopedDevice(self.device), self._stream():
             self._mjw.forward(self.model, self.data)
         self._pull()
         sensordata[kept] = saved
@@ -290,8 +351,8 @@ class WarpPhysics:
     def step(self, nstep: int) -> np.ndarray:
         wp = self._wp
         self._push()
-        self.data.overflow.zero_()
-        with wp.ScopedDevice(self.device):
+        with wp.ScopedDevice(self.device), self._stream():
+            self.data.overflow.zero_()
             if self.device.is_cuda:
                 graph = self._graphs.get(nstep)
                 if graph is None:
@@ -308,12 +369,18 @@ class WarpPhysics:
         """(N,) worlds whose buffers overflowed in the last call (their physics dropped contacts or constraints),
         or whose accelerations went bad; a solver that stopped at its iteration limit is not a failure (C MuJoCo
         stops there silently too)."""
-        overflow = self.data.overflow.numpy().reshape(self.num_worlds)
+        if self.arrays == "torch":
+            if self._overflow_view is None:  # a view of the device array, made once
+                self._overflow_view = self._view(self.data.overflow).reshape(self.num_worlds)
+            overflow = self._overflow_view
+        else:
+            overflow = self.data.overflow.numpy().reshape(self.num_worlds)
         return (overflow & self._fatal_overflows) != 0
 
     def failures(self) -> np.ndarray:
         qpos, qvel, sensordata = self._host["qpos"], self._host["qvel"], self._host["sensordata"]
-        finite = np.isfinite(qpos).all(axis=1) & np.isfinite(qvel).all(axis=1) & np.isfinite(sensordata).all(axis=1)
+        xp = torch if self.arrays == "torch" else np
+        finite = xp.isfinite(qpos).all(axis=1) & xp.isfinite(qvel).all(axis=1) & xp.isfinite(sensordata).all(axis=1)
         return ~finite
 
 
@@ -326,12 +393,24 @@ def make_physics(
     device: str = "cpu",
     contacts_per_world: int = 32,
     constraints_per_world: int = 192,
+    arrays: str = "numpy",
 ) -> PhysicsBatch:
-    """The backend's N worlds of model: 'mujoco' (mujoco.batch, CPU threads) or 'warp' (MuJoCo Warp on device)."""
+    """The backend's N worlds of model: 'mujoco' (mujoco.batch, CPU threads) or 'warp' (MuJoCo Warp on device),
+    binding arrays of the kind `arrays` says (resolved_arrays)."""
+    arrays = resolved_arrays(arrays, device)
     if backend == "mujoco":
         if device != "cpu":
             raise BackendError(f"physics.backend 'mujoco' runs on the CPU; physics.device {device!r} needs 'warp'")
-        return MujocoBatchPhysics(model, num_worlds, num_threads)
+        return MujocoBatchPhysics(model, num_worlds, num_threads, arrays=arrays)
     if backend == "warp":
-        return WarpPhysics(model, num_worlds, device, contacts_per_world, constraints_per_world)
+        return WarpPhysics(model, num_worlds, device, contacts_per_world, constraints_per_world, arrays=arrays)
     raise BackendError(f"physics.backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
+
+
+def resolved_arrays(arrays: str, device: str) -> str:
+    """physics.arrays made definite: 'auto' is torch on a GPU device, numpy on the CPU."""
+    if arrays not in ARRAY_LIBRARIES:
+        raise BackendError(f"physics.arrays must be one of {', '.join(ARRAY_LIBRARIES)}, got {arrays!r}")
+    if arrays == "auto":
+        return "numpy" if device == "cpu" else "torch"
+    return arrays

@@ -31,7 +31,7 @@ from paloco_drake.typed_yaml import (
     require_ordered,
     require_positive,
 )
-from training.env.backends import BACKENDS
+from training.env.backends import ARRAY_LIBRARIES, BACKENDS
 from training.typed_config import read_preset
 
 TERRAIN_MODES = ("flat", "curriculum", "flat_then_curriculum")
@@ -79,6 +79,11 @@ class PhysicsConfig:
     (training/env/backends.py; ``pip install mujoco-warp``)."""
     device: str = "cpu"
     """The warp backend's device: 'cpu' (correctness tests; slow), 'cuda' or 'cuda:<n>'."""
+    arrays: str = "auto"
+    """The arrays the env's own arithmetic (observations, rewards, resets, ...) runs on: 'numpy' on the host (with
+    the warp backend on a GPU its arrays are then host mirrors, copied around every call), 'torch' tensors over the
+    simulator's own arrays on its device (no copies in the step loop; float32 with warp, float64 with mujoco), or
+    'auto': torch on a GPU, numpy on the CPU."""
     warp_contacts_per_world: int = 32
     """Contacts the warp backend allocates per world (a Go1 on stairs has about 12; overflow fails a world)."""
     warp_constraints_per_world: int = 192
@@ -91,6 +96,7 @@ class PhysicsConfig:
         require_positive(self, "warp_contacts_per_world", "warp_constraints_per_world")
         require_one_of(self, "cone", ("pyramidal", "elliptic"))
         require_one_of(self, "backend", BACKENDS)
+        require_one_of(self, "arrays", ARRAY_LIBRARIES)
         require(
             self.device == "cpu" or self.device == "cuda" or self.device.startswith("cuda:"),
             "device",

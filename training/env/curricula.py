@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from paloco_drake.arrays import copy, device, namespace
 from training.env.config import EnvConfig
 from training.env.perturbation import next_max_force
 from training.env.terrain import update_terrain_levels
@@ -33,10 +34,13 @@ class Curricula:
     """Terrain levels and columns per world, Fmax and the terrain stage of a batch of worlds."""
 
     def __init__(self, config: EnvConfig, rng: np.random.Generator, num_worlds: int):
+        """rng: a numpy Generator, or paloco_drake.arrays.TorchRandom (the levels are then tensors on its
+        device, and the interval's tracking sum a tensor there, read on the host only at a check)."""
         self._config = config
         self._rng = rng
         self.terrain_levels = rng.integers(0, config.terrain.max_initial_level + 1, size=num_worlds)
-        self.terrain_columns = np.arange(num_worlds) % config.terrain.num_columns
+        xp = namespace(self.terrain_levels)
+        self.terrain_columns = xp.arange(num_worlds, device=device(self.terrain_levels)) % config.terrain.num_columns
         self.max_force_xy = config.perturbation.max_force_xy_start
         self.terrain_active = config.terrain.mode == "curriculum"
         self.check_interval_steps = max(
@@ -67,14 +71,17 @@ class Curricula:
     ) -> None:
         """Records the episodes of worlds ids that just ended (flags, tracking and pushed, whether the episode's
         constant force acted at the end, are per ended world)."""
-        self._interval_tracking_sum += float(episode_tracking.sum())
-        self._interval_episodes += int(ids.size)
+        xp = namespace(episode_tracking)
+        # A float on the numpy path; a tensor on a device, so that no step waits for it.
+        tracking_sum = xp.sum(episode_tracking)
+        self._interval_tracking_sum += float(tracking_sum) if xp is np else tracking_sum
+        self._interval_episodes += int(ids.shape[0])
         if self.terrain_active:
             levels = self.terrain_levels[ids]
             new_levels = update_terrain_levels(
                 levels, timed_out, terminated, episode_tracking, self._config.terrain, self._rng, pushed
             )
-            self.terrain_levels[ids] = np.maximum(new_levels, levels) if self.demotion_hold_steps > 0 else new_levels
+            self.terrain_levels[ids] = xp.maximum(new_levels, levels) if self.demotion_hold_steps > 0 else new_levels
 
     def hold_terrain_levels(self) -> None:
         """Starts terrain.warm_start_hold: a later stage that took the teacher's levels keeps them while its
@@ -94,7 +101,7 @@ class Curricula:
         """The check: Fmax steps up on good tracking; flat pre-training ends once tracking passes its threshold.
         Call when check_due; the interval's record starts afresh."""
         self.steps_since_check = 0
-        mean_tracking = self._interval_tracking_sum / self._interval_episodes
+        mean_tracking = float(self._interval_tracking_sum) / self._interval_episodes
         self._interval_tracking_sum, self._interval_episodes = 0.0, 0
         if self.force_curriculum_running:
             self.max_force_xy = next_max_force(self.max_force_xy, mean_tracking, self._config.perturbation)
@@ -104,16 +111,21 @@ class Curricula:
     def log(self) -> dict[str, float]:
         return {
             "curriculum/max_force_xy": self.max_force_xy,
-            "curriculum/terrain_level": float(self.terrain_levels.mean()) if self.terrain_active else 0.0,
+            "curriculum/terrain_level": self._mean_level() if self.terrain_active else 0.0,
             "curriculum/terrain_active": float(self.terrain_active),
         }
+
+    def _mean_level(self):
+        """The mean terrain level: a float on the numpy path, a tensor on a device (rsl_rl's logger takes both)."""
+        levels = self.terrain_levels
+        return float(levels.mean()) if isinstance(levels, np.ndarray) else levels.float().mean()
 
     def state_dict(self) -> dict:
         """Plain values and tensors (a checkpoint's ``env_curriculum``, beside the env's random state)."""
         return {
             "max_force_xy": float(self.max_force_xy),
             "terrain_active": bool(self.terrain_active),
-            "terrain_levels": torch.from_numpy(self.terrain_levels.copy()),
+            "terrain_levels": torch.as_tensor(copy(self.terrain_levels)).cpu(),
             "steps_since_curriculum_check": int(self.steps_since_check),
             "interval_tracking_sum": float(self._interval_tracking_sum),
             "interval_episodes": int(self._interval_episodes),
@@ -123,7 +135,11 @@ class Curricula:
     def load_state_dict(self, state: dict) -> None:
         """Continues from state_dict(), except the terrain stage, which the env switches (it rebuilds the batch)."""
         self.max_force_xy = float(state["max_force_xy"])
-        self.terrain_levels = state["terrain_levels"].numpy().astype(self.terrain_levels.dtype).copy()
+        levels = state["terrain_levels"].numpy().astype(np.int64)
+        if isinstance(self.terrain_levels, np.ndarray):
+            self.terrain_levels = levels.astype(self.terrain_levels.dtype)
+        else:
+            self.terrain_levels = torch.as_tensor(levels, device=self.terrain_levels.device)
         self.steps_since_check = int(state["steps_since_curriculum_check"])
         self._interval_tracking_sum = float(state["interval_tracking_sum"])
         self._interval_episodes = int(state["interval_episodes"])

@@ -8,10 +8,15 @@ How a step flows (no Python per physics step, no Python loop over worlds):
 2. One ``step(nstep=decimation)`` call of the physics backend (training.env.backends) steps every world 4
    physics steps: ``mujoco.batch.Batch`` on its thread pool (``physics.backend: mujoco``, the default), or
    MuJoCo Warp (``warp``). State (qpos, qvel, ctrl, xfrc_applied, warm start) lives in the backend's
-   arrays and is read and written in place as numpy views.
-3. Observations, rewards, terminations and resets are numpy over (N, ...) arrays: o_t via
+   arrays and is read and written in place as views.
+3. Observations, rewards, terminations and resets are array arithmetic over (N, ...) arrays: o_t via
    paloco_drake.observation, F_t / T_t / S_t via paloco_drake.privileged, rewards via
    training.env.rewards; float32 torch tensors are made once at the end, in a TensorDict.
+
+One code path over two array kinds (``physics.arrays``, paloco_drake.arrays): numpy views of the backend's arrays
+on the host (the CPU path), or torch tensors over the simulator's own arrays on its device (MuJoCo Warp on a GPU:
+the step loop copies nothing between host and device; its random draws come from a torch Generator there). The
+only waits for the device are the reset rows of a step (which worlds ended) and the curriculum checks.
 
 Memory per world: one state row (170 doubles), a sensordata row (61), the model fields it
 randomizes, expanded per world (whole fields: trunk mass, COM and the ground's friction, plus
@@ -25,6 +30,7 @@ batch is also faster, see training/bench_env.py.)
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 
@@ -36,12 +42,13 @@ from tensordict import TensorDict
 
 from paloco_drake import privileged
 from paloco_drake.action import clip_action, joint_targets_from_action
+from paloco_drake.arrays import TorchRandom, constant, copy, flatnonzero, host_array, namespace, to_float32_tensor
 from paloco_drake.go1_state import Go1State, mujoco_qpos_qvel
 from paloco_drake.models.go1 import constants
 from paloco_drake.observation import proprioceptive_observation
-from paloco_drake.rotations import rotation_matrix_from_quaternion
+from paloco_drake.rotations import rotate, rotate_transposed, rotation_matrix_from_quaternion
 from training.env import perturbation
-from training.env.backends import PhysicsBatch, make_physics
+from training.env.backends import BackendError, PhysicsBatch, make_physics, resolved_arrays
 from training.env.config import EnvConfig
 from training.env.curricula import Curricula
 from training.env.gait import GaitStep, GaitTracker
@@ -60,6 +67,8 @@ from training.env.rewards import RewardInputs, RewardParameters, check_reward_we
 from training.env.terrain import TerrainMap, generate_terrain, sample_heights
 
 TIMING_SECTIONS = ("actions", "physics", "state", "rewards", "resets", "observations")
+THIGH_AND_CALF_KINDS = np.array(constants.JOINT_KINDS) != "hip"
+"""Mask of a leg's joints (JOINT_KINDS order) that are not the abduction joint."""
 
 
 @dataclass
@@ -109,9 +118,13 @@ class Go1MujocoEnv(VecEnv):
         config: EnvConfig,
         device: str | torch.device = "cpu",
         observation_groups: tuple[str, ...] = OBSERVATION_GROUPS,
+        random_stream: TorchRandom | None = None,
     ):
-        """observation_groups: the groups returned (rsl_rl's storage copies every returned group at every
-        step, so a stage that does not read H_t should leave out ``history``, 9 kB per world and step)."""
+        """device: where the returned tensors go (the networks' device); observation_groups: the groups returned
+        (rsl_rl's storage copies every returned group at every step, so a stage that does not read H_t should
+        leave out ``history``, 9 kB per world and step); random_stream: on the torch arrays path, the stream to
+        draw with instead of a fresh TorchRandom of config.seed (a parity test passes one that replays numpy's
+        draws)."""
         check_reward_weights(config.rewards.weights)
         check_observation_groups(observation_groups)
         self.observation_groups = tuple(observation_groups)
@@ -120,13 +133,22 @@ class Go1MujocoEnv(VecEnv):
         self.num_actions = constants.NUM_JOINTS
         self.max_episode_length = config.max_episode_steps
         self.device = torch.device(device)
-        self.episode_length_buf = torch.zeros(self.num_envs, dtype=torch.long)
         self.dt = config.policy_time_step
         self.timing = dict.fromkeys(TIMING_SECTIONS, 0.0)
         """s spent per section of step() since construction (or the last reset_timing())."""
         self.timing_steps = 0
 
-        self._rng = np.random.default_rng(config.seed)
+        self.arrays = resolved_arrays(config.physics.arrays, config.physics.device)
+        """'numpy' or 'torch': the kind of every (N, ...) array of the env (physics.arrays)."""
+        if self.arrays == "numpy":
+            self._rng = np.random.default_rng(config.seed)
+            self._map_rng = self._rng
+        else:
+            float_dtype = torch.float32 if config.physics.backend == "warp" else torch.float64
+            sim_device = torch.device(config.physics.device)
+            self._rng = random_stream or TorchRandom(config.seed, sim_device, float_dtype)
+            # The height map is made on the host, once: numpy draws it (the replayed stream's own, if any).
+            self._map_rng = self._rng.host if self._rng.host is not None else np.random.default_rng(config.seed)
         self._curriculum_tracking_sigma = (
             config.rewards.tracking_sigma
             if config.rewards.curriculum_tracking_sigma is None
@@ -149,37 +171,43 @@ class Go1MujocoEnv(VecEnv):
         )
         self._terrain_map: TerrainMap | None = None
         if config.terrain.mode != "flat":
-            self._terrain_map = generate_terrain(config.terrain, self._rng)
+            self._terrain_map = generate_terrain(config.terrain, self._map_rng)
 
         N = self.num_envs
         self.curricula = Curricula(config, self._rng, N)
         self._build_batch()
-        self.nominal = NominalParameters.from_model(self.training_model.model, self.training_model.trunk_body)
+        self.xp = namespace(self._qpos)
+        """The env's array namespace: numpy, or array_api_compat's torch (paloco_drake.arrays)."""
+        self._all_worlds = self.xp.arange(N, device=self._device_argument)
+        self._episode_steps = self._zeros(N, self.xp.int64)
+        self.nominal = NominalParameters.from_model(self.training_model.model, self.training_model.trunk_body).on(
+            self._qpos
+        )
         self.world_parameters = randomize(self.nominal, self._rng, config.domain_randomization, N)
-        self._apply_world_parameters(np.arange(N))
+        self._apply_world_parameters(self._all_worlds)
         self.nominal_actuators = NominalActuators.from_model(
             self.training_model.model, self.training_model.joint_dof, self.training_model.actuators
-        )
+        ).on(self._qpos)
         self.actuator_parameters = randomize_actuators(
             self.nominal_actuators, self._rng, config.domain_randomization.actuators, N
         )
-        self.apply_actuator_parameters(np.arange(N))
-        self._targets = np.tile(constants.DEFAULT_JOINT_ANGLES, (N, 1))
-        self._previous_targets = self._targets.copy()
+        self.apply_actuator_parameters(self._all_worlds)
+        self._targets = copy(self.xp.broadcast_to(self._default_joint_angles, (N, constants.NUM_JOINTS)))
+        self._previous_targets = copy(self._targets)
         """q* of the last policy step, which a world with an action delay still applies for one physics step."""
 
-        self.commands = np.zeros((N, 3))
-        self.actions = np.zeros((N, constants.NUM_JOINTS))
-        self.last_joint_velocities = np.zeros((N, constants.NUM_JOINTS))
-        self.episode_forces_W = np.zeros((N, 3))
-        self.applied_force_W = np.zeros((N, 3))
-        self.force_history_B = np.zeros((N, privileged.FORCE_HISTORY_LENGTH, 3))
+        self.commands = self._zeros((N, 3))
+        self.actions = self._zeros((N, constants.NUM_JOINTS))
+        self.last_joint_velocities = self._zeros((N, constants.NUM_JOINTS))
+        self.episode_forces_W = self._zeros((N, 3))
+        self.applied_force_W = self._zeros((N, 3))
+        self.force_history_B = self._zeros((N, privileged.FORCE_HISTORY_LENGTH, 3))
         self.gait = GaitTracker(
-            N, self.dt, config.rewards.contact_force_threshold, config.rewards.duty_factor_time_constant
+            N, self.dt, config.rewards.contact_force_threshold, config.rewards.duty_factor_time_constant, self._qpos
         )
-        self.origins_W = np.zeros((N, 3))
-        self.episode_tracking_sum = np.zeros(N)
-        self.episode_step_count = np.zeros(N, dtype=np.int64)
+        self.origins_W = self._zeros((N, 3))
+        self.episode_tracking_sum = self._zeros(N)
+        self.episode_step_count = self._zeros(N, self.xp.int64)
         """Policy steps since each world's reset (episode_length_buf may start at a random phase)."""
         kick_interval_steps = int(round(config.perturbation.kick_interval / self.dt))
         # Kicks run on a clock of their own with a random phase per world, so that they neither line up
@@ -188,10 +216,51 @@ class Go1MujocoEnv(VecEnv):
             kick_interval_steps, self._rng.integers(0, max(kick_interval_steps, 1), size=N)
         )
         self._command_resampling_steps = max(int(round(config.commands.resampling_time / self.dt)), 1)
-        self._observation_builder = ObservationBuilder(config.noise, self._rng, N, self.observation_groups, self.device)
+        self._observation_builder = ObservationBuilder(
+            config.noise, self._rng, N, self.observation_groups, self.device, history_device=self._array_device
+        )
 
-        self._reset_worlds(np.arange(N))
-        self._observations = self._compute_observations(np.arange(N))
+        self._reset_worlds(self._all_worlds)
+        self._observations = self._compute_observations(self._all_worlds)
+
+    # ----------------------------------------------------------------------------------------------
+    # Arrays of the env's kind
+
+    @property
+    def _array_device(self) -> torch.device:
+        """The torch device of the env's arrays (the CPU on the numpy path)."""
+        return self._qpos.device if self.arrays == "torch" else torch.device("cpu")
+
+    def _zeros(self, shape, dtype=None):
+        """Zeros of the env's kind and device; float64 on the numpy path and the simulator's float precision on the
+        torch path, unless dtype says."""
+        if dtype is None:
+            dtype = self._qpos.dtype if self.arrays == "torch" else np.float64
+        return self.xp.zeros(shape, dtype=dtype, device=self._device_argument)
+
+    @property
+    def _device_argument(self):
+        """The device argument of the env's array constructors (None for numpy)."""
+        return self._qpos.device if self.arrays == "torch" else None
+
+    @property
+    def _default_joint_angles(self):
+        return constant(constants.DEFAULT_JOINT_ANGLES, self._qpos)
+
+    @property
+    def episode_length_buf(self) -> torch.Tensor:
+        """(N,) int64 policy steps into each world's episode, a tensor (rsl_rl's); on the numpy path a view of the
+        env's numpy counter, so that a write through it is the env's."""
+        steps = self._episode_steps
+        return steps if isinstance(steps, torch.Tensor) else torch.from_numpy(steps)
+
+    @episode_length_buf.setter
+    def episode_length_buf(self, value) -> None:
+        steps = torch.as_tensor(value)
+        if isinstance(self._episode_steps, torch.Tensor):
+            self._episode_steps[:] = steps.to(self._episode_steps.device)
+        else:
+            self._episode_steps[:] = steps.cpu().numpy()
 
     @property
     def terrain_active(self) -> bool:
@@ -222,10 +291,10 @@ class Go1MujocoEnv(VecEnv):
         the trunk frame (m), ground friction coefficient, and the trunk's external force now (N, world)."""
         trunk, ground = self.training_model.trunk_body, self.training_model.ground_geom
         return {
-            "trunk_mass": np.array(self._body_mass[:, trunk]),
-            "trunk_com_B": np.array(self._body_ipos[:, trunk]),
-            "ground_friction": np.array(self._geom_friction[:, ground, 0]),
-            "trunk_external_force_W": np.array(self._xfrc_applied[:, trunk, 0:3]),
+            "trunk_mass": copy(self._body_mass[:, trunk]),
+            "trunk_com_B": copy(self._body_ipos[:, trunk]),
+            "ground_friction": copy(self._geom_friction[:, ground, 0]),
+            "trunk_external_force_W": copy(self._xfrc_applied[:, trunk, 0:3]),
         }
 
     # ----------------------------------------------------------------------------------------------
@@ -245,6 +314,7 @@ class Go1MujocoEnv(VecEnv):
             device=physics.device,
             contacts_per_world=physics.warp_contacts_per_world,
             constraints_per_world=physics.warp_constraints_per_world,
+            arrays=self.arrays,
         )
         # Views into the backend's state (writes are the next step's state) and its outputs.
         self._qpos = self.batch.bind("qpos")
@@ -268,7 +338,21 @@ class Go1MujocoEnv(VecEnv):
         integration = mujoco.mjtState.mjSTATE_INTEGRATION
         self._initial_state = np.empty(mujoco.mj_stateSize(model, integration))
         mujoco.mj_getState(model, data, self._initial_state, integration)
-        self._sensor_columns = self.training_model.sensors
+        # The model's index arrays, on the arrays' device (copied there once per batch, not at each use).
+        qpos = self._qpos
+        model_indices = self.training_model
+        self._joint_qpos = constant(model_indices.joint_qpos, qpos)
+        self._joint_dof = constant(model_indices.joint_dof, qpos)
+        self._actuators = constant(model_indices.actuators, qpos)
+        sensors = model_indices.sensors
+        self._sensor_columns = dataclasses.replace(
+            sensors,
+            **{
+                field.name: constant(getattr(sensors, field.name), qpos)
+                for field in dataclasses.fields(sensors)
+                if isinstance(getattr(sensors, field.name), np.ndarray)
+            },
+        )
         self._prepare_terrain_sampling()
 
     def _apply_world_parameters(self, ids: np.ndarray) -> None:
@@ -281,23 +365,29 @@ class Go1MujocoEnv(VecEnv):
 
     def _actuator_log(self) -> dict[str, float]:
         """Means over the worlds of the randomized joint and motor values (thigh and calf for the damping)."""
-        parameters = self.actuator_parameters
+        parameters, xp = self.actuator_parameters, self.xp
+        leg_joints = ~constant(ABDUCTION_JOINTS, parameters.joint_damping)
         return {
-            "randomization/joint_damping": float(parameters.joint_damping[:, ~ABDUCTION_JOINTS].mean()),
-            "randomization/joint_friction": float(parameters.joint_friction.mean()),
-            "randomization/armature": float(parameters.armature.mean()),
-            "randomization/kp": float(parameters.kp.mean()),
-            "randomization/kd": float(parameters.kd.mean()),
-            "randomization/torque_limit": float(parameters.torque_limit.mean()),
-            "randomization/delayed_worlds": float(parameters.delay_steps.mean()),
+            "randomization/joint_damping": self._log_value(xp.mean(parameters.joint_damping[:, leg_joints])),
+            "randomization/joint_friction": self._log_value(xp.mean(parameters.joint_friction)),
+            "randomization/armature": self._log_value(xp.mean(parameters.armature)),
+            "randomization/kp": self._log_value(xp.mean(parameters.kp)),
+            "randomization/kd": self._log_value(xp.mean(parameters.kd)),
+            "randomization/torque_limit": self._log_value(xp.mean(parameters.torque_limit)),
+            "randomization/delayed_worlds": self._log_value(xp.mean(xp.astype(parameters.delay_steps, xp.float64))),
         }
+
+    def _log_value(self, value):
+        """A figure for extras["log"]: a float on the numpy path; on the torch path the 0-d tensor itself, so that
+        the step does not wait for the device (rsl_rl's logger takes tensors)."""
+        return float(value) if self.arrays == "numpy" else value.detach()
 
     def apply_actuator_parameters(self, ids: np.ndarray) -> None:
         """Writes the rows ids of actuator_parameters into those worlds' models (after a draw, or after a caller
         set chosen values). Only with actuator randomization on: otherwise the model's values are shared."""
         if not self.cfg.domain_randomization.actuators.enabled:
             return
-        parameters, dof, act = self.actuator_parameters, self.training_model.joint_dof, self.training_model.actuators
+        parameters, dof, act = self.actuator_parameters, self._joint_dof, self._actuators
         rows = ids[:, None]
         self._dof_damping[rows, dof] = parameters.joint_damping[ids]
         self._dof_frictionloss[rows, dof] = parameters.joint_friction[ids]
@@ -313,25 +403,30 @@ class Go1MujocoEnv(VecEnv):
     def enable_terrain(self) -> None:
         """Ends flat pre-training: every world moves onto the terrain tiles (all are reset)."""
         if self._terrain_map is None:
-            self._terrain_map = generate_terrain(self.cfg.terrain, self._rng)
+            self._terrain_map = generate_terrain(self.cfg.terrain, self._map_rng)
         self.curricula.terrain_active = True
-        self._build_batch()
-        self._apply_world_parameters(np.arange(self.num_envs))
-        self.apply_actuator_parameters(np.arange(self.num_envs))
-        all_worlds = np.arange(self.num_envs)
-        self._reset_worlds(all_worlds)
+        self._rebind_batch()
+        self._reset_worlds(self._all_worlds)
         self._randomize_episode_phase()
-        self._observations = self._compute_observations(all_worlds)
+        self._observations = self._compute_observations(self._all_worlds)
+
+    def _rebind_batch(self) -> None:
+        """A new batch (now on the terrain) with the worlds' randomized values written into it."""
+        self._build_batch()
+        self._apply_world_parameters(self._all_worlds)
+        self.apply_actuator_parameters(self._all_worlds)
 
     def _randomize_episode_phase(self) -> None:
         """Spreads the worlds' episode clocks (time limit, force window) after a reset of every world."""
-        self.episode_length_buf[:] = torch.from_numpy(self._rng.integers(0, self.max_episode_length, self.num_envs))
+        self._episode_steps[:] = self._rng.integers(0, self.max_episode_length, self.num_envs)
 
     def _prepare_terrain_sampling(self) -> None:
-        self._terrain_points_H = torch.from_numpy(privileged.terrain_sample_points_H().astype(np.float32))
+        device = self._array_device
+        self._terrain_points_H = torch.from_numpy(privileged.terrain_sample_points_H().astype(np.float32)).to(device)
         terrain = self.terrain_map
         if terrain is not None:
-            self._terrain_heights_tensor = torch.from_numpy(terrain.heights.astype(np.float32))[None, None]
+            heights = torch.from_numpy(terrain.heights.astype(np.float32))
+            self._terrain_heights_tensor = heights.to(device)[None, None]
 
     @property
     def terrain_map(self) -> TerrainMap | None:
@@ -345,7 +440,7 @@ class Go1MujocoEnv(VecEnv):
         """quantities with the rows ids replaced by rows (read for those worlds only)."""
         fields = {}
         for name in RobotQuantities.__dataclass_fields__:
-            values = np.array(getattr(quantities, name))
+            values = copy(getattr(quantities, name))
             values[ids] = getattr(rows, name)
             fields[name] = values
         return RobotQuantities(**fields)
@@ -357,18 +452,18 @@ class Go1MujocoEnv(VecEnv):
         else:
             qpos, qvel, sensordata = self._qpos[ids], self._qvel[ids], self._sensordata[ids]
         columns = self._sensor_columns
-        quaternion = qpos[:, 3:7].copy()
+        quaternion = copy(qpos[:, 3:7])
         R_WB = rotation_matrix_from_quaternion(quaternion)
         v_WB_W = qvel[:, 0:3]
         foot_contact = sensordata[:, columns.foot_contact]
         return RobotQuantities(
-            p_WB=qpos[:, 0:3].copy(),
+            p_WB=copy(qpos[:, 0:3]),
             quaternion_WB=quaternion,
             R_WB=R_WB,
-            v_WB_B=np.einsum("nji,nj->ni", R_WB, v_WB_W),
-            w_WB_B=qvel[:, 3:6].copy(),
-            joint_positions=qpos[:, self.training_model.joint_qpos],
-            joint_velocities=qvel[:, self.training_model.joint_dof],
+            v_WB_B=rotate_transposed(R_WB, v_WB_W),
+            w_WB_B=copy(qvel[:, 3:6]),
+            joint_positions=qpos[:, self._joint_qpos],
+            joint_velocities=qvel[:, self._joint_dof],
             # The sensor gives the foot's force on the terrain; the force on the foot is its opposite.
             foot_force_W=-foot_contact[:, :, 1:4],
             p_WF=sensordata[:, columns.foot_position],
@@ -376,7 +471,7 @@ class Go1MujocoEnv(VecEnv):
             w_WF=sensordata[:, columns.foot_angular_velocity],
             thigh_contact=sensordata[:, columns.thigh_contact],
             calf_contact=sensordata[:, columns.calf_contact],
-            trunk_contact=sensordata[:, columns.trunk_contact].copy(),
+            trunk_contact=copy(sensordata[:, columns.trunk_contact]),
             joint_torques=sensordata[:, columns.actuator_force],
         )
 
@@ -391,7 +486,7 @@ class Go1MujocoEnv(VecEnv):
         The sensors' foot velocities (RobotQuantities.v_WF) are those of the start of the last physics
         substep, before that substep's contact forces acted: the first sample of a touch-down holds the
         foot's approach velocity, not its slip. The foot kinematics do not depend on the randomized masses,
-        so one MjData of the shared model serves every world.
+        so one MjData of the shared model serves every world. numpy arrays on either arrays path.
         """
         model = self.training_model.model
         if self._kinematics_data is None:
@@ -401,9 +496,10 @@ class Go1MujocoEnv(VecEnv):
         velocity = np.zeros(6)
         v_WF = np.zeros((self.num_envs, len(self._foot_geoms), 3))
         w_WF = np.zeros_like(v_WF)
+        qpos, qvel = host_array(self._qpos), host_array(self._qvel)
         for world in range(self.num_envs):
-            data.qpos[:] = self._qpos[world]
-            data.qvel[:] = self._qvel[world]
+            data.qpos[:] = qpos[world]
+            data.qvel[:] = qvel[world]
             mujoco.mj_kinematics(model, data)
             mujoco.mj_comPos(model, data)
             mujoco.mj_comVel(model, data)
@@ -421,9 +517,9 @@ class Go1MujocoEnv(VecEnv):
         """
         terrain = self.terrain_map
         if terrain is None:
-            return np.zeros((p_WB.shape[0], privileged.TERRAIN_OBSERVATION_SIZE), dtype=np.float32)
-        yaw = torch.from_numpy(np.arctan2(R_WB[:, 1, 0], R_WB[:, 0, 0]).astype(np.float32))[:, None]
-        p_xy = torch.from_numpy(p_WB[:, :2].astype(np.float32))
+            return self._zeros((p_WB.shape[0], privileged.TERRAIN_OBSERVATION_SIZE), self.xp.float32)
+        yaw = to_float32_tensor(self.xp.atan2(R_WB[:, 1, 0], R_WB[:, 0, 0]))[:, None]
+        p_xy = to_float32_tensor(p_WB[:, :2])
         cos_yaw, sin_yaw = torch.cos(yaw), torch.sin(yaw)
         x_H, y_H = self._terrain_points_H[:, 0], self._terrain_points_H[:, 1]
         x_W = p_xy[:, 0:1] + cos_yaw * x_H - sin_yaw * y_H
@@ -434,13 +530,13 @@ class Go1MujocoEnv(VecEnv):
         heights = torch.nn.functional.grid_sample(
             self._terrain_heights_tensor, grid, mode="bilinear", padding_mode="border", align_corners=True
         )
-        return heights[0, 0].numpy()
+        return heights[0, 0] if self.arrays == "torch" else heights[0, 0].numpy()
 
     def _off_the_map(self, p_WB: np.ndarray) -> np.ndarray:
         """Whether each trunk has left the terrain map (there is no ground beyond it to end a fall)."""
         terrain = self.terrain_map
         if terrain is None:
-            return np.zeros(p_WB.shape[0], dtype=bool)
+            return self._zeros(p_WB.shape[0], self.xp.bool)
         size_x, size_y = terrain.size_W
         x, y = p_WB[:, 0], p_WB[:, 1]
         return (x < 0.0) | (x > size_x) | (y < 0.0) | (y > size_y)
@@ -452,7 +548,7 @@ class Go1MujocoEnv(VecEnv):
     def _ground_height(self, points_W: np.ndarray) -> np.ndarray:
         terrain = self.terrain_map
         if terrain is None:
-            return np.zeros(points_W.shape[:-1])
+            return self._zeros(tuple(points_W.shape[:-1]))
         return sample_heights(terrain, points_W)
 
     # ----------------------------------------------------------------------------------------------
@@ -460,54 +556,58 @@ class Go1MujocoEnv(VecEnv):
 
     def _sample_commands(self, ids: np.ndarray) -> None:
         commands = self.cfg.commands
-        self.commands[ids, 0] = self._rng.uniform(*commands.lin_vel_x, size=ids.size)
-        self.commands[ids, 1] = self._rng.uniform(*commands.lin_vel_y, size=ids.size)
-        self.commands[ids, 2] = self._rng.uniform(*commands.ang_vel_z, size=ids.size)
+        n = ids.shape[0]
+        self.commands[ids, 0] = self._rng.uniform(*commands.lin_vel_x, size=n)
+        self.commands[ids, 1] = self._rng.uniform(*commands.lin_vel_y, size=n)
+        self.commands[ids, 2] = self._rng.uniform(*commands.ang_vel_z, size=n)
         if commands.zero_yaw_rate_probability > 0:
-            straight = self._rng.random(ids.size) < commands.zero_yaw_rate_probability
+            straight = self._rng.random(n) < commands.zero_yaw_rate_probability
             self.commands[ids[straight], 2] = 0.0
 
     def _reset_worlds(self, ids: np.ndarray) -> None:
         """Spawns worlds ids in the air at the default pose, on their terrain tile, with fresh episode draws."""
-        if ids.size == 0:
+        n = ids.shape[0]
+        if n == 0:
             return
-        config = self.cfg
+        config, xp = self.cfg, self.xp
         if config.domain_randomization.resample_on_reset:
-            new = randomize(self.nominal, self._rng, config.domain_randomization, ids.size)
+            new = randomize(self.nominal, self._rng, config.domain_randomization, n)
             self.world_parameters = replace_rows(self.world_parameters, ids, new)
             self._apply_world_parameters(ids)
         if config.domain_randomization.actuators.enabled:
             new_actuators = randomize_actuators(
-                self.nominal_actuators, self._rng, config.domain_randomization.actuators, ids.size
+                self.nominal_actuators, self._rng, config.domain_randomization.actuators, n
             )
             self.actuator_parameters = replace_rows(self.actuator_parameters, ids, new_actuators)
             self.apply_actuator_parameters(ids)
-        self._previous_targets[ids] = constants.DEFAULT_JOINT_ANGLES
+        self._previous_targets[ids] = self._default_joint_angles
         terrain = self.terrain_map
         if terrain is None:
-            origins = np.zeros((ids.size, 2))
+            origins = self._zeros((n, 2))
         else:
-            origins = terrain.tile_centers_W[self.curricula.terrain_levels[ids], self.curricula.terrain_columns[ids]]
+            tile_centers_W = constant(terrain.tile_centers_W, self._qpos)
+            origins = tile_centers_W[self.curricula.terrain_levels[ids], self.curricula.terrain_columns[ids]]
         jitter = config.terrain.spawn_jitter if terrain is not None else 0.0
-        spawn_xy = origins + self._rng.uniform(-jitter, jitter, size=(ids.size, 2))
-        yaw = self._rng.uniform(-np.pi, np.pi, size=ids.size) if config.spawn_random_yaw else np.zeros(ids.size)
+        spawn_xy = origins + self._rng.uniform(-jitter, jitter, size=(n, 2))
+        yaw = self._rng.uniform(-np.pi, np.pi, size=n) if config.spawn_random_yaw else self._zeros(n)
         self.batch.reset_state(ids, self._initial_state)
         self._qpos[ids, 0:2] = spawn_xy
         ground = self._ground_height(spawn_xy)
         self._qpos[ids, 2] = ground + config.spawn_height
-        self._qpos[ids, 3:7] = np.stack([np.cos(yaw / 2), np.zeros_like(yaw), np.zeros_like(yaw), np.sin(yaw / 2)], -1)
-        self._qpos[ids[:, None], self.training_model.joint_qpos] = constants.DEFAULT_JOINT_ANGLES
+        zeros = xp.zeros_like(yaw)
+        self._qpos[ids, 3:7] = xp.stack([xp.cos(yaw / 2), zeros, zeros, xp.sin(yaw / 2)], axis=-1)
+        self._qpos[ids[:, None], self._joint_qpos] = self._default_joint_angles
         self.origins_W[ids, :2] = spawn_xy
         self.origins_W[ids, 2] = ground
         # Sensors (contacts, foot positions) of the new state, so that the first observation is of it.
         self.batch.forward(ids)
 
-        self.episode_length_buf[torch.from_numpy(ids)] = 0
+        self._episode_steps[ids] = 0
         self._sample_commands(ids)
         self.actions[ids] = 0.0
         self.last_joint_velocities[ids] = 0.0
         self.episode_forces_W[ids] = perturbation.sample_episode_forces(
-            self._rng, ids.size, self.curricula.max_force_xy, config.perturbation.force_z
+            self._rng, n, self.curricula.max_force_xy, config.perturbation.force_z
         )
         self.applied_force_W[ids] = 0.0
         self.force_history_B[ids] = 0.0
@@ -524,22 +624,23 @@ class Go1MujocoEnv(VecEnv):
             self.training_model.joint_qpos,
             self.training_model.joint_dof,
         )
-        self._qpos[world] = qpos
-        self._qvel[world] = qvel
+        self._qpos[world] = self.xp.asarray(qpos, dtype=self._qpos.dtype, device=self._qpos.device)
+        self._qvel[world] = self.xp.asarray(qvel, dtype=self._qvel.dtype, device=self._qvel.device)
 
     # ----------------------------------------------------------------------------------------------
     # Observations
 
     def noise_free_observation(self, ids: np.ndarray | None = None) -> np.ndarray:
-        """o_t (n, 45) float64 of the current state, commands and last actions, without noise."""
-        ids = np.arange(self.num_envs) if ids is None else ids
+        """o_t (n, 45) of the current state, commands and last actions, without noise (float64 on the numpy path,
+        the simulator's precision on the torch path)."""
+        ids = self._all_worlds if ids is None else ids
         qpos, qvel = self._qpos[ids], self._qvel[ids]
         return proprioceptive_observation(
             w_WB_B=qvel[:, 3:6],
             quaternion_WB_wxyz=qpos[:, 3:7],
             command=self.commands[ids],
-            joint_positions=qpos[:, self.training_model.joint_qpos],
-            joint_velocities=qvel[:, self.training_model.joint_dof],
+            joint_positions=qpos[:, self._joint_qpos],
+            joint_velocities=qvel[:, self._joint_dof],
             last_action=self.actions[ids],
         )
 
@@ -551,11 +652,11 @@ class Go1MujocoEnv(VecEnv):
         if quantities is None or heights is None:
             quantities = self._read_quantities()
             heights = self.terrain_heights(quantities.p_WB, quantities.R_WB)
-        elif reset_ids.size:
+        elif reset_ids.shape[0]:
             quantities = self._splice_quantities(quantities, reset_ids, self._read_quantities(reset_ids))
-            heights = heights.copy()
+            heights = copy(heights)
             heights[reset_ids] = self.terrain_heights(quantities.p_WB[reset_ids], quantities.R_WB[reset_ids])
-        foot_force_B = np.einsum("nji,nfj->nfi", quantities.R_WB, quantities.foot_force_W)
+        foot_force_B = rotate_transposed(quantities.R_WB[:, None], quantities.foot_force_W)
         state = privileged.state_observation(
             v_WB_B=quantities.v_WB_B,
             added_mass=self.world_parameters.added_mass,
@@ -566,22 +667,23 @@ class Go1MujocoEnv(VecEnv):
             calf_contact=quantities.calf_contact > 0,
         )
         if self.cfg.domain_randomization.actuators.observed:
-            state = np.concatenate([state, self.actuator_observation()], axis=-1)
+            state = self.xp.concat([state, self.actuator_observation()], axis=-1)
         return self._observation_builder.build(
             self.noise_free_observation(), self.force_history_B, quantities.p_WB[:, 2], heights, state, reset_ids
         )
 
     def actuator_observation(self) -> np.ndarray:
         """A_t (N, 12) of the worlds' current joints and motors (paloco_drake.privileged.actuator_observation)."""
-        parameters, nominal = self.actuator_parameters, self.nominal_actuators
+        parameters, nominal, xp = self.actuator_parameters, self.nominal_actuators, self.xp
         per_leg = (self.num_envs, constants.NUM_LEGS, len(constants.JOINT_KINDS))
-        thigh_calf = parameters.joint_damping.reshape(per_leg)[:, :, np.array(constants.JOINT_KINDS) != "hip"]
+        damping = xp.reshape(parameters.joint_damping, per_leg)
+        thigh_calf = damping[:, :, constant(THIGH_AND_CALF_KINDS, damping)]
         return privileged.actuator_observation(
-            leg_joint_damping=thigh_calf.mean(axis=-1),
-            leg_joint_friction=parameters.joint_friction.reshape(per_leg).mean(axis=-1),
-            kp_ratio=(parameters.kp / nominal.kp).mean(axis=-1),
-            kd_ratio=(parameters.kd / nominal.kd).mean(axis=-1),
-            motor_strength=(parameters.torque_limit / nominal.torque_limit).mean(axis=-1),
+            leg_joint_damping=xp.mean(thigh_calf, axis=-1),
+            leg_joint_friction=xp.mean(xp.reshape(parameters.joint_friction, per_leg), axis=-1),
+            kp_ratio=xp.mean(parameters.kp / nominal.kp, axis=-1),
+            kd_ratio=xp.mean(parameters.kd / nominal.kd, axis=-1),
+            motor_strength=xp.mean(parameters.torque_limit / nominal.torque_limit, axis=-1),
             delay_steps=parameters.delay_steps,
         )
 
@@ -601,7 +703,7 @@ class Go1MujocoEnv(VecEnv):
         failed = self._step_physics()
         clock = self._tick("physics", clock)
 
-        self.episode_length_buf += 1
+        self._episode_steps += 1
         self.episode_step_count += 1
         quantities = self._read_quantities()
         failed |= self._simulation_failures()
@@ -622,38 +724,45 @@ class Go1MujocoEnv(VecEnv):
         self._observations = self._compute_observations(reset_ids, quantities, terrain_heights)
         log.update(self.curricula.log())
         # A blown-up simulation is reset like a fall; the count is logged so that a run can see how often.
-        log["env/simulation_failures"] = float(failed.sum())
+        log["env/simulation_failures"] = self._log_value(self.xp.sum(failed))
         if self.cfg.domain_randomization.actuators.enabled:
             log.update(self._actuator_log())
-        extras = {"time_outs": torch.from_numpy(timed_out), "log": log, "simulation_failed": torch.from_numpy(failed)}
+        extras = {"time_outs": self._tensor(timed_out), "log": log, "simulation_failed": self._tensor(failed)}
         self._tick("observations", clock)
         self.timing_steps += 1
-        return self._observations, torch.from_numpy(rewards.astype(np.float32)), torch.from_numpy(done), extras
+        return self._observations, to_float32_tensor(rewards), self._tensor(done), extras
+
+    @staticmethod
+    def _tensor(array) -> torch.Tensor:
+        """array as a torch tensor (a view of a numpy array; a tensor as it is)."""
+        return array if isinstance(array, torch.Tensor) else torch.from_numpy(array)
 
     def _apply_actions(self, actions: torch.Tensor) -> None:
         """Clipped actions -> joint targets q* in the batch's ctrl rows (the PD runs inside MuJoCo)."""
-        self.actions = clip_action(actions.detach().cpu().numpy().astype(np.float64), self.cfg.action_clip)
+        if self.arrays == "torch":
+            actions = actions.detach().to(device=self._qpos.device, dtype=self._qpos.dtype)
+        else:
+            actions = actions.detach().cpu().numpy().astype(np.float64)
+        self.actions = clip_action(actions, self.cfg.action_clip)
         self._targets = joint_targets_from_action(self.actions)
-        self._ctrl[:, self.training_model.actuators] = self._targets
+        self._ctrl[:, self._actuators] = self._targets
 
     def _apply_perturbations(self) -> None:
         """Due kicks change the trunk velocity; the episode's constant force acts inside its window."""
         config = self.cfg.perturbation
-        kicked = np.flatnonzero(self.kick_clock.due())
-        if kicked.size:
+        kicked = flatnonzero(self.kick_clock.due())
+        if kicked.shape[0]:
             # The kick sets the trunk's angular velocity (trunk frame), as the authors' code does.
             self._qvel[kicked, 3:6] = perturbation.sample_kicks(
-                self._rng, kicked.size, config.kick_max_angular_velocity
+                self._rng, kicked.shape[0], config.kick_max_angular_velocity
             )
             if config.kick_max_linear_velocity_xy > 0.0:
                 # An impulse: the horizontal trunk velocity (world frame) changes by a random amount.
                 self._qvel[kicked, 0:2] += perturbation.sample_linear_kicks(
-                    self._rng, kicked.size, config.kick_max_linear_velocity_xy
+                    self._rng, kicked.shape[0], config.kick_max_linear_velocity_xy
                 )
         self.kick_clock.advance()
-        active = perturbation.force_window_active(
-            self.episode_length_buf.numpy(), self.max_episode_length, config.window
-        )
+        active = perturbation.force_window_active(self._episode_steps, self.max_episode_length, config.window)
         self.applied_force_W = self.episode_forces_W * active[:, None]
         self._xfrc_applied[:, self.training_model.trunk_body, 0:3] = self.applied_force_W
 
@@ -661,15 +770,15 @@ class Go1MujocoEnv(VecEnv):
         """decimation physics steps of every world; (N,) whether a world's simulation failed.
 
         A world with an action delay keeps its previous joint targets for the first physics step."""
-        failed = np.zeros(self.num_envs, dtype=bool)
-        delayed = np.flatnonzero(self.actuator_parameters.delay_steps > 0)
+        failed = self._zeros(self.num_envs, self.xp.bool)
+        delayed = flatnonzero(self.actuator_parameters.delay_steps > 0)
         substeps = [self.cfg.physics.decimation]
-        if delayed.size:
-            self._ctrl[delayed[:, None], self.training_model.actuators] = self._previous_targets[delayed]
+        if delayed.shape[0]:
+            self._ctrl[delayed[:, None], self._actuators] = self._previous_targets[delayed]
             substeps = [1, self.cfg.physics.decimation - 1]
         for k, nstep in enumerate(substeps):
             if k == 1:
-                self._ctrl[:, self.training_model.actuators] = self._targets
+                self._ctrl[:, self._actuators] = self._targets
             if nstep == 0:
                 continue
             failed |= self.batch.step(nstep)
@@ -682,17 +791,18 @@ class Go1MujocoEnv(VecEnv):
 
     def _update_force_history(self, R_WB: np.ndarray) -> None:
         """F_t's window: the applied force of the step in the trunk frame, newest last."""
-        self.force_history_B[:, :-1] = self.force_history_B[:, 1:]
-        self.force_history_B[:, -1] = np.einsum("nji,nj->ni", R_WB, self.applied_force_W)
+        # From a copy: torch does not shift a tensor into itself in place.
+        self.force_history_B[:, :-1] = copy(self.force_history_B[:, 1:])
+        self.force_history_B[:, -1] = rotate_transposed(R_WB, self.applied_force_W)
 
     def _foot_positions_in_hip_frames(self, quantities: RobotQuantities) -> np.ndarray:
         """(N, 4, 2) m; each foot relative to its hip, in the yaw-aligned frame (foot_end_position's input)."""
-        R_WB = quantities.R_WB
-        yaw = np.arctan2(R_WB[:, 1, 0], R_WB[:, 0, 0])
-        cos_yaw, sin_yaw = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
-        p_WH = quantities.p_WB[:, None, :] + np.einsum("nij,fj->nfi", R_WB, constants.p_TrunkHip_Trunk)
+        R_WB, xp = quantities.R_WB, self.xp
+        yaw = xp.atan2(R_WB[:, 1, 0], R_WB[:, 0, 0])
+        cos_yaw, sin_yaw = xp.cos(yaw)[:, None], xp.sin(yaw)[:, None]
+        p_WH = quantities.p_WB[:, None, :] + rotate(R_WB[:, None], constant(constants.p_TrunkHip_Trunk, R_WB))
         p_HipFoot_W = quantities.p_WF - p_WH
-        return np.stack(
+        return xp.stack(
             [
                 cos_yaw * p_HipFoot_W[..., 0] + sin_yaw * p_HipFoot_W[..., 1],
                 -sin_yaw * p_HipFoot_W[..., 0] + cos_yaw * p_HipFoot_W[..., 1],
@@ -709,14 +819,14 @@ class Go1MujocoEnv(VecEnv):
         failed: np.ndarray,
     ) -> tuple[np.ndarray, dict[str, float]]:
         """(N,) rewards (0 for failed worlds) and the log of each weighted term; accumulates episode tracking."""
-        config = self.cfg.rewards
+        config, xp = self.cfg.rewards, self.xp
         inputs = RewardInputs(
             command=self.commands,
             v_WB_B=quantities.v_WB_B,
             w_WB_B=quantities.w_WB_B,
             projected_gravity=-quantities.R_WB[:, 2, :],
             # legged_gym's trunk height: above the mean terrain height of the T_t samples.
-            trunk_height_above_terrain=quantities.p_WB[:, 2] - terrain_heights.mean(axis=1),
+            trunk_height_above_terrain=quantities.p_WB[:, 2] - xp.mean(terrain_heights, axis=1),
             joint_positions=quantities.joint_positions,
             joint_velocities=quantities.joint_velocities,
             last_joint_velocities=self.last_joint_velocities,
@@ -725,9 +835,9 @@ class Go1MujocoEnv(VecEnv):
             last_actions=last_actions,
             thigh_contact=quantities.thigh_contact,
             calf_contact=quantities.calf_contact,
-            foot_contact=gait.foot_contact.astype(float),
+            foot_contact=xp.astype(gait.foot_contact, self.commands.dtype),
             air_time_at_touchdown=gait.air_time_at_touchdown,
-            first_contact=gait.first_contact.astype(float),
+            first_contact=xp.astype(gait.first_contact, self.commands.dtype),
             p_HipFoot_H_xy=self._foot_positions_in_hip_frames(quantities),
             v_foot_W_xy=quantities.v_WF[..., :2],
             foot_duty_average=self.gait.foot_duty_average,
@@ -737,20 +847,26 @@ class Go1MujocoEnv(VecEnv):
             inputs, self._reward_parameters, config.weights, config.only_positive_total
         )
         # The curricula's score, with its own kernel (rewards.curriculum_tracking_sigma), not the reward's.
-        tracking = np.exp(
-            -np.sum((self.commands[:, :2] - quantities.v_WB_B[:, :2]) ** 2, axis=1) / self._curriculum_tracking_sigma
+        tracking = xp.exp(
+            -xp.sum((self.commands[:, :2] - quantities.v_WB_B[:, :2]) ** 2, axis=1) / self._curriculum_tracking_sigma
         )
         rewards[failed] = 0.0
         tracking[failed] = 0.0
         self.episode_tracking_sum += tracking
-        log = {f"reward/{name}": float(np.mean(np.nan_to_num(values))) for name, values in weighted_terms.items()}
+        log = {f"reward/{name}": self._finite_mean(values) for name, values in weighted_terms.items()}
         return rewards, log
+
+    def _finite_mean(self, values):
+        """The mean of a reward term over the worlds, a non-finite value counted as 0 (a log figure)."""
+        if self.arrays == "numpy":
+            return float(np.mean(np.nan_to_num(values)))
+        return self._log_value(torch.nan_to_num(values).mean())
 
     def _check_terminations(self, quantities: RobotQuantities, failed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(terminated, timed_out): the trunk touched the ground, the simulation failed or the trunk left the
         map; or the time limit (a time-out bootstraps, a termination does not)."""
         terminated = (quantities.trunk_contact > 0) | failed | self._off_the_map(quantities.p_WB)
-        timed_out = (self.episode_length_buf.numpy() >= self.max_episode_length) & ~terminated
+        timed_out = (self._episode_steps >= self.max_episode_length) & ~terminated
         return terminated, timed_out
 
     def _end_episodes(
@@ -758,19 +874,20 @@ class Go1MujocoEnv(VecEnv):
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Scores the episodes that ended, lets the curricula decide, resets those worlds (or all of them when
         flat pre-training ends). Returns (reset ids, done, timed_out)."""
+        xp = self.xp
         done = terminated | timed_out
-        reset_ids = np.flatnonzero(done)
+        reset_ids = flatnonzero(done)
         self.curricula.tick()
-        if reset_ids.size == 0:
+        if reset_ids.shape[0] == 0:
             return reset_ids, done, timed_out
-        episode_steps = self.episode_length_buf.numpy()
+        episode_steps = self._episode_steps
         # A fall counts against tracking: its episode is scored over the full time limit.
-        scored_steps = np.where(timed_out[reset_ids], self.episode_step_count[reset_ids], self.max_episode_length)
-        episode_tracking = self.episode_tracking_sum[reset_ids] / np.maximum(scored_steps, 1)
-        log["episode/tracking_lin_vel"] = float(episode_tracking.mean())
-        log["episode/length_s"] = float(episode_steps[reset_ids].mean() * self.dt)
-        log["episode/terminated"] = float(terminated[reset_ids].mean())
-        pushed = np.any(self.applied_force_W[reset_ids] != 0.0, axis=1)
+        scored_steps = xp.where(timed_out[reset_ids], self.episode_step_count[reset_ids], self.max_episode_length)
+        episode_tracking = self.episode_tracking_sum[reset_ids] / xp.clip(scored_steps, min=1)
+        log["episode/tracking_lin_vel"] = self._log_value(xp.mean(episode_tracking))
+        log["episode/length_s"] = self._log_value(xp.mean(xp.astype(episode_steps[reset_ids], xp.float64)) * self.dt)
+        log["episode/terminated"] = self._log_value(xp.mean(xp.astype(terminated[reset_ids], xp.float64)))
+        pushed = xp.any(self.applied_force_W[reset_ids] != 0.0, axis=1)
         self.curricula.end_episodes(reset_ids, timed_out[reset_ids], terminated[reset_ids], episode_tracking, pushed)
         if self.curricula.check_due:
             decision = self.curricula.decide()
@@ -778,15 +895,14 @@ class Go1MujocoEnv(VecEnv):
             if decision.start_terrain:
                 self.enable_terrain()
                 # Every world was moved; those not already ending count as time-outs (no terminal state).
-                return np.arange(self.num_envs), np.ones(self.num_envs, dtype=bool), ~terminated
+                return self._all_worlds, xp.ones_like(done), ~terminated
         self._reset_worlds(reset_ids)
         return reset_ids, done, timed_out
 
     def _resample_commands(self, done: np.ndarray) -> None:
         """Commands are redrawn every resampling period within an episode."""
-        episode_steps = self.episode_length_buf.numpy()
-        resample = np.flatnonzero((episode_steps % self._command_resampling_steps == 0) & ~done)
-        if resample.size:
+        resample = flatnonzero((self._episode_steps % self._command_resampling_steps == 0) & ~done)
+        if resample.shape[0]:
             self._sample_commands(resample)
 
     # ----------------------------------------------------------------------------------------------
@@ -794,24 +910,41 @@ class Go1MujocoEnv(VecEnv):
 
     def curriculum_state(self) -> dict:
         """The curricula and the env's random generator, as plain values and tensors."""
-        return {**self.curricula.state_dict(), "rng_state": self._rng.bit_generator.state}
+        rng_state = self._rng.state() if self.arrays == "torch" else self._rng.bit_generator.state
+        return {**self.curricula.state_dict(), "rng_state": rng_state}
 
     def load_curriculum_state(self, state: dict) -> None:
         """Continues from curriculum_state(): force level, terrain stage and levels; the worlds are reset."""
         self.curricula.load_state_dict(state)
-        self._rng.bit_generator.state = state["rng_state"]
-        all_worlds = np.arange(self.num_envs)
+        self._load_random_state(state["rng_state"])
         if state["terrain_active"] and not self.terrain_active:
             self.enable_terrain()
         else:
-            self._reset_worlds(all_worlds)
+            self._reset_worlds(self._all_worlds)
             self._randomize_episode_phase()
-            self._observations = self._compute_observations(all_worlds)
+            self._observations = self._compute_observations(self._all_worlds)
+
+    def _load_random_state(self, rng_state: dict) -> None:
+        """A random state of a checkpoint; one saved by the other arrays path is refused by name."""
+        from_torch = "generator" in rng_state
+        if from_torch != (self.arrays == "torch"):
+            made, here = ("torch", "numpy") if from_torch else ("numpy", "torch")
+            raise BackendError(
+                f"the checkpoint's random stream was saved by the {made} arrays path; this env runs physics.arrays "
+                f"{here!r}: set physics.arrays to {made!r} to resume it"
+            )
+        if from_torch:
+            self._rng.set_state(rng_state)
+        else:
+            self._rng.bit_generator.state = rng_state
 
     def reseed_random_stream(self, seed) -> None:
         """Restarts the env's random stream (draws, noise, curricula) from seed (an int or a tuple of ints), in
         place: e.g. each process of a distributed run after loading process 0's checkpoint."""
-        self._rng.bit_generator.state = np.random.default_rng(seed).bit_generator.state
+        if self.arrays == "torch":
+            self._rng.seed(seed)
+        else:
+            self._rng.bit_generator.state = np.random.default_rng(seed).bit_generator.state
 
     def _tick(self, section: str, since: float) -> float:
         now = time.perf_counter()

@@ -12,6 +12,7 @@ import torch
 from tensordict import TensorDict
 
 from paloco_drake import privileged
+from paloco_drake.arrays import namespace, to_float32_tensor
 from paloco_drake.observation import HISTORY_LENGTH, OBSERVATION_SIZE, add_observation_noise
 from training.env.config import NoiseConfig
 
@@ -44,8 +45,10 @@ class HistoryRing:
     Windows returned earlier lie in slots that neither the move nor the next (factor - 3) * 50 writes touch.
     """
 
-    def __init__(self, num_worlds: int):
-        self._buffer = torch.zeros((num_worlds, HISTORY_BUFFER_FACTOR * HISTORY_LENGTH, OBSERVATION_SIZE))
+    def __init__(self, num_worlds: int, device: torch.device | str = "cpu"):
+        self._buffer = torch.zeros(
+            (num_worlds, HISTORY_BUFFER_FACTOR * HISTORY_LENGTH, OBSERVATION_SIZE), device=device
+        )
         self._end = HISTORY_LENGTH
 
     def push(self, observation: torch.Tensor, reset_ids: np.ndarray) -> torch.Tensor:
@@ -57,9 +60,9 @@ class HistoryRing:
         buffer[:, self._end] = observation
         self._end += 1
         start = self._end - HISTORY_LENGTH
-        if reset_ids.size:
+        if reset_ids.shape[0]:
             # A fresh history holds the episode's first observation in every slot (initial_history).
-            rows = torch.from_numpy(reset_ids)
+            rows = torch.as_tensor(reset_ids)
             buffer[rows, start : self._end] = observation[rows, None].expand(-1, HISTORY_LENGTH, -1)
         return buffer[:, start : self._end]
 
@@ -74,14 +77,17 @@ class ObservationBuilder:
         num_worlds: int,
         groups: tuple[str, ...],
         device: torch.device,
+        history_device: torch.device | str = "cpu",
     ):
+        """rng: a numpy Generator, or paloco_drake.arrays.TorchRandom for tensors; device: the TensorDict's;
+        history_device: where H_t's ring lives (the device of the observations pushed into it)."""
         check_observation_groups(groups)
         self._noise = noise
         self._rng = rng
         self._groups = groups
         self._device = device
         self._num_worlds = num_worlds
-        self.history = HistoryRing(num_worlds)
+        self.history = HistoryRing(num_worlds, history_device)
 
     def build(
         self,
@@ -98,31 +104,32 @@ class ObservationBuilder:
         terrain_heights: (N, 187) m at the T_t samples; state: (N, 28) S_t or (N, 40) S_t with A_t; reset_ids:
         worlds just reset.
         """
+        xp = namespace(observation)
         noise_level = self._noise.noise_level
         noisy_observation = add_observation_noise(observation, self._rng, noise_level)
-        policy = torch.from_numpy(noisy_observation.astype(np.float32))
+        policy = to_float32_tensor(noisy_observation)
         history = self.history.push(policy, reset_ids)
 
         force = privileged.force_observation(force_history_B)
         force_noise = noise_level * self._noise.force_noise * privileged.FORCE_SCALE
-        noisy_force = force + self._rng.uniform(-force_noise, force_noise, size=force.shape)
+        noisy_force = force + self._rng.uniform(-force_noise, force_noise, size=tuple(force.shape))
 
         # float32 from here: T_t is the largest group, and its consumers are float32 networks.
-        terrain = privileged.terrain_observation(trunk_height.astype(np.float32), terrain_heights)
+        terrain = privileged.terrain_observation(xp.astype(trunk_height, xp.float32), terrain_heights)
         height_noise = noise_level * self._noise.height_noise * privileged.TERRAIN_SCALE
         # float32 draws: T_t's 187 values per world make this the largest noise draw of a step.
-        noisy_terrain = terrain + (2.0 * self._rng.random(terrain.shape, dtype=np.float32) - 1.0) * np.float32(
+        noisy_terrain = terrain + (2.0 * self._rng.random(tuple(terrain.shape), dtype=np.float32) - 1.0) * float(
             height_noise
         )
         noise_free = {"policy": observation, "force": force, "state": state, "terrain": terrain}
-        critic = np.concatenate([np.asarray(noise_free[part], dtype=np.float32) for part in CRITIC_PARTS], axis=-1)
+        critic = xp.concat([xp.astype(noise_free[part], xp.float32, copy=False) for part in CRITIC_PARTS], axis=-1)
         groups = {
             "policy": policy,
             "history": history,
-            "force": torch.from_numpy(noisy_force.astype(np.float32)),
-            "terrain": torch.from_numpy(noisy_terrain),
-            "state": torch.from_numpy(state.astype(np.float32)),
-            "critic": torch.from_numpy(critic),
+            "force": to_float32_tensor(noisy_force),
+            "terrain": to_float32_tensor(noisy_terrain),
+            "state": to_float32_tensor(state),
+            "critic": to_float32_tensor(critic),
         }
         groups = {name: value for name, value in groups.items() if name in self._groups}
         return TensorDict(groups, batch_size=[self._num_worlds], device=self._device)

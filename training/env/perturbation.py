@@ -1,18 +1,20 @@
-"""External perturbations of training: the constant force window, its Fmax curriculum, and kicks."""
+"""External perturbations of training: the constant force window, its Fmax curriculum, and kicks.
+
+The draws are of the kind rng draws (a numpy Generator, or paloco_drake.arrays.TorchRandom on a device)."""
 
 from __future__ import annotations
 
 import numpy as np
 
+from paloco_drake.arrays import is_torch_array, namespace
 from training.env.config import PerturbationConfig
 
 
 def sample_episode_forces(rng: np.random.Generator, num_worlds: int, max_force_xy: float, force_z: float) -> np.ndarray:
     """N; (num_worlds, 3) world-frame forces, Fx and Fy uniform in +-max_force_xy, Fz uniform in +-force_z."""
-    forces = np.empty((num_worlds, 3))
-    forces[:, :2] = rng.uniform(-max_force_xy, max_force_xy, size=(num_worlds, 2))
-    forces[:, 2] = rng.uniform(-force_z, force_z, size=num_worlds)
-    return forces
+    force_xy = rng.uniform(-max_force_xy, max_force_xy, size=(num_worlds, 2))
+    force_z = rng.uniform(-force_z, force_z, size=num_worlds)
+    return namespace(force_xy).concat([force_xy, force_z[:, None]], axis=-1)
 
 
 def force_window_active(episode_steps: np.ndarray, max_episode_steps: int, window: tuple[float, float]) -> np.ndarray:
@@ -31,7 +33,7 @@ def next_max_force(max_force_xy: float, mean_tracking: float, config: Perturbati
 def kick_due(episode_steps: np.ndarray, kick_interval_steps: int) -> np.ndarray:
     """Whether a world is kicked before the policy step that starts at episode_steps (every interval, not at 0)."""
     if kick_interval_steps <= 0:
-        return np.zeros(np.shape(episode_steps), dtype=bool)
+        return namespace(episode_steps).zeros_like(episode_steps, dtype=bool)
     return (episode_steps > 0) & (episode_steps % kick_interval_steps == 0)
 
 
@@ -40,7 +42,7 @@ class KickClock:
 
     def __init__(self, interval_steps: int, phase: np.ndarray):
         self.interval_steps = int(interval_steps)
-        self.phase = np.asarray(phase)
+        self.phase = phase if is_torch_array(phase) else np.asarray(phase)
         self.steps = 0
         """Policy steps since the env was made."""
 
@@ -56,8 +58,9 @@ def sample_kicks(
     rng: np.random.Generator, num_worlds: int, max_angular_velocity: tuple[float, float, float]
 ) -> np.ndarray:
     """rad/s; (num_worlds, 3) trunk-frame angular velocity changes, uniform in +-max per axis."""
-    limit = np.asarray(max_angular_velocity)
-    return rng.uniform(-1.0, 1.0, size=(num_worlds, 3)) * limit
+    draws = rng.uniform(-1.0, 1.0, size=(num_worlds, 3))
+    # Axis by axis, so that the limits (plain numbers) never have to be copied to the draws' device.
+    return namespace(draws).stack([draws[:, axis] * float(max_angular_velocity[axis]) for axis in range(3)], axis=-1)
 
 
 def sample_linear_kicks(rng: np.random.Generator, num_worlds: int, max_velocity_xy: float) -> np.ndarray:

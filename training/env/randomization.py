@@ -1,4 +1,7 @@
-"""Domain randomization: one function of (nominal model parameters, rng, config) with its ranges in config."""
+"""Domain randomization: one function of (nominal model parameters, rng, config) with its ranges in config.
+
+The draws are of the kind rng draws (a numpy Generator, or paloco_drake.arrays.TorchRandom on a device); the
+nominal values must be of the same kind (``on(like)``)."""
 
 from __future__ import annotations
 
@@ -8,6 +11,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from paloco_drake.arrays import as_float, constant, copy, device, namespace
 from paloco_drake.models.go1 import constants
 from training.env.config import ActuatorRandomizationConfig, DomainRandomizationConfig
 
@@ -26,6 +30,10 @@ class NominalParameters:
         return NominalParameters(
             trunk_mass=float(model.body_mass[trunk_body]), trunk_com_B=np.array(model.body_ipos[trunk_body])
         )
+
+    def on(self, like) -> NominalParameters:
+        """These values as arrays of like's kind, device and float precision."""
+        return NominalParameters(self.trunk_mass, as_float(self.trunk_com_B, namespace(like), like))
 
 
 @dataclass(frozen=True)
@@ -64,7 +72,7 @@ def replace_rows(parameters, ids: np.ndarray, new):
     """parameters (WorldParameters or ActuatorParameters) with the rows ids taken from new (len(ids) rows)."""
     fields = {}
     for field in dataclasses.fields(parameters):
-        values = np.array(getattr(parameters, field.name))
+        values = copy(getattr(parameters, field.name))
         values[ids] = getattr(new, field.name)
         fields[field.name] = values
     return type(parameters)(**fields)
@@ -97,6 +105,11 @@ class NominalActuators:
             torque_limit=np.array(model.actuator_forcerange[actuators, 1]),
         )
 
+    def on(self, like) -> NominalActuators:
+        """These values as arrays of like's kind, device and float precision."""
+        xp = namespace(like)
+        return NominalActuators(**{f.name: as_float(getattr(self, f.name), xp, like) for f in dataclasses.fields(self)})
+
 
 @dataclass(frozen=True)
 class ActuatorParameters:
@@ -123,29 +136,33 @@ def randomize_actuators(
 ) -> ActuatorParameters:
     """Draws for num_worlds worlds; a range left None keeps the nominal value and draws nothing."""
 
+    xp, like = namespace(nominal.kp), nominal.kp
+
     def per_world(values: np.ndarray) -> np.ndarray:
-        return np.broadcast_to(values, (num_worlds, constants.NUM_JOINTS)).copy()
+        return copy(xp.broadcast_to(values, (num_worlds, constants.NUM_JOINTS)))
 
     def factor(bounds: tuple[float, float] | None) -> np.ndarray:
-        return np.ones((num_worlds, 1)) if bounds is None else rng.uniform(*bounds, size=(num_worlds, 1))
+        if bounds is None:
+            return xp.ones((num_worlds, 1), dtype=like.dtype, device=device(like))
+        return rng.uniform(*bounds, size=(num_worlds, 1))
 
     per_world_draws = config.joint_loss_draws == "world"
     damping = per_world(nominal.joint_damping)
     if config.joint_damping is not None:
         draw = rng.uniform(*config.joint_damping, size=(num_worlds, 1 if per_world_draws else constants.NUM_LEGS))
-        damping = np.repeat(draw, constants.NUM_JOINTS // draw.shape[1], axis=1)
-        damping[:, ABDUCTION_JOINTS] *= config.abduction_damping_factor
+        damping = xp.repeat(draw, constants.NUM_JOINTS // draw.shape[1], axis=1)
+        damping[:, constant(ABDUCTION_JOINTS, like)] *= config.abduction_damping_factor
     friction = per_world(nominal.joint_friction)
     if config.joint_friction is not None:
         draw = rng.uniform(*config.joint_friction, size=(num_worlds, 1 if per_world_draws else constants.NUM_JOINTS))
-        friction = np.repeat(draw, constants.NUM_JOINTS // draw.shape[1], axis=1)
+        friction = xp.repeat(draw, constants.NUM_JOINTS // draw.shape[1], axis=1)
     armature = per_world(nominal.armature)
     if config.armature is not None:
         armature = rng.uniform(*config.armature, size=(num_worlds, constants.NUM_JOINTS))
     kp_factor, kd_factor, strength = factor(config.kp_factor), factor(config.kd_factor), factor(config.motor_strength)
-    delay = np.zeros(num_worlds, dtype=np.int64)
+    delay = xp.zeros(num_worlds, dtype=xp.int64, device=device(like))
     if config.action_delay_probability > 0.0:
-        delay = (rng.random(num_worlds) < config.action_delay_probability).astype(np.int64)
+        delay = xp.astype(rng.random(num_worlds) < config.action_delay_probability, xp.int64)
     kp = per_world(nominal.kp) * kp_factor * strength
     kd = per_world(nominal.kd) * kd_factor * strength
     torque_limit = per_world(nominal.torque_limit) * strength

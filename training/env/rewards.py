@@ -8,6 +8,8 @@ previous joint velocities lives in the env's step, not here.
 The paper's table has 12 terms (tracking_lin_vel ... foot_end_position); dof_pos_limits is
 from its authors' code, foot_slip, duty_factor_floor, trot_symmetry and foot_clearance are this project's additions
 (see the cpu preset).
+
+Terms take numpy arrays or torch tensors (paloco_drake.arrays) and return the same kind.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from paloco_drake.arrays import constant, namespace
 from paloco_drake.models.go1 import constants
 
 FOOT_END_OFFSETS_H = np.array([[0.0, -constants.HIP_LATERAL_OFFSET], [0.0, constants.HIP_LATERAL_OFFSET]] * 2)
@@ -25,12 +28,14 @@ FOOT_END_OFFSETS_H = np.array([[0.0, -constants.HIP_LATERAL_OFFSET], [0.0, const
 
 def tracking_lin_vel(command_xy: np.ndarray, v_WB_B_xy: np.ndarray, sigma: float) -> np.ndarray:
     """exp(-|v*_xy - v_xy|^2 / sigma), trunk frame."""
-    return np.exp(-np.sum((command_xy - v_WB_B_xy) ** 2, axis=-1) / sigma)
+    xp = namespace(command_xy, v_WB_B_xy)
+    return xp.exp(-xp.sum((command_xy - v_WB_B_xy) ** 2, axis=-1) / sigma)
 
 
 def tracking_ang_vel(command_wz: np.ndarray, w_WB_B_z: np.ndarray, sigma: float) -> np.ndarray:
     """exp(-(w*_z - w_z)^2 / sigma)."""
-    return np.exp(-((command_wz - w_WB_B_z) ** 2) / sigma)
+    xp = namespace(command_wz, w_WB_B_z)
+    return xp.exp(-((command_wz - w_WB_B_z) ** 2) / sigma)
 
 
 def lin_vel_z(v_WB_B_z: np.ndarray) -> np.ndarray:
@@ -40,12 +45,12 @@ def lin_vel_z(v_WB_B_z: np.ndarray) -> np.ndarray:
 
 def ang_vel_xy(w_WB_B_xy: np.ndarray) -> np.ndarray:
     """|w_xy|^2, trunk frame."""
-    return np.sum(w_WB_B_xy**2, axis=-1)
+    return namespace(w_WB_B_xy).sum(w_WB_B_xy**2, axis=-1)
 
 
 def orientation(projected_gravity_xy: np.ndarray) -> np.ndarray:
     """g_x^2 + g_y^2 of the unit gravity direction in the trunk frame."""
-    return np.sum(projected_gravity_xy**2, axis=-1)
+    return namespace(projected_gravity_xy).sum(projected_gravity_xy**2, axis=-1)
 
 
 def base_height(trunk_height_above_terrain: np.ndarray, target: float) -> np.ndarray:
@@ -55,60 +60,69 @@ def base_height(trunk_height_above_terrain: np.ndarray, target: float) -> np.nda
 
 def dof_acc(joint_velocities: np.ndarray, last_joint_velocities: np.ndarray, dt: float) -> np.ndarray:
     """|(qdot_{t-1} - qdot_t) / dt|^2 over the joints, dt the policy time step."""
-    return np.sum(((last_joint_velocities - joint_velocities) / dt) ** 2, axis=-1)
+    return namespace(joint_velocities).sum(((last_joint_velocities - joint_velocities) / dt) ** 2, axis=-1)
 
 
 def torques(joint_torques: np.ndarray) -> np.ndarray:
     """|tau|^2 over the joints."""
-    return np.sum(joint_torques**2, axis=-1)
+    return namespace(joint_torques).sum(joint_torques**2, axis=-1)
 
 
 def action_rate(actions: np.ndarray, last_actions: np.ndarray) -> np.ndarray:
     """|a_{t-1} - a_t|^2, on the policy's actions as the authors' code does (the paper writes q*, which is
     the same up to the constant factor (0.25 s)^2 per joint)."""
-    return np.sum((last_actions - actions) ** 2, axis=-1)
+    return namespace(actions).sum((last_actions - actions) ** 2, axis=-1)
 
 
 def collision(thigh_contact: np.ndarray, calf_contact: np.ndarray) -> np.ndarray:
     """Number of thighs and calves touching the terrain (the paper's 'self collision': leg links against
     anything; the robot's own links do not collide with each other here)."""
-    return np.sum(thigh_contact > 0, axis=-1) + np.sum(calf_contact > 0, axis=-1)
+    xp = namespace(thigh_contact, calf_contact)
+    return xp.sum(thigh_contact > 0, axis=-1) + xp.sum(calf_contact > 0, axis=-1)
 
 
 def feet_air_time(
     air_time_at_touchdown: np.ndarray, first_contact: np.ndarray, command_xy: np.ndarray, target: float
 ) -> np.ndarray:
     """sum over feet touching down this step of (t_air - target); zero for a standing command (|v*_xy| < 0.1)."""
-    reward = np.sum((air_time_at_touchdown - target) * first_contact, axis=-1)
-    return reward * (np.linalg.norm(command_xy, axis=-1) > 0.1)
+    xp = namespace(air_time_at_touchdown, first_contact, command_xy)
+    reward = xp.sum((air_time_at_touchdown - target) * first_contact, axis=-1)
+    return reward * (xp.linalg.vector_norm(command_xy, axis=-1) > 0.1)
 
 
 def foot_end_position(p_HipFoot_H_xy: np.ndarray, offsets_H: np.ndarray, sigma: float) -> np.ndarray:
     """sum over feet of exp(-|p_foot_xy - p_hip_xy - offset|^2 / sigma), heading frame; (..., 4, 2) in."""
-    return np.sum(np.exp(-np.sum((p_HipFoot_H_xy - offsets_H) ** 2, axis=-1) / sigma), axis=-1)
+    xp = namespace(p_HipFoot_H_xy)
+    return xp.sum(
+        xp.exp(-xp.sum((p_HipFoot_H_xy - constant(offsets_H, p_HipFoot_H_xy)) ** 2, axis=-1) / sigma), axis=-1
+    )
 
 
 def dof_pos_limits(
     joint_positions: np.ndarray, lower: np.ndarray, upper: np.ndarray, soft_fraction: float
 ) -> np.ndarray:
     """sum over joints of how far (rad) each is outside the central soft_fraction of its range."""
+    xp = namespace(joint_positions)
+    lower, upper = constant(lower, joint_positions), constant(upper, joint_positions)
     middle, half_range = (lower + upper) / 2.0, (upper - lower) / 2.0
     soft_lower, soft_upper = middle - soft_fraction * half_range, middle + soft_fraction * half_range
-    below = np.clip(soft_lower - joint_positions, 0.0, None)
-    above = np.clip(joint_positions - soft_upper, 0.0, None)
-    return np.sum(below + above, axis=-1)
+    below = xp.clip(soft_lower - joint_positions, min=0.0)
+    above = xp.clip(joint_positions - soft_upper, min=0.0)
+    return xp.sum(below + above, axis=-1)
 
 
 def foot_slip(foot_contact: np.ndarray, v_foot_W_xy: np.ndarray) -> np.ndarray:
     """sum over feet in contact of |v_foot_xy|^2 (m/s)^2: feet that slide while loaded are a simulation
     artefact a policy should not learn to use."""
-    return np.sum(foot_contact * np.sum(v_foot_W_xy**2, axis=-1), axis=-1)
+    xp = namespace(foot_contact, v_foot_W_xy)
+    return xp.sum(foot_contact * xp.sum(v_foot_W_xy**2, axis=-1), axis=-1)
 
 
 def duty_factor_floor(foot_duty_average: np.ndarray, floor: float) -> np.ndarray:
     """sum over feet of max(0, floor - d_foot), d_foot the foot's running duty factor: every foot must carry
     the robot part of the time (a foot that only dabs makes a three-legged shuffle)."""
-    return np.sum(np.clip(floor - foot_duty_average, 0.0, None), axis=-1)
+    xp = namespace(foot_duty_average)
+    return xp.sum(xp.clip(floor - foot_duty_average, min=0.0), axis=-1)
 
 
 DIAGONAL_PAIRS = tuple(
@@ -121,9 +135,10 @@ def trot_symmetry(foot_contact: np.ndarray, command_xy: np.ndarray) -> np.ndarra
     """Number of diagonal pairs (FR-RL, FL-RR) whose feet are both down or both up, 0..2; zero for a standing
     command (|v*_xy| < 0.1), as feet_air_time. A foot that dabs while its diagonal partner carries the robot
     (a limp the duty-factor floor only bounds) loses it."""
+    xp = namespace(foot_contact, command_xy)
     loaded = foot_contact > 0
-    agree = sum((loaded[..., a] == loaded[..., b]).astype(float) for a, b in DIAGONAL_PAIRS)
-    return agree * (np.linalg.norm(command_xy, axis=-1) > 0.1)
+    agree = sum(xp.astype(loaded[..., a] == loaded[..., b], command_xy.dtype) for a, b in DIAGONAL_PAIRS)
+    return agree * (xp.linalg.vector_norm(command_xy, axis=-1) > 0.1)
 
 
 def foot_clearance(
@@ -132,8 +147,9 @@ def foot_clearance(
     """sum over feet off the ground of max(0, target - h_foot)^2 |v_foot_xy| (m^3/s), h_foot the foot's lowest point
     above the terrain under it: a foot that swings forward low stubs on a riser that a blind student cannot see
     (walk-these-ways' swing-height term, one-sided: a higher swing is not penalized here)."""
-    deficit = np.clip(target - foot_clearance_above_ground, 0.0, None)
-    return np.sum((1.0 - foot_contact) * deficit**2 * np.linalg.norm(v_foot_W_xy, axis=-1), axis=-1)
+    xp = namespace(foot_clearance_above_ground, foot_contact, v_foot_W_xy)
+    deficit = xp.clip(target - foot_clearance_above_ground, min=0.0)
+    return xp.sum((1.0 - foot_contact) * deficit**2 * xp.linalg.vector_norm(v_foot_W_xy, axis=-1), axis=-1)
 
 
 @dataclass(frozen=True)
@@ -238,12 +254,13 @@ def compute_rewards(
     """The total reward per world and each weighted term (weight x dt x term), for terms of nonzero weight."""
     check_reward_weights(weights)
     weighted = {}
-    total = np.zeros(inputs.command.shape[0])
+    xp = namespace(inputs.command)
+    total = xp.zeros_like(inputs.command[:, 0])
     for name, weight in weights.items():
         if weight == 0.0:
             continue
         weighted[name] = weight * parameters.policy_time_step * REWARD_TERMS[name](inputs, parameters)
         total += weighted[name]
     if only_positive_total:
-        total = np.clip(total, 0.0, None)
+        total = xp.clip(total, min=0.0)
     return total, weighted

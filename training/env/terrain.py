@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from paloco_drake.arrays import as_float, constant, namespace
 from training.env.config import TerrainCurriculumConfig
 
 TERRAIN_TYPES: tuple[str, ...] = (
@@ -186,14 +187,20 @@ def generate_terrain(config: TerrainCurriculumConfig, rng: np.random.Generator) 
 
 
 def sample_heights(terrain: TerrainMap, points_W: np.ndarray) -> np.ndarray:
-    """m; terrain height at world xy points (..., 2), bilinear between samples; the edge value outside the map."""
-    points_W = np.asarray(points_W, dtype=float)
+    """m; terrain height at world xy points (..., 2), bilinear between samples; the edge value outside the map.
+    Points may be a torch tensor (paloco_drake.arrays): the map is then copied to its device once."""
+    xp = namespace(points_W)
+    points_W = as_float(points_W, xp)
+    # A world whose simulation blew up has non-finite points: they read the origin's height, not an index from NaN.
+    points_W = xp.where(xp.isfinite(points_W), points_W, 0.0)
     ny, nx = terrain.heights.shape
-    fx = np.clip(points_W[..., 0] / terrain.resolution, 0.0, nx - 1.000001)
-    fy = np.clip(points_W[..., 1] / terrain.resolution, 0.0, ny - 1.000001)
-    ix, iy = fx.astype(np.intp), fy.astype(np.intp)
+    fx = xp.clip(points_W[..., 0] / terrain.resolution, min=0.0, max=nx - 1.000001)
+    fy = xp.clip(points_W[..., 1] / terrain.resolution, min=0.0, max=ny - 1.000001)
+    # The cells' indices clipped too: in float32, nx - 1.000001 rounds to nx - 1 on a large map.
+    ix = xp.clip(xp.astype(fx, xp.int64), max=nx - 2)
+    iy = xp.clip(xp.astype(fy, xp.int64), max=ny - 2)
     tx, ty = fx - ix, fy - iy
-    flat = terrain.heights.ravel()
+    flat = xp.reshape(constant(terrain.heights, points_W), (-1,))
     index = iy * nx + ix
     h00, h01 = flat[index], flat[index + 1]
     h10, h11 = flat[index + nx], flat[index + nx + 1]
@@ -221,7 +228,8 @@ def update_terrain_levels(
     demote = ~promote & (terminated | (episode_tracking < config.demote_tracking))
     if config.keep_level_after_pushed_falls and pushed is not None:
         demote &= ~(terminated & pushed)
-    new_levels = levels + promote.astype(levels.dtype) - demote.astype(levels.dtype)
+    xp = namespace(levels)
+    new_levels = levels + xp.astype(promote, levels.dtype) - xp.astype(demote, levels.dtype)
     beyond = new_levels >= config.num_levels
-    new_levels[beyond] = rng.integers(0, config.num_levels, size=int(beyond.sum()))
-    return np.maximum(new_levels, 0)
+    new_levels[beyond] = rng.integers(0, config.num_levels, size=int(xp.sum(beyond)))
+    return xp.clip(new_levels, min=0)

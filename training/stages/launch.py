@@ -16,7 +16,7 @@ import torch
 from paloco_drake.cli import SEED_LIMIT
 from paloco_drake.policies import save_policy
 from paloco_drake.typed_yaml import ConfigError
-from training.env.backends import BACKENDS
+from training.env.backends import ARRAY_LIBRARIES, BACKENDS
 from training.env.config import EnvConfig, actuators_observed
 from training.env.go1_env import Go1MujocoEnv
 from training.stages import distributed
@@ -47,10 +47,14 @@ class StageOptions:
     device: str = "cpu"
     """Torch device of the networks and observations ('cpu', 'cuda', 'cuda:<n>'), and MuJoCo Warp's with backend
     'warp' (C MuJoCo always steps on the CPU; its observations then move to the device)."""
+    arrays: str | None = None
+    """Overrides physics.arrays, the kind of the env's own arrays ('auto', 'numpy', 'torch')."""
 
     def __post_init__(self) -> None:
         if self.backend is not None and self.backend not in BACKENDS:
             raise ConfigError(f"--backend must be one of {', '.join(BACKENDS)}, got {self.backend!r}")
+        if self.arrays is not None and self.arrays not in ARRAY_LIBRARIES:
+            raise ConfigError(f"--arrays must be one of {', '.join(ARRAY_LIBRARIES)}, got {self.arrays!r}")
         if not (self.device == "cpu" or self.device == "cuda" or self.device.startswith("cuda:")):
             raise ConfigError(f"--device must be 'cpu', 'cuda' or 'cuda:<n>', got {self.device!r}")
         if self.iterations is not None and self.iterations < 1:
@@ -70,11 +74,17 @@ def new_stage_configs(stage: str, options: StageOptions) -> tuple[EnvConfig, Any
 
 
 def with_backend(env_config: EnvConfig, options: StageOptions) -> EnvConfig:
-    """The env config with --backend and --device applied (the warp backend simulates on the stage's device)."""
-    if options.backend is None:
-        return env_config
-    device = distributed.process_device(options.device, distributed.current()) if options.backend == "warp" else "cpu"
-    return replace(env_config, physics=replace(env_config.physics, backend=options.backend, device=device))
+    """The env config with --backend, --device and --arrays applied (the warp backend simulates on the stage's
+    device)."""
+    physics = env_config.physics
+    if options.arrays is not None:
+        physics = replace(physics, arrays=options.arrays)
+    if options.backend is not None:
+        device = (
+            distributed.process_device(options.device, distributed.current()) if options.backend == "warp" else "cpu"
+        )
+        physics = replace(physics, backend=options.backend, device=device)
+    return replace(env_config, physics=physics)
 
 
 def with_observed_actuators(env_config: EnvConfig, observed: bool, reason: str) -> EnvConfig:

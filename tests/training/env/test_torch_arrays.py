@@ -1,0 +1,186 @@
+"""The env's torch arrays path (physics.arrays 'torch', the GPU path) tested on the CPU.
+
+- On C MuJoCo (float64) with numpy's draws replayed, the torch path is the numpy path: the same observations,
+  rewards, resets and states, step after step, through resets, kicks, the terrain and the joint randomization.
+  This holds the env's arithmetic to one code path over both kinds.
+- On MuJoCo Warp the torch path steps like C MuJoCo as closely as the numpy path does (training.backend_parity).
+- Its step loop reads nothing back to the host and copies nothing to the device (on a GPU each would be a copy
+  between host and device): no tensor is turned into a number or a numpy array, and no numpy array into a tensor.
+"""
+
+from __future__ import annotations
+
+import collections
+import traceback
+
+import numpy as np
+import pytest
+import torch
+
+from paloco_drake.arrays import TorchRandom, host_array
+from paloco_drake.typed_yaml import ConfigError
+from training.env.backends import BackendError
+from training.env.config import load_env_config
+from training.env.go1_env import Go1MujocoEnv
+
+pytestmark = pytest.mark.slow
+
+BUSY_OVERRIDES = {
+    "num_envs": 12,
+    "terrain": {"mode": "curriculum"},
+    # Kicks every 0.3 s (angular and linear) and a force from the first step.
+    "perturbation": {"kick_interval": 0.3, "kick_max_linear_velocity_xy": 0.5, "max_force_xy_start": 40.0},
+    "episode_length": 1.0,
+}
+
+
+def twin_envs(overrides: dict, backend: str = "mujoco") -> tuple[Go1MujocoEnv, Go1MujocoEnv]:
+    """(numpy env, torch env) of one config; the torch env replays numpy's draws of the same seed."""
+    physics = {"backend": backend}
+    numpy_config = load_env_config("cpu", {**overrides, "physics": {**physics, "arrays": "numpy"}})
+    torch_config = load_env_config("cpu", {**overrides, "physics": {**physics, "arrays": "torch"}})
+    dtype = torch.float64 if backend == "mujoco" else torch.float32
+    stream = TorchRandom(torch_config.seed, "cpu", dtype, host=np.random.default_rng(torch_config.seed))
+    return Go1MujocoEnv(numpy_config), Go1MujocoEnv(torch_config, random_stream=stream)
+
+
+def test_the_torch_path_is_the_numpy_path_on_c_mujoco():
+    numpy_env, torch_env = twin_envs(BUSY_OVERRIDES)
+    assert torch_env.arrays == "torch" and isinstance(torch_env.qpos, torch.Tensor)
+    assert torch_env.qpos.dtype == torch.float64
+    generator = torch.Generator().manual_seed(0)
+    resets = kicks = 0
+    for _ in range(120):
+        actions = 0.6 * torch.randn(numpy_env.num_envs, 12, generator=generator)
+        kicks += int(numpy_env.kick_clock.due().sum())
+        steps = [env.step(actions) for env in (numpy_env, torch_env)]
+        (observations_np, rewards_np, done_np, extras_np), (observations_t, rewards_t, done_t, extras_t) = steps
+        for group in observations_np.keys():
+            torch.testing.assert_close(observations_t[group], observations_np[group], rtol=0, atol=1e-6, msg=group)
+        torch.testing.assert_close(rewards_t, rewards_np, rtol=0, atol=1e-6)
+        assert torch.equal(done_t, done_np) and torch.equal(extras_t["time_outs"], extras_np["time_outs"])
+        np.testing.assert_allclose(host_array(torch_env.qpos), numpy_env.qpos, rtol=0, atol=1e-9)
+        for name, value in extras_np["log"].items():
+            assert float(extras_t["log"][name]) == pytest.approx(value, rel=1e-6, abs=1e-9), name
+        resets += int(done_np.sum())
+    assert resets >= numpy_env.num_envs and kicks > 0
+    np.testing.assert_array_equal(host_array(torch_env.terrain_levels), numpy_env.terrain_levels)
+    assert torch.equal(torch_env.episode_length_buf, numpy_env.episode_length_buf)
+
+
+def test_the_twin_check_sees_a_difference():
+    """The check above can fail: one world's command changed in the torch env shows in o_t at once."""
+    numpy_env, torch_env = twin_envs({**BUSY_OVERRIDES, "num_envs": 2})
+    torch_env.commands[1, 0] += 0.1
+    observations_np, *_ = numpy_env.step(torch.zeros(2, 12))
+    observations_t, *_ = torch_env.step(torch.zeros(2, 12))
+    assert not torch.allclose(observations_t["policy"], observations_np["policy"], atol=1e-6)
+
+
+@pytest.fixture(scope="module")
+def teacher():
+    from paloco_drake.policies import load_policy
+
+    return load_policy("paloco_teacher")
+
+
+def test_the_warp_env_on_torch_arrays_steps_like_c_mujoco(teacher):
+    pytest.importorskip("mujoco_warp")
+    from training.backend_parity import parity_envs, run_parity, summarize
+
+    reference, candidate = parity_envs("flat", num_envs=8, policy=teacher, arrays="torch")
+    assert candidate.arrays == "torch" and candidate.qpos.dtype == torch.float32
+    records = run_parity(reference, candidate, teacher, steps=60, resync=False)
+    quantities = summarize(*records, checkpoints=[0, 49])["quantities"]
+    # The numpy path's bounds (test_backends.test_flat_free_running_trajectories_agree_for_a_second).
+    assert quantities["trunk_position"]["at_step"]["50"]["max"] < 1.0e-4
+    assert quantities["joint_positions"]["at_step"]["50"]["max"] < 1.0e-4
+    assert quantities["observation"]["at_step"]["50"]["max"] < 1.0e-3
+    assert quantities["reward"]["at_step"]["50"]["max"] < 1.0e-5
+
+
+class HostTraffic:
+    """Counts, with where they happen, the calls that move a tensor's values to the host (a number, a numpy array,
+    a CPU copy) or a numpy array's into a tensor, while in the context."""
+
+    READS = ("__array__", "numpy", "item", "tolist", "__float__", "__int__", "__bool__", "__index__", "cpu")
+
+    def __init__(self):
+        self.calls: collections.Counter = collections.Counter()
+
+    def _where(self) -> str:
+        return "".join(traceback.format_stack(limit=5)[-4:-2])
+
+    def __enter__(self):
+        self._saved = {name: getattr(torch.Tensor, name) for name in self.READS}
+        self._saved_functions = {name: getattr(torch, name) for name in ("as_tensor", "from_numpy", "tensor")}
+        for name, original in self._saved.items():
+
+            def counted(tensor, *args, _name=name, _original=original, **kwargs):
+                self.calls[(_name, self._where())] += 1
+                return _original(tensor, *args, **kwargs)
+
+            setattr(torch.Tensor, name, counted)
+        for name, original in self._saved_functions.items():
+
+            def counted_function(data, *args, _name=name, _original=original, **kwargs):
+                if not isinstance(data, torch.Tensor):
+                    self.calls[(_name, self._where())] += 1
+                return _original(data, *args, **kwargs)
+
+            setattr(torch, name, counted_function)
+        return self
+
+    def __exit__(self, *exception):
+        for name, original in self._saved.items():
+            setattr(torch.Tensor, name, original)
+        for name, original in self._saved_functions.items():
+            setattr(torch, name, original)
+
+
+def test_the_torch_step_loop_moves_nothing_between_host_and_device():
+    """On MuJoCo Warp (C MuJoCo's own flags are host arrays, which the mujoco backend wraps without a copy)."""
+    pytest.importorskip("mujoco_warp")
+    overrides = {**BUSY_OVERRIDES, "num_envs": 4, "episode_length": 20.0, "perturbation": {"kick_interval": 0.1}}
+    config = load_env_config("cpu", {**overrides, "physics": {"backend": "warp", "arrays": "torch"}})
+    env = Go1MujocoEnv(config)
+    env.step(torch.zeros(4, 12))  # the first step copies the constants to the device, once
+    with HostTraffic() as traffic:
+        for _ in range(12):  # two kicks, no episode ends
+            _, _, done, _ = env.step(torch.zeros(4, 12))
+    assert not bool(done.any())
+    assert dict(traffic.calls) == {}
+
+
+def test_the_traffic_counter_sees_a_log_figure_read_back_at_every_step():
+    """The check above can fail: log figures made floats on the torch path (as the numpy path makes them) are seen."""
+    pytest.importorskip("mujoco_warp")
+    config = load_env_config("smoke", {"num_envs": 2, "physics": {"backend": "warp", "arrays": "torch"}})
+    env = Go1MujocoEnv(config)
+    env.step(torch.zeros(2, 12))
+    env._log_value = float
+    with HostTraffic() as traffic:
+        env.step(torch.zeros(2, 12))
+    assert {name for name, _ in traffic.calls} == {"__float__"}
+
+
+def test_curricula_and_random_stream_resume_on_the_torch_path_and_not_across_paths():
+    overrides = {"num_envs": 4, "terrain": {"mode": "curriculum"}, "physics": {"arrays": "torch"}}
+    env = Go1MujocoEnv(load_env_config("cpu", overrides))
+    for _ in range(5):
+        env.step(torch.zeros(4, 12))
+    state = env.curriculum_state()
+    resumed = Go1MujocoEnv(load_env_config("cpu", {**overrides, "seed": 99}))
+    resumed.load_curriculum_state(state)
+    assert torch.equal(resumed.terrain_levels, env.terrain_levels)
+    env.load_curriculum_state(state)  # both reset from the same random state: the same draws
+    torch.testing.assert_close(resumed.commands, env.commands, rtol=0, atol=0)
+    numpy_env = Go1MujocoEnv(load_env_config("cpu", {**overrides, "physics": {"arrays": "numpy"}}))
+    with pytest.raises(BackendError, match="saved by the torch arrays path"):
+        numpy_env.load_curriculum_state(state)
+
+
+def test_physics_arrays_is_checked_by_name():
+    with pytest.raises(ConfigError, match="arrays: must be one of auto, numpy, torch, got 'jax'"):
+        load_env_config("smoke", {"physics": {"arrays": "jax"}})
+    assert Go1MujocoEnv(load_env_config("smoke", {"num_envs": 2})).arrays == "numpy"  # auto on the CPU
