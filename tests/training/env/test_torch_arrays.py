@@ -44,13 +44,21 @@ def twin_envs(overrides: dict, backend: str = "mujoco") -> tuple[Go1MujocoEnv, G
     return Go1MujocoEnv(numpy_config), Go1MujocoEnv(torch_config, random_stream=stream)
 
 
-def test_the_torch_path_is_the_numpy_path_on_c_mujoco():
-    numpy_env, torch_env = twin_envs(BUSY_OVERRIDES)
+@pytest.mark.parametrize("terrain", ["curriculum", "flat_then_curriculum"])
+def test_the_torch_path_is_the_numpy_path_on_c_mujoco(terrain):
+    """From the first step on the tiles, or flat until the switch to the tiles at step 60; curriculum checks every
+    0.6 s (the force curriculum's Fmax and the terrain levels move)."""
+    numpy_env, torch_env = twin_envs({**BUSY_OVERRIDES, "terrain": {"mode": terrain}})
     assert torch_env.arrays == "torch" and isinstance(torch_env.qpos, torch.Tensor)
     assert torch_env.qpos.dtype == torch.float64
+    for env in (numpy_env, torch_env):
+        env.curricula.check_interval_steps = 30
     generator = torch.Generator().manual_seed(0)
     resets = kicks = 0
-    for _ in range(120):
+    for step in range(120):
+        if step == 60 and terrain == "flat_then_curriculum":
+            for env in (numpy_env, torch_env):
+                env.enable_terrain()
         actions = 0.6 * torch.randn(numpy_env.num_envs, 12, generator=generator)
         kicks += int(numpy_env.kick_clock.due().sum())
         steps = [env.step(actions) for env in (numpy_env, torch_env)]
@@ -63,8 +71,9 @@ def test_the_torch_path_is_the_numpy_path_on_c_mujoco():
         for name, value in extras_np["log"].items():
             assert float(extras_t["log"][name]) == pytest.approx(value, rel=1e-6, abs=1e-9), name
         resets += int(done_np.sum())
-    assert resets >= numpy_env.num_envs and kicks > 0
+    assert resets >= numpy_env.num_envs and kicks > 0 and numpy_env.terrain_active
     np.testing.assert_array_equal(host_array(torch_env.terrain_levels), numpy_env.terrain_levels)
+    assert torch_env.max_force_xy == numpy_env.max_force_xy
     assert torch.equal(torch_env.episode_length_buf, numpy_env.episode_length_buf)
 
 
