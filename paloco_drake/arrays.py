@@ -9,6 +9,7 @@ their precision (float32 on the GPU, float64 on the CPU path), and constants are
 
 from __future__ import annotations
 
+import weakref
 from types import ModuleType
 from typing import Any
 
@@ -49,27 +50,28 @@ def as_float(array: Any, xp: ModuleType, like: Any = None) -> Any:
     return xp.asarray(array, dtype=dtype, device=target_device)
 
 
-_CONSTANTS: dict[tuple[int, Any, Any], tuple[np.ndarray, Any]] = {}
+_CONSTANTS: dict[tuple[int, Any, Any], Any] = {}
 
 
 def constant(values: np.ndarray, like: Any) -> Any:
-    """values (a module-level numpy constant: it is cached by identity, so never a temporary) as an array of
-    like's namespace, float dtype and device; on the torch path made once per (constant, dtype, device), so that
-    the step loop copies no constant to the device."""
+    """values (a numpy constant, never written to: e.g. a module's) as an array of like's namespace, float dtype
+    and device; on the torch path copied once per (constant, dtype, device), so that a step loop copies no constant
+    to the device. The copy is dropped with its constant, so that a temporary (copied at every call) leaves nothing
+    behind."""
     if not is_torch_array(like):
         return values
     key = (id(values), like.dtype, like.device)
-    cached = _CONSTANTS.get(key)
-    # The array itself is kept beside its copy, so that its id cannot be reused by another constant.
-    if cached is None or cached[0] is not values:
+    converted = _CONSTANTS.get(key)
+    if converted is None:
         values_array = np.asarray(values)
         if values_array.dtype.kind in "biu":  # masks and indices keep their kind
             converted = namespace(like).asarray(values_array, device=like.device)
         else:
             converted = as_float(values_array, namespace(like), like)
-        cached = (values, converted)
-        _CONSTANTS[key] = cached
-    return cached[1]
+        _CONSTANTS[key] = converted
+        # An id is reused only after its array is gone, and then its entry is gone first.
+        weakref.finalize(values, _CONSTANTS.pop, key, None)
+    return converted
 
 
 def copy(array: Any) -> Any:

@@ -214,6 +214,12 @@ class WarpPhysics:
         # Kernels print the iteration limits as they hit them; C MuJoCo does not, and neither is a failure.
         self.model.opt.warn_overflow = int(self.model.opt.warn_overflow) & ~int(limits)
         self._torch_device = torch.device("cuda", self.device.ordinal) if self.device.is_cuda else torch.device("cpu")
+        self._warp_stream = self._warp_stream_for_torch = None
+        if self.arrays == "torch" and self.device.is_cuda:
+            self._warp_stream = wp.Stream(self.device)
+            self._warp_stream_for_torch = torch.cuda.ExternalStream(
+                self._warp_stream.cuda_stream, device=self._torch_device
+            )
         for name in ("qpos", "qvel", "sensordata"):  # failures() reads them
             self.bind(name)
 
@@ -225,12 +231,21 @@ class WarpPhysics:
             host = host.reshape(self.num_worlds)
         return host
 
-    def _stream(self):
-        """Warp's launches go on torch's current stream when torch tensors are bound on a GPU, so that they are
-        ordered with the env's torch arithmetic on them (warp's own stream would race it)."""
-        if self.arrays == "torch" and self.device.is_cuda:
-            return self._wp.ScopedStream(self._wp.stream_from_torch(torch.cuda.current_stream(self.device.alias)))
-        return contextlib.nullcontext()
+    @contextlib.contextmanager
+    def _launch_scope(self):
+        """Warp's work of one call, on the device. With torch tensors bound on a GPU it runs on a stream of the
+        backend's own (a CUDA graph cannot be captured on torch's legacy default stream), after the torch work
+        queued on torch's current stream so far and before any queued there after it, so that the env's torch
+        arithmetic and warp's kernels see each other's writes in order without the host waiting."""
+        with self._wp.ScopedDevice(self.device):
+            if self._warp_stream is None:
+                yield
+                return
+            torch_stream = torch.cuda.current_stream(self._torch_device)
+            self._warp_stream_for_torch.wait_stream(torch_stream)
+            with self._wp.ScopedStream(self._warp_stream):
+                yield
+            torch_stream.wait_stream(self._warp_stream_for_torch)
 
     def _mask(self, ids):
         """(N,) bool of the worlds ids, an array of the bound kind."""
@@ -300,7 +315,7 @@ class WarpPhysics:
     def set_const(self, ids: np.ndarray) -> None:
         """MuJoCo Warp recomputes the constants of every world (those of worlds not in ids do not change)."""
         self._push()
-        with self._wp.ScopedDevice(self.device), self._stream():
+        with self._launch_scope():
             self._mjw.set_const(self.model, self.data)
         self._pull()
 
@@ -308,7 +323,7 @@ class WarpPhysics:
         wp = self._wp
         self._push()
         active = self._mask(ids)
-        with wp.ScopedDevice(self.device), self._stream():
+        with self._launch_scope():
             if self.arrays == "torch":
                 if self._state_rows_view is None:
                     self._state_rows_view = wp.to_torch(self._state_rows)
@@ -335,12 +350,14 @@ class WarpPhysics:
         theirs describe the state before their last physics step (as inside mj_step), not the state now."""
         sensordata = self.bind("sensordata")
         kept = ~self._mask(ids)
-        saved = sensordata[kept]  # advanced indexing: a copy
+        # Whole copies and a select, not a gather by the mask (which would wait for the device).
+        saved = sensordata.clone() if self.arrays == "torch" else sensordata.copy()
         self._push()
-        with self._wp.ScopedDevice(self.device), self._stream():
+        with self._launch_scope():
             self._mjw.forward(self.model, self.data)
         self._pull()
-        sensordata[kept] = saved
+        xp = torch if self.arrays == "torch" else np
+        sensordata[...] = xp.where(kept[:, None], saved, sensordata)
         if self._mirrored:
             self._push()
 
@@ -351,7 +368,7 @@ class WarpPhysics:
     def step(self, nstep: int) -> np.ndarray:
         wp = self._wp
         self._push()
-        with wp.ScopedDevice(self.device), self._stream():
+        with self._launch_scope():
             self.data.overflow.zero_()
             if self.device.is_cuda:
                 graph = self._graphs.get(nstep)

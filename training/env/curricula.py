@@ -73,7 +73,7 @@ class Curricula:
         constant force acted at the end, are per ended world)."""
         xp = namespace(episode_tracking)
         # A float on the numpy path; a tensor on a device, so that no step waits for it.
-        tracking_sum = xp.sum(episode_tracking)
+        tracking_sum = xp.sum(episode_tracking, dtype=xp.float64)
         self._interval_tracking_sum += float(tracking_sum) if xp is np else tracking_sum
         self._interval_episodes += int(ids.shape[0])
         if self.terrain_active:

@@ -15,8 +15,10 @@ How a step flows (no Python per physics step, no Python loop over worlds):
 
 One code path over two array kinds (``physics.arrays``, paloco_drake.arrays): numpy views of the backend's arrays
 on the host (the CPU path), or torch tensors over the simulator's own arrays on its device (MuJoCo Warp on a GPU:
-the step loop copies nothing between host and device; its random draws come from a torch Generator there). The
-only waits for the device are the reset rows of a step (which worlds ended) and the curriculum checks.
+the step loop copies nothing between host and device; its random draws come from a torch Generator there). A step
+waits for the device once, to learn which worlds ended an episode (they are reset by index, as in legged_gym), and
+a curriculum check reads its interval's tracking; everything else is selected by masks (kicks, command
+resampling, the action delay, terrain levels past the top: a draw for every world and a ``where``).
 
 Memory per world: one state row (170 doubles), a sensordata row (61), the model fields it
 randomizes, expanded per world (whole fields: trunk mass, COM and the ground's friction, plus
@@ -55,7 +57,7 @@ from training.env.gait import GaitStep, GaitTracker
 from training.env.model import TrainingModel, build_training_model
 from training.env.observations import OBSERVATION_GROUPS, ObservationBuilder, check_observation_groups
 from training.env.randomization import (
-    ABDUCTION_JOINTS,
+    LEG_JOINT_INDICES,
     NominalActuators,
     NominalParameters,
     WorldParameters,
@@ -67,8 +69,8 @@ from training.env.rewards import RewardInputs, RewardParameters, check_reward_we
 from training.env.terrain import TerrainMap, generate_terrain, sample_heights
 
 TIMING_SECTIONS = ("actions", "physics", "state", "rewards", "resets", "observations")
-THIGH_AND_CALF_KINDS = np.array(constants.JOINT_KINDS) != "hip"
-"""Mask of a leg's joints (JOINT_KINDS order) that are not the abduction joint."""
+THIGH_AND_CALF_KINDS = np.flatnonzero(np.array(constants.JOINT_KINDS) != "hip")
+"""A leg's joints (JOINT_KINDS order) that are not the abduction joint (indices: a mask waits for a GPU)."""
 
 
 @dataclass
@@ -339,21 +341,29 @@ class Go1MujocoEnv(VecEnv):
         self._initial_state = np.empty(mujoco.mj_stateSize(model, integration))
         mujoco.mj_getState(model, data, self._initial_state, integration)
         # The model's index arrays, on the arrays' device (copied there once per batch, not at each use).
-        qpos = self._qpos
         model_indices = self.training_model
-        self._joint_qpos = constant(model_indices.joint_qpos, qpos)
-        self._joint_dof = constant(model_indices.joint_dof, qpos)
-        self._actuators = constant(model_indices.actuators, qpos)
+        self._joint_qpos = self._on_device(model_indices.joint_qpos)
+        self._joint_dof = self._on_device(model_indices.joint_dof)
+        self._actuators = self._on_device(model_indices.actuators)
         sensors = model_indices.sensors
         self._sensor_columns = dataclasses.replace(
             sensors,
             **{
-                field.name: constant(getattr(sensors, field.name), qpos)
+                field.name: self._on_device(getattr(sensors, field.name))
                 for field in dataclasses.fields(sensors)
                 if isinstance(getattr(sensors, field.name), np.ndarray)
             },
         )
         self._prepare_terrain_sampling()
+
+    def _on_device(self, values: np.ndarray):
+        """A host array of this env (index arrays, the height map) as an array of the env's kind and device: itself
+        on the numpy path; on the torch path a copy there, floats in the simulator's precision."""
+        if self.arrays == "numpy":
+            return values
+        if values.dtype.kind == "f":
+            return torch.as_tensor(values, dtype=self._qpos.dtype, device=self._qpos.device)
+        return torch.as_tensor(values, device=self._qpos.device)
 
     def _apply_world_parameters(self, ids: np.ndarray) -> None:
         trunk, ground = self.training_model.trunk_body, self.training_model.ground_geom
@@ -366,7 +376,7 @@ class Go1MujocoEnv(VecEnv):
     def _actuator_log(self) -> dict[str, float]:
         """Means over the worlds of the randomized joint and motor values (thigh and calf for the damping)."""
         parameters, xp = self.actuator_parameters, self.xp
-        leg_joints = ~constant(ABDUCTION_JOINTS, parameters.joint_damping)
+        leg_joints = constant(LEG_JOINT_INDICES, parameters.joint_damping)
         return {
             "randomization/joint_damping": self._log_value(xp.mean(parameters.joint_damping[:, leg_joints])),
             "randomization/joint_friction": self._log_value(xp.mean(parameters.joint_friction)),
@@ -424,9 +434,12 @@ class Go1MujocoEnv(VecEnv):
         device = self._array_device
         self._terrain_points_H = torch.from_numpy(privileged.terrain_sample_points_H().astype(np.float32)).to(device)
         terrain = self.terrain_map
+        self._terrain_heights_array = self._tile_centers_W = None
         if terrain is not None:
             heights = torch.from_numpy(terrain.heights.astype(np.float32))
             self._terrain_heights_tensor = heights.to(device)[None, None]
+            self._terrain_heights_array = self._on_device(terrain.heights)
+            self._tile_centers_W = self._on_device(terrain.tile_centers_W)
 
     @property
     def terrain_map(self) -> TerrainMap | None:
@@ -549,20 +562,23 @@ class Go1MujocoEnv(VecEnv):
         terrain = self.terrain_map
         if terrain is None:
             return self._zeros(tuple(points_W.shape[:-1]))
-        return sample_heights(terrain, points_W)
+        return sample_heights(terrain, points_W, self._terrain_heights_array)
 
     # ----------------------------------------------------------------------------------------------
     # Resets
 
-    def _sample_commands(self, ids: np.ndarray) -> None:
-        commands = self.cfg.commands
-        n = ids.shape[0]
-        self.commands[ids, 0] = self._rng.uniform(*commands.lin_vel_x, size=n)
-        self.commands[ids, 1] = self._rng.uniform(*commands.lin_vel_y, size=n)
-        self.commands[ids, 2] = self._rng.uniform(*commands.ang_vel_z, size=n)
+    def _draw_commands(self, n: int):
+        """(n, 3) fresh commands: vx, vy, wz uniform in their ranges, wz 0 with zero_yaw_rate_probability."""
+        commands, xp = self.cfg.commands, self.xp
+        vx = self._rng.uniform(*commands.lin_vel_x, size=n)
+        vy = self._rng.uniform(*commands.lin_vel_y, size=n)
+        wz = self._rng.uniform(*commands.ang_vel_z, size=n)
         if commands.zero_yaw_rate_probability > 0:
-            straight = self._rng.random(n) < commands.zero_yaw_rate_probability
-            self.commands[ids[straight], 2] = 0.0
+            wz = xp.where(self._rng.random(n) < commands.zero_yaw_rate_probability, 0.0, wz)
+        return xp.stack([vx, vy, wz], axis=-1)
+
+    def _sample_commands(self, ids: np.ndarray) -> None:
+        self.commands[ids] = self._draw_commands(ids.shape[0])
 
     def _reset_worlds(self, ids: np.ndarray) -> None:
         """Spawns worlds ids in the air at the default pose, on their terrain tile, with fresh episode draws."""
@@ -585,8 +601,7 @@ class Go1MujocoEnv(VecEnv):
         if terrain is None:
             origins = self._zeros((n, 2))
         else:
-            tile_centers_W = constant(terrain.tile_centers_W, self._qpos)
-            origins = tile_centers_W[self.curricula.terrain_levels[ids], self.curricula.terrain_columns[ids]]
+            origins = self._tile_centers_W[self.curricula.terrain_levels[ids], self.curricula.terrain_columns[ids]]
         jitter = config.terrain.spawn_jitter if terrain is not None else 0.0
         spawn_xy = origins + self._rng.uniform(-jitter, jitter, size=(n, 2))
         yaw = self._rng.uniform(-np.pi, np.pi, size=n) if config.spawn_random_yaw else self._zeros(n)
@@ -730,12 +745,13 @@ class Go1MujocoEnv(VecEnv):
         extras = {"time_outs": self._tensor(timed_out), "log": log, "simulation_failed": self._tensor(failed)}
         self._tick("observations", clock)
         self.timing_steps += 1
-        return self._observations, to_float32_tensor(rewards), self._tensor(done), extras
+        return self._observations, self._tensor(to_float32_tensor(rewards)), self._tensor(done), extras
 
-    @staticmethod
-    def _tensor(array) -> torch.Tensor:
-        """array as a torch tensor (a view of a numpy array; a tensor as it is)."""
-        return array if isinstance(array, torch.Tensor) else torch.from_numpy(array)
+    def _tensor(self, array) -> torch.Tensor:
+        """array as a torch tensor on the env's device, as the observations (a numpy array is wrapped, not
+        copied, on the CPU)."""
+        tensor = array if isinstance(array, torch.Tensor) else torch.from_numpy(array)
+        return tensor.to(self.device)
 
     def _apply_actions(self, actions: torch.Tensor) -> None:
         """Clipped actions -> joint targets q* in the batch's ctrl rows (the PD runs inside MuJoCo)."""
@@ -749,18 +765,18 @@ class Go1MujocoEnv(VecEnv):
 
     def _apply_perturbations(self) -> None:
         """Due kicks change the trunk velocity; the episode's constant force acts inside its window."""
-        config = self.cfg.perturbation
-        kicked = flatnonzero(self.kick_clock.due())
-        if kicked.shape[0]:
+        config, xp, N = self.cfg.perturbation, self.xp, self.num_envs
+        # Draws for every world and a select by the due mask (indices of the due worlds would wait for the device);
+        # whether any world is due is known on the host.
+        if self.kick_clock.any_due():
+            due = self.kick_clock.due()[:, None]
             # The kick sets the trunk's angular velocity (trunk frame), as the authors' code does.
-            self._qvel[kicked, 3:6] = perturbation.sample_kicks(
-                self._rng, kicked.shape[0], config.kick_max_angular_velocity
-            )
+            kicks = perturbation.sample_kicks(self._rng, N, config.kick_max_angular_velocity)
+            self._qvel[:, 3:6] = xp.where(due, kicks, self._qvel[:, 3:6])
             if config.kick_max_linear_velocity_xy > 0.0:
                 # An impulse: the horizontal trunk velocity (world frame) changes by a random amount.
-                self._qvel[kicked, 0:2] += perturbation.sample_linear_kicks(
-                    self._rng, kicked.shape[0], config.kick_max_linear_velocity_xy
-                )
+                impulses = perturbation.sample_linear_kicks(self._rng, N, config.kick_max_linear_velocity_xy)
+                self._qvel[:, 0:2] += xp.where(due, impulses, 0.0)
         self.kick_clock.advance()
         active = perturbation.force_window_active(self._episode_steps, self.max_episode_length, config.window)
         self.applied_force_W = self.episode_forces_W * active[:, None]
@@ -769,19 +785,19 @@ class Go1MujocoEnv(VecEnv):
     def _step_physics(self) -> np.ndarray:
         """decimation physics steps of every world; (N,) whether a world's simulation failed.
 
-        A world with an action delay keeps its previous joint targets for the first physics step."""
-        failed = self._zeros(self.num_envs, self.xp.bool)
-        delayed = flatnonzero(self.actuator_parameters.delay_steps > 0)
-        substeps = [self.cfg.physics.decimation]
-        if delayed.shape[0]:
-            self._ctrl[delayed[:, None], self._actuators] = self._previous_targets[delayed]
-            substeps = [1, self.cfg.physics.decimation - 1]
-        for k, nstep in enumerate(substeps):
-            if k == 1:
-                self._ctrl[:, self._actuators] = self._targets
-            if nstep == 0:
-                continue
-            failed |= self.batch.step(nstep)
+        A world with an action delay keeps its previous joint targets for the first physics step. With the joints
+        and motors randomized the first step is always a call of its own (whichever worlds are delayed: asking
+        would wait for the device), which steps the physics as one call would."""
+        decimation, xp = self.cfg.physics.decimation, self.xp
+        failed = self._zeros(self.num_envs, xp.bool)
+        if self.cfg.domain_randomization.actuators.enabled:
+            delayed = (self.actuator_parameters.delay_steps > 0)[:, None]
+            self._ctrl[:, self._actuators] = xp.where(delayed, self._previous_targets, self._targets)
+            failed |= self.batch.step(1)
+            self._ctrl[:, self._actuators] = self._targets
+            decimation -= 1
+        if decimation > 0:
+            failed |= self.batch.step(decimation)
         self._previous_targets = self._targets
         return failed
 
@@ -826,7 +842,9 @@ class Go1MujocoEnv(VecEnv):
             w_WB_B=quantities.w_WB_B,
             projected_gravity=-quantities.R_WB[:, 2, :],
             # legged_gym's trunk height: above the mean terrain height of the T_t samples.
-            trunk_height_above_terrain=quantities.p_WB[:, 2] - xp.mean(terrain_heights, axis=1),
+            # (the float32 samples averaged in the trunk position's precision: alike on numpy and torch)
+            trunk_height_above_terrain=quantities.p_WB[:, 2]
+            - xp.mean(xp.astype(terrain_heights, quantities.p_WB.dtype), axis=1),
             joint_positions=quantities.joint_positions,
             joint_velocities=quantities.joint_velocities,
             last_joint_velocities=self.last_joint_velocities,
@@ -850,8 +868,8 @@ class Go1MujocoEnv(VecEnv):
         tracking = xp.exp(
             -xp.sum((self.commands[:, :2] - quantities.v_WB_B[:, :2]) ** 2, axis=1) / self._curriculum_tracking_sigma
         )
-        rewards[failed] = 0.0
-        tracking[failed] = 0.0
+        rewards = xp.where(failed, 0.0, rewards)
+        tracking = xp.where(failed, 0.0, tracking)
         self.episode_tracking_sum += tracking
         log = {f"reward/{name}": self._finite_mean(values) for name, values in weighted_terms.items()}
         return rewards, log
@@ -901,9 +919,9 @@ class Go1MujocoEnv(VecEnv):
 
     def _resample_commands(self, done: np.ndarray) -> None:
         """Commands are redrawn every resampling period within an episode."""
-        resample = flatnonzero((self._episode_steps % self._command_resampling_steps == 0) & ~done)
-        if resample.shape[0]:
-            self._sample_commands(resample)
+        # Fresh commands for every world and a select, as for the kicks.
+        resample = (self._episode_steps % self._command_resampling_steps == 0) & ~done
+        self.commands[...] = self.xp.where(resample[:, None], self._draw_commands(self.num_envs), self.commands)
 
     # ----------------------------------------------------------------------------------------------
     # Curricula in checkpoints (training.stages.runner saves and restores them beside the networks)

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from paloco_drake.arrays import is_torch_array, namespace
+from paloco_drake.arrays import host_array, is_torch_array, namespace
 from training.env.config import PerturbationConfig
 
 
@@ -43,12 +43,18 @@ class KickClock:
     def __init__(self, interval_steps: int, phase: np.ndarray):
         self.interval_steps = int(interval_steps)
         self.phase = phase if is_torch_array(phase) else np.asarray(phase)
+        self._phase_host = host_array(phase)
+        """The phases on the host too: whether any world is due is then known without asking a device."""
         self.steps = 0
         """Policy steps since the env was made."""
 
     def due(self) -> np.ndarray:
-        """(N,) whether each world is kicked before the coming policy step."""
+        """(N,) whether each world is kicked before the coming policy step (an array of the phases' kind)."""
         return kick_due(self.steps + self.phase, self.interval_steps)
+
+    def any_due(self) -> bool:
+        """Whether any world is kicked before the coming policy step, from the host's copy of the phases."""
+        return bool(kick_due(self.steps + self._phase_host, self.interval_steps).any())
 
     def advance(self) -> None:
         self.steps += 1

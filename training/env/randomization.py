@@ -80,6 +80,9 @@ def replace_rows(parameters, ids: np.ndarray, new):
 
 ABDUCTION_JOINTS = np.array([kind == "hip" for leg in constants.LEG_NAMES for kind in constants.JOINT_KINDS])
 """Joint order mask of the hip abduction joints."""
+ABDUCTION_JOINT_INDICES = np.flatnonzero(ABDUCTION_JOINTS)
+LEG_JOINT_INDICES = np.flatnonzero(~ABDUCTION_JOINTS)
+"""The thigh and calf joints, joint order (index arrays: on a GPU a mask index waits for the device)."""
 
 
 @dataclass(frozen=True)
@@ -151,7 +154,7 @@ def randomize_actuators(
     if config.joint_damping is not None:
         draw = rng.uniform(*config.joint_damping, size=(num_worlds, 1 if per_world_draws else constants.NUM_LEGS))
         damping = xp.repeat(draw, constants.NUM_JOINTS // draw.shape[1], axis=1)
-        damping[:, constant(ABDUCTION_JOINTS, like)] *= config.abduction_damping_factor
+        damping[:, constant(ABDUCTION_JOINT_INDICES, like)] *= config.abduction_damping_factor
     friction = per_world(nominal.joint_friction)
     if config.joint_friction is not None:
         draw = rng.uniform(*config.joint_friction, size=(num_worlds, 1 if per_world_draws else constants.NUM_JOINTS))
@@ -170,16 +173,18 @@ def randomize_actuators(
         # Worlds that keep the model's joints and motors: the corner of every range that the gait criteria are
         # measured at, which independent draws almost never reach together.
         model = rng.random(num_worlds) < config.model_joint_probability
-        for values, nominal_values in (
-            (damping, nominal.joint_damping),
-            (friction, nominal.joint_friction),
-            (armature, nominal.armature),
-            (kp, nominal.kp),
-            (kd, nominal.kd),
-            (torque_limit, nominal.torque_limit),
-        ):
-            values[model] = nominal_values
-        delay[model] = 0
+        damping, friction, armature, kp, kd, torque_limit = (
+            xp.where(model[:, None], nominal_values, values)
+            for values, nominal_values in (
+                (damping, nominal.joint_damping),
+                (friction, nominal.joint_friction),
+                (armature, nominal.armature),
+                (kp, nominal.kp),
+                (kd, nominal.kd),
+                (torque_limit, nominal.torque_limit),
+            )
+        )
+        delay = xp.where(model, 0, delay)
     return ActuatorParameters(
         joint_damping=damping,
         joint_friction=friction,

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from paloco_drake.arrays import as_float, constant, namespace
+from paloco_drake.arrays import as_float, namespace
 from training.env.config import TerrainCurriculumConfig
 
 TERRAIN_TYPES: tuple[str, ...] = (
@@ -186,11 +186,15 @@ def generate_terrain(config: TerrainCurriculumConfig, rng: np.random.Generator) 
     return TerrainMap(heights=heights, resolution=resolution, tile_centers_W=centers, column_types=types)
 
 
-def sample_heights(terrain: TerrainMap, points_W: np.ndarray) -> np.ndarray:
+def sample_heights(terrain: TerrainMap, points_W: np.ndarray, heights: np.ndarray | None = None) -> np.ndarray:
     """m; terrain height at world xy points (..., 2), bilinear between samples; the edge value outside the map.
-    Points may be a torch tensor (paloco_drake.arrays): the map is then copied to its device once."""
+
+    Points may be a torch tensor (paloco_drake.arrays); heights: terrain.heights as an array of the points' kind
+    and device (the env keeps one), else terrain.heights is converted at each call."""
     xp = namespace(points_W)
     points_W = as_float(points_W, xp)
+    if heights is None:
+        heights = terrain.heights if xp is np else as_float(terrain.heights, xp, points_W)
     # A world whose simulation blew up has non-finite points: they read the origin's height, not an index from NaN.
     points_W = xp.where(xp.isfinite(points_W), points_W, 0.0)
     ny, nx = terrain.heights.shape
@@ -200,7 +204,7 @@ def sample_heights(terrain: TerrainMap, points_W: np.ndarray) -> np.ndarray:
     ix = xp.clip(xp.astype(fx, xp.int64), max=nx - 2)
     iy = xp.clip(xp.astype(fy, xp.int64), max=ny - 2)
     tx, ty = fx - ix, fy - iy
-    flat = xp.reshape(constant(terrain.heights, points_W), (-1,))
+    flat = xp.reshape(heights, (-1,))
     index = iy * nx + ix
     h00, h01 = flat[index], flat[index + 1]
     h10, h11 = flat[index + nx], flat[index + nx + 1]
@@ -231,5 +235,6 @@ def update_terrain_levels(
     xp = namespace(levels)
     new_levels = levels + xp.astype(promote, levels.dtype) - xp.astype(demote, levels.dtype)
     beyond = new_levels >= config.num_levels
-    new_levels[beyond] = rng.integers(0, config.num_levels, size=int(xp.sum(beyond)))
+    # A draw for every world and a select: counting the worlds beyond first would wait for the device.
+    new_levels = xp.where(beyond, rng.integers(0, config.num_levels, size=levels.shape[0]), new_levels)
     return xp.clip(new_levels, min=0)

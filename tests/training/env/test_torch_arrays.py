@@ -4,8 +4,10 @@
   rewards, resets and states, step after step, through resets, kicks, the terrain and the joint randomization.
   This holds the env's arithmetic to one code path over both kinds.
 - On MuJoCo Warp the torch path steps like C MuJoCo as closely as the numpy path does (training.backend_parity).
-- Its step loop reads nothing back to the host and copies nothing to the device (on a GPU each would be a copy
-  between host and device): no tensor is turned into a number or a numpy array, and no numpy array into a tensor.
+- Its step loop makes the host wait for the device only for the worlds that ended an episode (one ``nonzero``) and
+  moves no array between host and device: no tensor read as a number, no gather or scatter by a mask, no numpy
+  array made a tensor (HostTraffic, at the level of torch's operations; on the CPU, so stream order on a GPU is
+  not tested here).
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import traceback
 import numpy as np
 import pytest
 import torch
+from torch.utils._python_dispatch import TorchDispatchMode
 
 from paloco_drake.arrays import TorchRandom, host_array
 from paloco_drake.typed_yaml import ConfigError
@@ -46,15 +49,16 @@ def twin_envs(overrides: dict, backend: str = "mujoco") -> tuple[Go1MujocoEnv, G
 
 @pytest.mark.parametrize("terrain", ["curriculum", "flat_then_curriculum"])
 def test_the_torch_path_is_the_numpy_path_on_c_mujoco(terrain):
-    """From the first step on the tiles, or flat until the switch to the tiles at step 60; curriculum checks every
-    0.6 s (the force curriculum's Fmax and the terrain levels move)."""
+    """From the first step on the tiles, or flat until the switch to the tiles at step 60; a curriculum check every
+    0.6 s, and terrain levels promoted and demoted as episodes end."""
     numpy_env, torch_env = twin_envs({**BUSY_OVERRIDES, "terrain": {"mode": terrain}})
     assert torch_env.arrays == "torch" and isinstance(torch_env.qpos, torch.Tensor)
     assert torch_env.qpos.dtype == torch.float64
     for env in (numpy_env, torch_env):
         env.curricula.check_interval_steps = 30
     generator = torch.Generator().manual_seed(0)
-    resets = kicks = 0
+    resets = kicks = level_changes = 0
+    levels = np.array(numpy_env.terrain_levels)
     for step in range(120):
         if step == 60 and terrain == "flat_then_curriculum":
             for env in (numpy_env, torch_env):
@@ -71,7 +75,10 @@ def test_the_torch_path_is_the_numpy_path_on_c_mujoco(terrain):
         for name, value in extras_np["log"].items():
             assert float(extras_t["log"][name]) == pytest.approx(value, rel=1e-6, abs=1e-9), name
         resets += int(done_np.sum())
-    assert resets >= numpy_env.num_envs and kicks > 0 and numpy_env.terrain_active
+        if numpy_env.terrain_active and step != 60:
+            level_changes += int((numpy_env.terrain_levels != levels).sum())
+        levels = np.array(numpy_env.terrain_levels)
+    assert resets >= numpy_env.num_envs and kicks > 0 and level_changes > 0 and numpy_env.terrain_active
     np.testing.assert_array_equal(host_array(torch_env.terrain_levels), numpy_env.terrain_levels)
     assert torch_env.max_force_xy == numpy_env.max_force_xy
     assert torch.equal(torch_env.episode_length_buf, numpy_env.episode_length_buf)
@@ -108,69 +115,115 @@ def test_the_warp_env_on_torch_arrays_steps_like_c_mujoco(teacher):
     assert quantities["reward"]["at_step"]["50"]["max"] < 1.0e-5
 
 
-class HostTraffic:
-    """Counts, with where they happen, the calls that move a tensor's values to the host (a number, a numpy array,
-    a CPU copy) or a numpy array's into a tensor, while in the context."""
+class HostTraffic(TorchDispatchMode):
+    """Records, with where they happen, the operations that on a GPU would make the host wait for the device or
+    move values between them, while in the context: a tensor read as a number (``item``, ``float``), ``nonzero``
+    and the gathers and scatters by a boolean mask (their result's size depends on the mask's values), and a
+    numpy array made a tensor or a tensor made a numpy array."""
 
-    READS = ("__array__", "numpy", "item", "tolist", "__float__", "__int__", "__bool__", "__index__", "cpu")
+    MASK_OPERATIONS = (
+        torch.ops.aten.index.Tensor,
+        torch.ops.aten.index_put.default,
+        torch.ops.aten.index_put_.default,
+        torch.ops.aten._index_put_impl_.default,
+    )
+    WAITING_OPERATIONS = (
+        torch.ops.aten.nonzero.default,
+        torch.ops.aten._local_scalar_dense.default,
+        torch.ops.aten.masked_select.default,
+    )
 
     def __init__(self):
+        super().__init__()
         self.calls: collections.Counter = collections.Counter()
 
-    def _where(self) -> str:
-        return "".join(traceback.format_stack(limit=5)[-4:-2])
+    def _record(self, name: str) -> None:
+        # The innermost line of the env's own code (not of the array helpers) that led to it.
+        where = [line for line in traceback.format_stack()[:-3] if "/training/env/" in line]
+        self.calls[(name, where[-1].strip().splitlines()[-1].strip() if where else "?")] += 1
+
+    def __torch_dispatch__(self, func, types, args=(), kwargs=None):
+        kwargs = kwargs or {}
+        if func in self.WAITING_OPERATIONS:
+            self._record(str(func))
+        elif func in self.MASK_OPERATIONS:
+            indices = args[1] if len(args) > 1 else kwargs.get("indices", ())
+            if any(index is not None and index.dtype == torch.bool for index in indices):
+                self._record(f"{func} by a mask")
+        return func(*args, **kwargs)
 
     def __enter__(self):
-        self._saved = {name: getattr(torch.Tensor, name) for name in self.READS}
-        self._saved_functions = {name: getattr(torch, name) for name in ("as_tensor", "from_numpy", "tensor")}
+        self._saved = {name: getattr(torch, name) for name in ("as_tensor", "asarray", "from_numpy", "tensor")}
         for name, original in self._saved.items():
 
-            def counted(tensor, *args, _name=name, _original=original, **kwargs):
-                self.calls[(_name, self._where())] += 1
-                return _original(tensor, *args, **kwargs)
-
-            setattr(torch.Tensor, name, counted)
-        for name, original in self._saved_functions.items():
-
-            def counted_function(data, *args, _name=name, _original=original, **kwargs):
+            def counted(data, *args, _name=name, _original=original, **kwargs):
                 if not isinstance(data, torch.Tensor):
-                    self.calls[(_name, self._where())] += 1
+                    self._record(f"torch.{_name} of host data")
                 return _original(data, *args, **kwargs)
 
-            setattr(torch, name, counted_function)
-        return self
+            setattr(torch, name, counted)
+        self._saved_numpy = torch.Tensor.numpy
+
+        def numpy_counted(tensor, *args, **kwargs):
+            self._record("Tensor.numpy")
+            return self._saved_numpy(tensor, *args, **kwargs)
+
+        torch.Tensor.numpy = numpy_counted
+        return super().__enter__()
 
     def __exit__(self, *exception):
         for name, original in self._saved.items():
-            setattr(torch.Tensor, name, original)
-        for name, original in self._saved_functions.items():
             setattr(torch, name, original)
+        torch.Tensor.numpy = self._saved_numpy
+        return super().__exit__(*exception)
 
 
-def test_the_torch_step_loop_moves_nothing_between_host_and_device():
-    """On MuJoCo Warp (C MuJoCo's own flags are host arrays, which the mujoco backend wraps without a copy)."""
+def _warp_torch_env(num_envs: int, **overrides) -> Go1MujocoEnv:
     pytest.importorskip("mujoco_warp")
-    overrides = {**BUSY_OVERRIDES, "num_envs": 4, "episode_length": 20.0, "perturbation": {"kick_interval": 0.1}}
-    config = load_env_config("cpu", {**overrides, "physics": {"backend": "warp", "arrays": "torch"}})
-    env = Go1MujocoEnv(config)
+    overrides = {**BUSY_OVERRIDES, "num_envs": num_envs, "episode_length": 20.0, **overrides}
+    return Go1MujocoEnv(load_env_config("cpu", {**overrides, "physics": {"backend": "warp", "arrays": "torch"}}))
+
+
+WHICH_WORLDS_ENDED = ("aten.nonzero.default", "reset_ids = flatnonzero(done)")
+"""The one wait of a step: which worlds ended an episode (they are reset by index, as in legged_gym)."""
+
+
+def test_the_torch_step_loop_waits_only_for_the_ended_worlds_and_moves_nothing_between_host_and_device():
+    """On MuJoCo Warp (C MuJoCo's own flags are host arrays, which the mujoco backend wraps without a copy): twelve
+    steps with kicks, the force, the joint randomization and the action delay, and no episode end."""
+    env = _warp_torch_env(4, perturbation={"kick_interval": 0.1, "max_force_xy_start": 40.0})
     env.step(torch.zeros(4, 12))  # the first step copies the constants to the device, once
     with HostTraffic() as traffic:
-        for _ in range(12):  # two kicks, no episode ends
+        for _ in range(12):
             _, _, done, _ = env.step(torch.zeros(4, 12))
     assert not bool(done.any())
-    assert dict(traffic.calls) == {}
+    assert dict(traffic.calls) == {WHICH_WORLDS_ENDED: 12}
 
 
-def test_the_traffic_counter_sees_a_log_figure_read_back_at_every_step():
-    """The check above can fail: log figures made floats on the torch path (as the numpy path makes them) are seen."""
-    pytest.importorskip("mujoco_warp")
-    config = load_env_config("smoke", {"num_envs": 2, "physics": {"backend": "warp", "arrays": "torch"}})
-    env = Go1MujocoEnv(config)
+def test_a_step_with_resets_waits_for_nothing_more():
+    env = _warp_torch_env(4)
+    env.step(torch.zeros(4, 12))
+    env.episode_length_buf[:2] = env.max_episode_length - 1  # two worlds time out at the next step
+    with HostTraffic() as traffic:
+        _, _, done, _ = env.step(torch.zeros(4, 12))
+    assert done.tolist() == [True, True, False, False]
+    assert dict(traffic.calls) == {WHICH_WORLDS_ENDED: 1}
+
+
+def test_the_traffic_check_sees_a_log_figure_read_back_and_a_mask_index():
+    """The checks above can fail: log figures made floats on the torch path (as the numpy path makes them), and
+    kicks applied to the worlds a mask picks, are seen."""
+    env = _warp_torch_env(2, perturbation={"kick_interval": 0.02})
     env.step(torch.zeros(2, 12))
     env._log_value = float
     with HostTraffic() as traffic:
         env.step(torch.zeros(2, 12))
-    assert {name for name, _ in traffic.calls} == {"__float__"}
+    assert "aten._local_scalar_dense.default" in {name for name, _ in traffic.calls}
+    env._log_value = type(env)._log_value.__get__(env)
+    env._qvel_kicked_by_mask = lambda: env.qvel.__setitem__((env.kick_clock.due(), slice(3, 6)), 0.0)
+    with HostTraffic() as traffic:
+        env._qvel_kicked_by_mask()
+    assert {name for name, _ in traffic.calls} == {"aten.index_put_.default by a mask"}
 
 
 def test_curricula_and_random_stream_resume_on_the_torch_path_and_not_across_paths():
