@@ -236,7 +236,8 @@ class WarpPhysics:
         """Warp's work of one call, on the device. With torch tensors bound on a GPU it runs on a stream of the
         backend's own (a CUDA graph cannot be captured on torch's legacy default stream), after the torch work
         queued on torch's current stream so far and before any queued there after it, so that the env's torch
-        arithmetic and warp's kernels see each other's writes in order without the host waiting."""
+        arithmetic and warp's kernels see each other's writes in order without the host waiting. No torch work
+        belongs inside the scope: it would be queued on torch's stream, unordered with warp's."""
         with self._wp.ScopedDevice(self.device):
             if self._warp_stream is None:
                 yield
@@ -323,13 +324,15 @@ class WarpPhysics:
         wp = self._wp
         self._push()
         active = self._mask(ids)
+        if self.arrays == "torch":
+            # Torch's writes come before the launch scope, whose stream waits for them (inside it they would be
+            # queued on torch's stream after that wait).
+            if self._state_rows_view is None:
+                self._state_rows_view = wp.to_torch(self._state_rows)
+            self._state_rows_view[ids] = self._device_state(state)
+            active = wp.from_torch(active)
         with self._launch_scope():
-            if self.arrays == "torch":
-                if self._state_rows_view is None:
-                    self._state_rows_view = wp.to_torch(self._state_rows)
-                self._state_rows_view[ids] = self._device_state(state)
-                active = wp.from_torch(active)
-            else:
+            if self.arrays == "numpy":
                 rows = np.zeros((self.num_worlds, self._state_size))
                 rows[ids] = state
                 self._state_rows.assign(rows.astype(np.float32))
