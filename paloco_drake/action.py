@@ -8,7 +8,8 @@ The action is clipped to +-clip before it is mapped and before it becomes the ne
 (the authors' code clips at 100). The clip a policy was trained with travels in its policy file (the
 modules' ``action_clip``), so that the MuJoCo env and the Drake systems clip alike.
 
-The batched functions take numpy arrays or torch tensors (paloco_drake.arrays).
+clip_action and joint_targets_from_action take numpy arrays or torch tensors (paloco_drake.arrays, the training
+env's torch path); combined_action and pd_torque are numpy (the Drake systems').
 """
 
 from __future__ import annotations

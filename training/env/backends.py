@@ -37,6 +37,8 @@ import mujoco.batch
 import numpy as np
 import torch
 
+from paloco_drake.arrays import constant
+
 BACKENDS = ("mujoco", "warp")
 ARRAY_LIBRARIES = ("auto", "numpy", "torch")
 
@@ -186,7 +188,6 @@ class WarpPhysics:
                 raise BackendError("host mirrors are numpy arrays; arrays 'torch' binds the device arrays themselves")
             host_mirrors = False
         self._mirrored = self.device.is_cuda if host_mirrors is None else bool(host_mirrors)
-        self._initial_states: dict[int, tuple[np.ndarray, torch.Tensor]] = {}
         self._overflow_view: torch.Tensor | None = None
         self._state_rows_view: torch.Tensor | None = None
         with wp.ScopedDevice(self.device):
@@ -329,7 +330,7 @@ class WarpPhysics:
             # queued on torch's stream after that wait).
             if self._state_rows_view is None:
                 self._state_rows_view = wp.to_torch(self._state_rows)
-            self._state_rows_view[ids] = self._device_state(state)
+            self._state_rows_view[ids] = constant(state, self._state_rows_view)
             active = wp.from_torch(active)
         with self._launch_scope():
             if self.arrays == "numpy":
@@ -339,14 +340,6 @@ class WarpPhysics:
                 active = wp.array(active, dtype=bool)
             self._mjw.set_state(self.model, self.data, self._state_rows, int(_INTEGRATION), active)
         self._pull()
-
-    def _device_state(self, state: np.ndarray) -> torch.Tensor:
-        """state (a host array the env keeps, e.g. its initial state) on the device, copied there once."""
-        cached = self._initial_states.get(id(state))
-        if cached is None or cached[0] is not state:
-            cached = (state, torch.as_tensor(np.asarray(state, dtype=np.float32), device=self._torch_device))
-            self._initial_states[id(state)] = cached
-        return cached[1]
 
     def forward(self, ids: np.ndarray) -> None:
         """MuJoCo Warp's forward runs every world: the other worlds' sensors are put back as they were, since

@@ -143,6 +143,8 @@ class Go1MujocoEnv(VecEnv):
         self.arrays = resolved_arrays(config.physics.arrays, config.physics.device)
         """'numpy' or 'torch': the kind of every (N, ...) array of the env (physics.arrays)."""
         if self.arrays == "numpy":
+            if random_stream is not None:
+                raise BackendError("random_stream is for the torch arrays path; this env runs physics.arrays 'numpy'")
             self._rng = np.random.default_rng(config.seed)
             self._map_rng = self._rng
         else:
