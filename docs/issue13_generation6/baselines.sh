@@ -9,16 +9,23 @@
 ship=$out/ship
 mkdir -p $ship
 
+# SEFA's line is finished (teacher, student, suites) before Robust's teacher starts, so that a session's end
+# leaves one whole line rather than two half ones.
+# suite skips the cases whose file is there, so a stopped suite goes on where it stopped.
+suites() {
+  for name in "$@"; do
+    python -m training.evaluation.suite --policy $ship/$name.pt --out $ship
+    echo "suite $name done $(date)"
+  done
+}
 stage teacher runs/teacher/sefa_gen6 --variant sefa --init-from sefa_teacher --critic-warmup 30 --iterations 2767 || exit 1
+stage student runs/student/sefa_gen6 --variant sefa --teacher runs/teacher/sefa_gen6 --iterations 250 || exit 1
+cp runs/teacher/sefa_gen6/policy.pt $ship/sefa_teacher.pt
+cp runs/student/sefa_gen6/policy.pt $ship/sefa.pt
+suites sefa sefa_teacher
 stage teacher runs/teacher/robust_gen6 --variant robust --init-from robust_teacher --critic-warmup 30 \
   --iterations 2967 || exit 1
-stage student runs/student/sefa_gen6 --variant sefa --teacher runs/teacher/sefa_gen6 --iterations 250 || exit 1
 stage student runs/student/robust_gen6 --variant robust --teacher runs/teacher/robust_gen6 --iterations 250 || exit 1
-cp runs/teacher/sefa_gen6/policy.pt $ship/sefa_teacher.pt
 cp runs/teacher/robust_gen6/policy.pt $ship/robust_teacher.pt
-cp runs/student/sefa_gen6/policy.pt $ship/sefa.pt
 cp runs/student/robust_gen6/policy.pt $ship/robust.pt
-for name in sefa robust sefa_teacher robust_teacher; do
-  python -m training.evaluation.suite --policy $ship/$name.pt --out $ship
-  echo "suite $name done $(date)"
-done
+suites robust robust_teacher
