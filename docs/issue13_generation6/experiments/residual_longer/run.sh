@@ -12,6 +12,7 @@ here=docs/issue13_generation6/experiments/residual_longer
 source=runs/residual/paloco_gen6u
 run=runs/residual/paloco_gen6r
 more=${1:-200}
+[[ $more =~ ^[1-9][0-9]*$ ]] || { echo "run.sh: MORE_ITERATIONS must be a positive whole number, got '$more'" >&2; exit 2; }
 docs/issue13_generation6/run_state.sh restore
 if [ ! -d $run ]; then
   [ -f $source/checkpoint_000100.pt ] || { echo "run.sh: $source has no checkpoint_000100.pt" >&2; exit 2; }
