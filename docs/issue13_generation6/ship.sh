@@ -4,6 +4,9 @@
 # NAME_eval_CASE.json (its suite; the target's older NAME_eval_* files are removed first). NAMEs default to all
 # seven: the PA-LOCO line from ship_mirror/ (pipeline_ship_mirror.sh), SEFA and Robust from ship/ (baselines.sh).
 # Nothing is copied unless every named policy has its file, its flat suite case and its run folder.
+# PALOCO_RESIDUAL=N: paloco is the longer residual stage's export at iteration N (experiments/residual_longer/,
+# run runs/residual/paloco_gen6r, whose newest checkpoint must be N so that its config and curves are the weights')
+# instead of ship_mirror/paloco (100 iterations).
 cd "$(dirname "$0")/../.." || exit 1
 . .venv/bin/activate
 g=docs/issue13_generation6
@@ -20,6 +23,12 @@ declare -A run=(
   [sefa]=runs/student/sefa_gen6 [robust]=runs/student/robust_gen6 [sefa_teacher]=runs/teacher/sefa_gen6
   [robust_teacher]=runs/teacher/robust_gen6
 )
+if [ -n "$PALOCO_RESIDUAL" ]; then
+  [[ $PALOCO_RESIDUAL =~ ^[1-9][0-9]*$ ]] ||
+    { echo "ship.sh: PALOCO_RESIDUAL must be a positive whole number, got '$PALOCO_RESIDUAL'" >&2; exit 2; }
+  prefix[paloco]=$g/experiments/residual_longer/paloco_residual_$PALOCO_RESIDUAL
+  run[paloco]=runs/residual/paloco_gen6r
+fi
 [ -d "$target" ] || { echo "ship.sh: target folder $target not found" >&2; exit 2; }
 $g/run_state.sh restore
 missing=()
@@ -30,6 +39,11 @@ for name in "${names[@]}"; do
   done
   ls "${run[$name]}"/events.out.tfevents.* > /dev/null 2>&1 || missing+=("${run[$name]}/events.out.tfevents.*")
 done
+if [ -n "$PALOCO_RESIDUAL" ]; then
+  newest=$(ls "${run[paloco]}"/checkpoint_*.pt 2> /dev/null | sort | tail -1)
+  [ "$newest" = "${run[paloco]}/checkpoint_$(printf %06d "$PALOCO_RESIDUAL").pt" ] ||
+    { echo "ship.sh: ${run[paloco]}'s newest checkpoint is ${newest:-none}, not iteration $PALOCO_RESIDUAL" >&2; exit 2; }
+fi
 if [ ${#missing[@]} -gt 0 ]; then
   echo "ship.sh: nothing shipped; missing: ${missing[*]}" >&2
   exit 2
