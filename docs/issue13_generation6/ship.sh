@@ -39,7 +39,7 @@ for name in "${names[@]}"; do
   done
   ls "${run[$name]}"/events.out.tfevents.* > /dev/null 2>&1 || missing+=("${run[$name]}/events.out.tfevents.*")
 done
-if [ -n "$PALOCO_RESIDUAL" ]; then
+if [ -n "$PALOCO_RESIDUAL" ] && [[ " ${names[*]} " == *" paloco "* ]]; then
   newest=$(ls "${run[paloco]}"/checkpoint_*.pt 2> /dev/null | sort | tail -1)
   [ "$newest" = "${run[paloco]}/checkpoint_$(printf %06d "$PALOCO_RESIDUAL").pt" ] ||
     { echo "ship.sh: ${run[paloco]}'s newest checkpoint is ${newest:-none}, not iteration $PALOCO_RESIDUAL" >&2; exit 2; }
