@@ -1,7 +1,9 @@
-"""``python -m training.evaluation.table LABEL=DIR/NAME ...``: the suite's figures (``training.evaluation.suite``
-files ``DIR/NAME_eval_<case>.json``) as one markdown table, a column per policy and a row per case.
+"""``python -m training.evaluation.table [--case CASE] LABEL=DIR/NAME ...``: the suite's figures
+(``training.evaluation.suite`` files ``DIR/NAME_eval_<case>.json``) as one markdown table, a column per policy and
+a row per case, or with ``--case`` a row per figure of that one case (the gait or impact table of a README).
 
-A case a policy has no file for (a teacher's Drake cases, a case added after its suite ran) shows as ``-``.
+A case a policy has no file for (a teacher's Drake cases, a case added after its suite ran) shows as ``-``, and so
+does, in a ``--case`` table, a figure a file predates.
 """
 
 from __future__ import annotations
@@ -43,12 +45,9 @@ def _mujoco_stairs(figures: dict) -> str:
 
 
 def _drake_walk(figures: dict) -> str:
-    trials = figures["per_trial"]
-    upright = sum(not trial["fell"] for trial in trials)
-    text = f"{upright}/{len(trials)} upright, {figures['mean_forward_velocity']:.2f} m/s"
+    text = f"{_drake_upright(figures)} upright, {figures['mean_forward_velocity']:.2f} m/s"
     if "reached_top_rate" in figures:
-        top = sum(trial["reached_top"] for trial in trials)
-        text = f"{top}/{len(trials)} top, " + text
+        text = f"{_drake_at_top(figures)} top, " + text
     return text
 
 
@@ -60,6 +59,91 @@ def cell_format(case: str) -> Callable[[dict], str]:
     if case.startswith("drake"):
         return _drake_walk
     return _walk
+
+
+def _drake_at_top(figures: dict) -> str:
+    trials = figures["per_trial"]
+    return f"{sum(trial['reached_top'] for trial in trials)}/{len(trials)}"
+
+
+def _drake_upright(figures: dict) -> str:
+    trials = figures["per_trial"]
+    return f"{sum(not trial['fell'] for trial in trials)}/{len(trials)}"
+
+
+def _figure(key: str, form: str) -> Callable[[dict], str]:
+    return lambda figures: format(figures[key], form)
+
+
+# A case's figures as rows: (row label, what makes the cell from the case's file).
+_WALK_ROWS: tuple[tuple[str, Callable[[dict], str]], ...] = (
+    ("survival", lambda figures: _percent(figures["survival_rate"])),
+    ("forward velocity (m/s)", _figure("mean_forward_velocity", ".3f")),
+    ("lateral velocity (m/s)", _figure("mean_lateral_velocity", "+.3f")),
+    ("yaw rate (rad/s)", _figure("mean_yaw_rate", "+.3f")),
+    ("yaw rate per world, mean of abs (rad/s)", _figure("mean_abs_world_yaw_rate", ".3f")),
+    ("mean trunk height (m)", _figure("mean_trunk_height", ".3f")),
+    ("lowest trunk height (m)", _figure("lowest_trunk_height", ".3f")),
+    ("foot slip (m/s)", _figure("mean_foot_slip_speed", ".3f")),
+    ("duty FR, FL, RR, RL", lambda figures: ", ".join(f"{value:.2f}" for value in figures["duty_factor"])),
+)
+_IMPACT_ROWS = (
+    ("SR", lambda figures: _percent(figures["success_rate"])),
+    ("LO (m)", _figure("lateral_offset", ".2f")),
+    ("RT (s)", _figure("recovery_time", ".2f")),
+    ("HO (m)", _figure("height_offset", "+.3f")),
+)
+_MUJOCO_STAIRS_ROWS = (
+    ("reached the top", lambda figures: _percent(figures["reached_top_rate"])),
+    ("upright", lambda figures: _percent(figures["survival_rate"])),
+)
+_DRAKE_ROWS = (
+    ("reached the top", _drake_at_top),
+    ("upright", _drake_upright),
+    ("forward velocity (m/s)", _figure("mean_forward_velocity", ".2f")),
+)
+
+
+def case_rows(case: str) -> tuple[tuple[str, Callable[[dict], str]], ...]:
+    if case.startswith("impact"):
+        return _IMPACT_ROWS
+    if case.startswith("mujoco_stairs"):
+        return _MUJOCO_STAIRS_ROWS
+    if case.startswith("drake"):
+        return _DRAKE_ROWS
+    return _WALK_ROWS
+
+
+def _read_case(prefix: Path, case: str) -> dict | None:
+    path = prefix.parent / f"{prefix.name}_eval_{case}.json"
+    if not path.is_file():
+        return None
+    try:
+        figures = json.loads(path.read_text())
+    except ValueError as error:
+        raise ValueError(f"{path}: not a suite case's figures ({type(error).__name__}: {error})") from None
+    if not isinstance(figures, dict):
+        raise ValueError(f"{path}: not a suite case's figures (a {type(figures).__name__}, not an object)")
+    return figures
+
+
+def case_table(case: str, columns: list[tuple[str, Path]]) -> str:
+    """The markdown table of one case for `columns`: a row per figure, ``-`` where a file or a figure is missing."""
+    files = [_read_case(prefix, case) for _, prefix in columns]
+    rows = []
+    for label, cell in case_rows(case):
+        cells = []
+        for figures in files:
+            try:
+                cells.append("-" if figures is None else cell(figures))
+            except KeyError:
+                cells.append("-")  # a file written before this figure existed
+            except (ValueError, TypeError) as error:
+                raise ValueError(f"{case}: {label}: not a suite case's figures ({error})") from None
+        rows.append(f"| {label} | " + " | ".join(cells) + " |")
+    header = f"| {case} | " + " | ".join(label for label, _ in columns) + " |"
+    rule = "|---" * (len(columns) + 1) + "|"
+    return "\n".join([header, rule, *rows])
 
 
 def suite_table(columns: list[tuple[str, Path]]) -> str:
@@ -85,6 +169,9 @@ def suite_table(columns: list[tuple[str, Path]]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = OneLineErrorParser(prog="python -m training.evaluation.table", description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--case", choices=CASE_NAMES, metavar="CASE", help="one case, a row per figure (default: a row per case)"
+    )
     parser.add_argument("columns", nargs="+", metavar="LABEL=DIR/NAME", help="a column: its label and file prefix")
     arguments = parser.parse_args(argv)
     columns = []
@@ -95,8 +182,12 @@ def main(argv: list[str] | None = None) -> int:
         if not any(Path(prefix).parent.glob(f"{Path(prefix).name}_eval_*.json")):
             parser.error(f"{column!r}: no {prefix}_eval_*.json files")
         columns.append((label, Path(prefix)))
+    if arguments.case is not None and not any(
+        (prefix.parent / f"{prefix.name}_eval_{arguments.case}.json").is_file() for _, prefix in columns
+    ):
+        parser.error(f"--case {arguments.case}: no column has a file for it")
     try:
-        table = suite_table(columns)
+        table = suite_table(columns) if arguments.case is None else case_table(arguments.case, columns)
     except ValueError as error:
         parser.error(str(error))
     print(table)

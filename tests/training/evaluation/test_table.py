@@ -54,3 +54,63 @@ def test_a_file_that_is_not_a_cases_figures_is_named_in_one_line(tmp_path, capsy
     assert exit_.value.code == 2
     err = capsys.readouterr().err
     assert "a_eval_flat.json: not a suite case's figures" in err and len(err.strip().splitlines()) == 1
+
+
+def test_a_case_table_has_a_row_per_figure_and_a_dash_for_a_figure_a_file_predates(tmp_path, capsys):
+    walk = {
+        "survival_rate": 0.984,
+        "mean_forward_velocity": 0.9512,
+        "mean_lateral_velocity": -0.0041,
+        "mean_yaw_rate": -0.0123,
+        "mean_abs_world_yaw_rate": 0.0312,
+        "mean_trunk_height": 0.3777,
+        "lowest_trunk_height": 0.3612,
+        "mean_foot_slip_speed": 0.05,
+        "duty_factor": [0.45, 0.46, 0.5, 0.51],
+    }
+    write(tmp_path, "new", "flat", walk)
+    older = {key: value for key, value in walk.items() if key not in ("mean_abs_world_yaw_rate", "lowest_trunk_height")}
+    write(tmp_path, "old", "flat", {**older, "survival_rate": 0.5})
+    write(tmp_path, "none", "impact_16_6", {"success_rate": 1.0})  # a column without this case
+    columns = [f"N={tmp_path / 'new'}", f"O={tmp_path / 'old'}", f"X={tmp_path / 'none'}"]
+    assert table.main(["--case", "flat", *columns]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == "| flat | N | O | X |"
+    rows = {line.split(" | ")[0][2:]: line.split(" | ")[1:] for line in lines[2:]}
+    assert rows["survival"] == ["98 %", "50 %", "- |"]
+    assert rows["forward velocity (m/s)"][:2] == ["0.951", "0.951"]
+    assert rows["lateral velocity (m/s)"][0] == "-0.004"
+    assert rows["yaw rate per world, mean of abs (rad/s)"][:2] == ["0.031", "-"]
+    assert rows["mean trunk height (m)"][:2] == ["0.378", "0.378"]
+    assert rows["lowest trunk height (m)"][:2] == ["0.361", "-"]
+    assert rows["duty FR, FL, RR, RL"][0] == "0.45, 0.46, 0.50, 0.51"
+
+
+def test_a_drake_case_table_counts_the_trials_at_the_top_and_upright(tmp_path, capsys):
+    trials = [
+        {"fell": False, "reached_top": True},
+        {"fell": False, "reached_top": False},
+        {"fell": True, "reached_top": False},
+    ]
+    write(tmp_path, "a", "drake_stairs_5cm", {"per_trial": trials, "mean_forward_velocity": 0.814})
+    assert table.main(["--case", "drake_stairs_5cm", f"A={tmp_path / 'a'}"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[2:] == ["| reached the top | 1/3 |", "| upright | 2/3 |", "| forward velocity (m/s) | 0.81 |"]
+
+
+def test_a_case_no_column_has_is_a_one_line_error(tmp_path, capsys):
+    write(tmp_path, "a", "flat", {"survival_rate": 1.0})
+    with pytest.raises(SystemExit) as exit_:
+        table.main(["--case", "impact_35", f"A={tmp_path / 'a'}"])
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err
+    assert "--case impact_35: no column has a file for it" in err and len(err.strip().splitlines()) == 1
+
+
+def test_a_case_file_that_is_not_an_object_is_named_in_one_line(tmp_path, capsys):
+    (tmp_path / "a_eval_flat.json").write_text("[1, 2]\n")
+    with pytest.raises(SystemExit) as exit_:
+        table.main(["--case", "flat", f"A={tmp_path / 'a'}"])
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err
+    assert "a_eval_flat.json: not a suite case's figures" in err and len(err.strip().splitlines()) == 1
