@@ -263,7 +263,8 @@ def test_the_evaluation_plant_samples_its_output_ports_for_a_teacher_only():
 
 
 def _teacher_of_a_t() -> TeacherPolicy:
-    """The shipped PA-LOCO teacher widened to read S_t with A_t (zero weights on A_t), as a fine-tune starts."""
+    """The shipped PA-LOCO teacher reading S_t with A_t: widened with zero weights on A_t, as a fine-tune starts,
+    where it reads S_t alone (generation 1), as it is where it reads A_t already."""
     from training.modules.teacher import with_state_input
 
     shipped = load_policy("paloco_teacher")
@@ -296,8 +297,10 @@ def test_a_teacher_of_a_t_reads_the_scenarios_joints_in_drake_as_the_mujoco_env_
     env.close()
     np.testing.assert_allclose(drake_a_t, mujoco_a_t, rtol=0, atol=1e-7)
     assert drake_a_t[privileged.ACTUATOR_SLICES["joint_damping"]].tolist() == [1.0] * 4  # 2 N m s/rad scaled
-    # A student, or a teacher of S_t alone, gets S_t alone.
-    plain = build_evaluation_diagram(scenario, load_policy("paloco_teacher")).privileged["state"]
+    # A teacher of S_t alone gets S_t alone (its weights do not matter here, only its input's size).
+    kwargs = dict(read_policy_payload("paloco_teacher")["kwargs"])
+    kwargs["encoder_sizes"] = {**kwargs["encoder_sizes"], "state_input": privileged.STATE_OBSERVATION_SIZE}
+    plain = build_evaluation_diagram(scenario, TeacherPolicy(**kwargs).eval()).privileged["state"]
     assert plain.get_state_observation_output_port().size() == privileged.STATE_OBSERVATION_SIZE
     with pytest.raises(ValueError, match="must have 12 values"):
         PrivilegedState(evaluation.scene.indexing, (), (), (), friction=1.0, actuator_observation=np.zeros(3))
