@@ -72,7 +72,12 @@ def _drake_upright(figures: dict) -> str:
 
 
 def _figure(key: str, form: str) -> Callable[[dict], str]:
-    return lambda figures: format(figures[key], form)
+    def cell(figures: dict) -> str:
+        value = figures[key]
+        # A suite writes a figure it could not measure (no trial recovered, no world left) as null.
+        return "-" if value is None or value != value else format(value, form)
+
+    return cell
 
 
 # A case's figures as rows: (row label, what makes the cell from the case's file).

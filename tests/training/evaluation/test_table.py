@@ -98,6 +98,19 @@ def test_a_drake_case_table_counts_the_trials_at_the_top_and_upright(tmp_path, c
     assert lines[2:] == ["| reached the top | 1/3 |", "| upright | 2/3 |", "| forward velocity (m/s) | 0.81 |"]
 
 
+def test_a_figure_a_suite_could_not_measure_is_a_dash_not_a_number(tmp_path, capsys):
+    # No trial recovered: the suite writes RT and LO as null (strict JSON has no NaN).
+    write(
+        tmp_path,
+        "a",
+        "impact_35",
+        {"success_rate": 0.0, "lateral_offset": None, "recovery_time": float("nan"), "height_offset": -0.0312},
+    )
+    assert table.main(["--case", "impact_35", f"A={tmp_path / 'a'}"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[2:] == ["| SR | 0 % |", "| LO (m) | - |", "| RT (s) | - |", "| HO (m) | -0.031 |"]
+
+
 def test_a_case_no_column_has_is_a_one_line_error(tmp_path, capsys):
     write(tmp_path, "a", "flat", {"survival_rate": 1.0})
     with pytest.raises(SystemExit) as exit_:
