@@ -51,16 +51,6 @@ def _drake_walk(figures: dict) -> str:
     return text
 
 
-def cell_format(case: str) -> Callable[[dict], str]:
-    if case.startswith("impact"):
-        return _impact
-    if case.startswith("mujoco_stairs"):
-        return _mujoco_stairs
-    if case.startswith("drake"):
-        return _drake_walk
-    return _walk
-
-
 def _drake_at_top(figures: dict) -> str:
     trials = figures["per_trial"]
     return f"{sum(trial['reached_top'] for trial in trials)}/{len(trials)}"
@@ -109,14 +99,36 @@ _DRAKE_ROWS = (
 )
 
 
+def _case_kind(case: str) -> str:
+    for kind in ("impact", "mujoco_stairs", "drake"):
+        if case.startswith(kind):
+            return kind
+    return "walk"
+
+
+_CELLS: dict[str, Callable[[dict], str]] = {
+    "impact": _impact,
+    "mujoco_stairs": _mujoco_stairs,
+    "drake": _drake_walk,
+    "walk": _walk,
+}
+_ROWS = {"impact": _IMPACT_ROWS, "mujoco_stairs": _MUJOCO_STAIRS_ROWS, "drake": _DRAKE_ROWS, "walk": _WALK_ROWS}
+
+
+def cell_format(case: str) -> Callable[[dict], str]:
+    """A case's figures as one cell of the table a row per case."""
+    return _CELLS[_case_kind(case)]
+
+
 def case_rows(case: str) -> tuple[tuple[str, Callable[[dict], str]], ...]:
-    if case.startswith("impact"):
-        return _IMPACT_ROWS
-    if case.startswith("mujoco_stairs"):
-        return _MUJOCO_STAIRS_ROWS
-    if case.startswith("drake"):
-        return _DRAKE_ROWS
-    return _WALK_ROWS
+    """A case's figures as rows of its own table: (row label, what makes the cell from the case's file)."""
+    return _ROWS[_case_kind(case)]
+
+
+def _markdown(corner: str, columns: list[tuple[str, Path]], rows: list[str]) -> str:
+    header = f"| {corner} | " + " | ".join(label for label, _ in columns) + " |"
+    rule = "|---" * (len(columns) + 1) + "|"
+    return "\n".join([header, rule, *rows])
 
 
 def _read_case(prefix: Path, case: str) -> dict | None:
@@ -146,9 +158,7 @@ def case_table(case: str, columns: list[tuple[str, Path]]) -> str:
             except (ValueError, TypeError) as error:
                 raise ValueError(f"{case}: {label}: not a suite case's figures ({error})") from None
         rows.append(f"| {label} | " + " | ".join(cells) + " |")
-    header = f"| {case} | " + " | ".join(label for label, _ in columns) + " |"
-    rule = "|---" * (len(columns) + 1) + "|"
-    return "\n".join([header, rule, *rows])
+    return _markdown(case, columns, rows)
 
 
 def suite_table(columns: list[tuple[str, Path]]) -> str:
@@ -157,19 +167,15 @@ def suite_table(columns: list[tuple[str, Path]]) -> str:
     for case in CASE_NAMES:
         cells = []
         for _, prefix in columns:
-            path = prefix.parent / f"{prefix.name}_eval_{case}.json"
-            if not path.is_file():
-                cells.append("-")
-                continue
+            figures = _read_case(prefix, case)
             try:
-                cells.append(cell_format(case)(json.loads(path.read_text())))
+                cells.append("-" if figures is None else cell_format(case)(figures))
             except (ValueError, KeyError, TypeError) as error:
+                path = prefix.parent / f"{prefix.name}_eval_{case}.json"
                 raise ValueError(f"{path}: not a suite case's figures ({type(error).__name__}: {error})") from None
         if any(cell != "-" for cell in cells):
             rows.append(f"| {case} | " + " | ".join(cells) + " |")
-    header = "| case | " + " | ".join(label for label, _ in columns) + " |"
-    rule = "|---" * (len(columns) + 1) + "|"
-    return "\n".join([header, rule, *rows])
+    return _markdown("case", columns, rows)
 
 
 def main(argv: list[str] | None = None) -> int:

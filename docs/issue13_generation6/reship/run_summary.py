@@ -65,4 +65,7 @@ if __name__ == "__main__":
     if len(sys.argv) < 2:
         raise SystemExit("usage: run_summary.py RUN...")
     for folder in sys.argv[1:]:
-        print(summary(Path(folder)))
+        try:
+            print(summary(Path(folder)))
+        except (KeyError, TypeError, AttributeError, yaml.YAMLError) as error:
+            raise SystemExit(f"{folder}: config.yaml is not a run's config ({type(error).__name__}: {error})") from None
