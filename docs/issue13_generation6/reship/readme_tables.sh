@@ -14,5 +14,5 @@ for case in flat flat_damping_2_friction_0_2 flat_actuators_low flat_actuators_h
   python -m training.evaluation.table --case $case "${deployable[@]}" "${teachers[@]}" || exit 1
 done
 echo
-python -m training.evaluation.table "${deployable[@]}" "${teachers[@]}" | grep -E '^\| (case|---|mujoco_stairs|drake)' ||
+python -m training.evaluation.table "${deployable[@]}" "${teachers[@]}" | grep -E '^\|( case |---| mujoco_stairs| drake)' ||
   exit 1
