@@ -7,6 +7,8 @@ Each wraps a working policy (H_t -> action) and breaks it in one way, counting i
 - ``LateCollapse``: walks, then from ``collapse_after_s`` folds every leg (the trunk drops to the ground);
 - ``Crouch``: walks with every knee bent further (a low trunk, still moving);
 - ``Turn``: walks, but reads a yaw-rate command of ``yaw_rate`` instead of the one given (it turns);
+- ``Slow``: walks, but reads a forward command of ``forward_velocity`` instead of the one given (as the
+  generation-1 policies walk at 0.6 m/s on damped joints);
 - a policy that stands still needs no wrapper: ``load_policy("default_pose")``.
 """
 
@@ -50,15 +52,26 @@ class Crouch(torch.nn.Module):
         return self.policy(observation_history) + self.offset
 
 
-class Turn(torch.nn.Module):
-    def __init__(self, policy: torch.nn.Module, yaw_rate: float = 0.8):
+class _ReadsAnotherCommand(torch.nn.Module):
+    """Walks, but reads `value` (m/s or rad/s) as command entry `entry` (0 vx, 1 vy, 2 wz) in every history step."""
+
+    def __init__(self, policy: torch.nn.Module, entry: int, value: float):
         super().__init__()
         self.policy = policy
-        command = OBSERVATION_SLICES["command"]
-        self.yaw_index = command.start + 2
-        self.scaled_yaw_rate = float(yaw_rate * OBSERVATION_SCALES[self.yaw_index])
+        self.index = OBSERVATION_SLICES["command"].start + entry
+        self.scaled_value = float(value * OBSERVATION_SCALES[self.index])
 
     def forward(self, observation_history: torch.Tensor) -> torch.Tensor:
         history = observation_history.clone()
-        history[..., self.yaw_index] = self.scaled_yaw_rate
+        history[..., self.index] = self.scaled_value
         return self.policy(history)
+
+
+class Turn(_ReadsAnotherCommand):
+    def __init__(self, policy: torch.nn.Module, yaw_rate: float = 0.8):
+        super().__init__(policy, entry=2, value=yaw_rate)
+
+
+class Slow(_ReadsAnotherCommand):
+    def __init__(self, policy: torch.nn.Module, forward_velocity: float = 0.6):
+        super().__init__(policy, entry=0, value=forward_velocity)

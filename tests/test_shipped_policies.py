@@ -6,12 +6,18 @@ full figures of the closing notes come from ``python -m training.evaluate`` (see
 
 import pytest
 import torch
-from broken_policies import Crouch, LateCollapse, Turn
+from broken_policies import Crouch, LateCollapse, Slow, Turn
 
 from paloco_drake.policies import DEFAULT_POLICY, DEPLOYABLE_POLICIES, SHIPPED_POLICIES, load_policy
 from paloco_drake.policy.student import ResidualPolicy, StudentPolicy
 from training.env.config import load_env_config
-from training.evaluation.protocols import evaluate, evaluate_impacts, evaluation_env_config, impact_env_config
+from training.evaluation.protocols import (
+    evaluate,
+    evaluate_impacts,
+    evaluation_env_config,
+    impact_env_config,
+    with_joint_losses,
+)
 
 SHIPPED_TEACHERS = ("paloco_teacher", "sefa_teacher", "robust_teacher")
 
@@ -75,6 +81,53 @@ def test_shipped_policy_walks_forward_at_one_metre_per_second(name):
 )
 def test_the_walking_check_fails_for_a_broken_policy(broken, expected_failure):
     assert expected_failure in walking_failures(_walk(broken()))
+
+
+DAMPED_JOINT_DAMPING = 2.0
+"""N m s/rad on every thigh and calf joint (abduction: the randomization's factor of it), as published Go1 models."""
+DAMPED_JOINT_FRICTION = 0.2
+"""N m of dry friction on every joint."""
+
+
+def _walk_on_damped_joints(policy) -> dict:
+    """As _walk, on joints with damping and dry friction (the suite's flat_damping_2_friction_0_2 case)."""
+    config = evaluation_env_config(load_env_config("cpu"), num_envs=16, duration=6.0, command=WALK_COMMAND, seed=5)
+    return evaluate(policy, with_joint_losses(config, DAMPED_JOINT_DAMPING, DAMPED_JOINT_FRICTION), settle=2.0)
+
+
+def damped_walking_failures(figures: dict) -> list[str]:
+    """What is wrong with a 1 m/s walk on damped joints (empty: it walks). The speed bound is below the issue's
+    0.85 m/s target for `paloco` (a figure of the suite's 64 worlds over 20 s, not of this short run) and above the
+    0.60 m/s the generation-1 policies made here; the upper bound allows the SEFA student's overshoot."""
+    speed = figures["mean_forward_velocity"]
+    checks = {
+        "a world fell": figures["survival_rate"] == 1.0,
+        "mean speed outside [0.70, 1.30] m/s": 0.70 <= speed <= 1.30,
+        "final-second speed below 0.70 m/s": figures["final_second_forward_velocity"] >= 0.70,
+        "trunk below 0.30 m (crouch or collapse)": figures["lowest_trunk_height"] >= 0.30,
+        "turns (|yaw rate| > 0.15 rad/s)": abs(figures["mean_yaw_rate"]) <= 0.15,
+    }
+    return [failure for failure, passed in checks.items() if not passed]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", SHIPPED_TEACHERS + DEPLOYABLE_POLICIES)
+def test_shipped_policy_walks_on_damped_joints(name):
+    assert damped_walking_failures(_walk_on_damped_joints(load_policy(name))) == []
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "broken, expected_failure",
+    [
+        (lambda: Slow(load_policy("paloco"), forward_velocity=0.6), "mean speed outside [0.70, 1.30] m/s"),
+        (lambda: LateCollapse(load_policy("paloco"), collapse_after_s=5.6), "trunk below 0.30 m (crouch or collapse)"),
+        (lambda: load_policy("default_pose"), "final-second speed below 0.70 m/s"),
+    ],
+    ids=["slow", "late_collapse", "stand_still"],
+)
+def test_the_damped_walking_check_fails_for_a_broken_policy(broken, expected_failure):
+    assert expected_failure in damped_walking_failures(_walk_on_damped_joints(broken()))
 
 
 @pytest.mark.slow

@@ -16,6 +16,10 @@ env:
     solver_tolerance: 1.0e-08
     line_search_iterations: 20
     num_threads: 2
+    backend: mujoco
+    device: cpu
+    warp_contacts_per_world: 32
+    warp_constraints_per_world: 192
   commands:
     lin_vel_x:
     - -1.0
@@ -27,6 +31,7 @@ env:
     - -1.0
     - 1.0
     resampling_time: 10.0
+    zero_yaw_rate_probability: 0.25
   domain_randomization:
     added_mass:
     - -1.0
@@ -38,6 +43,30 @@ env:
     - 0.25
     - 1.5
     resample_on_reset: false
+    actuators:
+      joint_damping:
+      - 0.0
+      - 2.5
+      abduction_damping_factor: 0.5
+      joint_friction:
+      - 0.0
+      - 0.3
+      joint_loss_draws: world
+      armature:
+      - 0.005
+      - 0.02
+      kp_factor:
+      - 0.8
+      - 1.2
+      kd_factor:
+      - 0.8
+      - 1.2
+      motor_strength:
+      - 0.85
+      - 1.15
+      action_delay_probability: 0.5
+      model_joint_probability: 0.25
+      observed: true
   noise:
     noise_level: 1.0
     height_noise: 0.1
@@ -52,6 +81,7 @@ env:
     force_z: 10.0
     tracking_threshold: 0.6
     curriculum_interval: 10.0
+    hold_until_terrain: true
     kick_interval: 10.0
     kick_max_angular_velocity:
     - 2.5
@@ -63,7 +93,7 @@ env:
     num_levels: 6
     num_columns: 12
     tile_size: 8.0
-    horizontal_resolution: 0.1
+    horizontal_resolution: 0.025
     border: 8.0
     proportions:
       rough_flat: 0.1
@@ -76,6 +106,7 @@ env:
     roughness:
     - 0.01
     - 0.05
+    roughness_resolution: 0.1
     slope:
     - 0.0
     - 0.4
@@ -90,7 +121,9 @@ env:
     spawn_jitter: 1.0
     promote_tracking: 0.8
     demote_tracking: 0.5
-    flat_tracking_threshold: 0.8
+    flat_tracking_threshold: 0.6
+    keep_level_after_pushed_falls: true
+    warm_start_hold: 300.0
   rewards:
     weights:
       tracking_lin_vel: 1.0
@@ -108,13 +141,16 @@ env:
       dof_pos_limits: -1.0
       foot_slip: -0.25
       duty_factor_floor: -5.0
-    tracking_sigma: 0.25
+    tracking_sigma: 0.1
+    yaw_rate_tracking_sigma: 0.1
+    curriculum_tracking_sigma: 0.25
     base_height_target: 0.3
     feet_air_time_target: 0.25
     foot_end_sigma: 0.02
     soft_dof_pos_limit: 0.95
     contact_force_threshold: 1.0
     duty_factor_floor: 0.4
+    foot_clearance_target: 0.07
     duty_factor_time_constant: 1.0
     only_positive_total: true
 teacher:
@@ -134,7 +170,9 @@ teacher:
     desired_kl: 0.01
     max_grad_norm: 1.0
     use_clipped_value_loss: true
-    init_noise_std: 1.0
+    init_noise_std: 0.3
+    mirror_augmentation: true
+    mirror_loss_coefficient: 1.0
   networks:
     actor_hidden:
     - 256
@@ -156,3 +194,6 @@ teacher:
     single_encoder_hidden:
     - 256
     - 128
+init_from: sefa_teacher
+critic_warmup_iterations: 30
+target_iterations: 2767
