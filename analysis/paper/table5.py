@@ -252,8 +252,8 @@ def table5(run: Run) -> Section:
         + "\n\nThe paper's claims, checked on the Drake cells:\n\n"
         + "\n".join(f"- {line}" for line in claims)
         + "\n\nThe paper's numbers are from the real robot with its 6000-iteration policies; these policies were "
-        "trained on a 2-core CPU (1000 teacher / 300 student / 100 residual iterations), so absolute values are not "
-        "expected to match; the orderings are what is compared."
+        "trained on a 2-core CPU (their stages and budgets: `paloco_drake/policies/README.md`), so absolute values "
+        "are not expected to match; the orderings are what is compared."
     )
     return Section(
         "table5",
