@@ -39,10 +39,13 @@ def test_paloco_is_mefa_plus_a_residual():
 WALK_COMMAND = (1.0, 0.0, 0.0)
 
 
+def _walk_config():
+    return evaluation_env_config(load_env_config("cpu"), num_envs=16, duration=6.0, command=WALK_COMMAND, seed=5)
+
+
 def _walk(policy) -> dict:
     """16 worlds, 6 s at 1 m/s on flat ground (figures after 2 s)."""
-    config = evaluation_env_config(load_env_config("cpu"), num_envs=16, duration=6.0, command=WALK_COMMAND, seed=5)
-    return evaluate(policy, config, settle=2.0)
+    return evaluate(policy, _walk_config(), settle=2.0)
 
 
 def walking_failures(figures: dict) -> list[str]:
@@ -91,13 +94,13 @@ DAMPED_JOINT_FRICTION = 0.2
 
 def _walk_on_damped_joints(policy) -> dict:
     """As _walk, on joints with damping and dry friction (the suite's flat_damping_2_friction_0_2 case)."""
-    config = evaluation_env_config(load_env_config("cpu"), num_envs=16, duration=6.0, command=WALK_COMMAND, seed=5)
-    return evaluate(policy, with_joint_losses(config, DAMPED_JOINT_DAMPING, DAMPED_JOINT_FRICTION), settle=2.0)
+    config = with_joint_losses(_walk_config(), DAMPED_JOINT_DAMPING, DAMPED_JOINT_FRICTION)
+    return evaluate(policy, config, settle=2.0)
 
 
 def damped_walking_failures(figures: dict) -> list[str]:
     """What is wrong with a 1 m/s walk on damped joints (empty: it walks). The speed bound is below the issue's
-    0.85 m/s target for `paloco` (a figure of the suite's 64 worlds over 20 s, not of this short run) and above the
+    0.85 m/s target for `paloco` (a figure of the suite's 128 worlds over 20 s, not of this short run) and above the
     0.60 m/s the generation-1 policies made here; the upper bound allows the SEFA student's overshoot."""
     speed = figures["mean_forward_velocity"]
     checks = {
