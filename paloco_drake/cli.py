@@ -1,4 +1,7 @@
-"""Shared pieces of the command-line entry points: the one-line error parser and argument checks.
+"""Shared pieces of the command-line entry points: the one-line error parser, argument checks, the policy check.
+
+The entry points (simulate, evaluate, bench, analysis.paper) share what they check through this module, never
+by importing one another.
 
 Every number a user gives is checked before any work is done: ``finite_float`` refuses NaN and infinities where
 argparse reads the value, and ``check_range`` / ``check_command`` refuse a value outside its stated range with a
@@ -101,3 +104,40 @@ def output_file_problem(path: Path) -> str | None:
     if path.is_dir():
         return f"{str(path)!r} is a folder; give the file's path"
     return output_folder_problem(path.parent)
+
+
+def policy_problem(policy) -> str | None:
+    """Why the Drake Diagram cannot run `policy` (None if it can).
+
+    Students (``student``), PA-LOCO (``residual``), teachers (``teacher``: their privileged systems are built
+    from the plant) and other history policies all run; a module of unknown kind must take H_t.
+    """
+    import torch
+
+    from paloco_drake.policies import non_finite_weights
+    from paloco_drake.policy.student import ResidualPolicy, StudentPolicy
+    from paloco_drake.policy.teacher import TeacherPolicy
+
+    if isinstance(policy, torch.nn.Module):
+        bad = non_finite_weights(policy.state_dict())
+        if bad:
+            return f"its weights are not finite ({bad[0]} holds NaN or inf)"
+    if isinstance(policy, (TeacherPolicy, StudentPolicy, ResidualPolicy)):
+        return None
+    forward = getattr(policy, "forward", None)
+    if forward is None:
+        return "not a torch module"
+    import inspect
+
+    parameters = [
+        parameter
+        for parameter in inspect.signature(forward).parameters.values()
+        if parameter.default is inspect.Parameter.empty
+        and parameter.kind in (parameter.POSITIONAL_ONLY, parameter.POSITIONAL_OR_KEYWORD)
+    ]
+    if len(parameters) != 1:
+        return (
+            f"its forward() takes {len(parameters)} arguments; the Drake controller gives a history policy one "
+            "(H_t), and builds teachers (F_t, T_t, S_t) and students from their policy files"
+        )
+    return None

@@ -44,7 +44,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from paloco_drake.cli import MAX_JOINT_DAMPING, OneLineErrorParser
+from paloco_drake.cli import MAX_JOINT_DAMPING, OneLineErrorParser, policy_problem
 
 PROTOCOLS = ("walk", "lateral_impulse", "pendulum", "constant_force")
 TERRAINS = ("flat", "slope", "stairs")
@@ -459,7 +459,6 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as error:
         return fail(str(error).replace("takes no command", "takes no --command"))
     from paloco_drake.policies import PolicyLoadError, load_policy
-    from paloco_drake.simulate import policy_problem
 
     try:
         problem = policy_problem(load_policy(arguments.policy))

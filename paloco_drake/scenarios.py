@@ -21,15 +21,13 @@ from pathlib import Path
 
 import numpy as np
 
+from paloco_drake.force_window import FORCE_FRAMES, ForceWindow
 from paloco_drake.observation import TRAINED_COMMAND_LIMITS
 from paloco_drake.pendulum import PendulumConfig
-from paloco_drake.scene import SceneTerrain
+from paloco_drake.terrain import SceneTerrain
 from paloco_drake.typed_yaml import from_plain, load_yaml
 
 Command = tuple[float, float, float]
-FORCE_FRAMES = ("world", "body", "heading")
-"""How a window's force is expressed: the world frame; the trunk frame (turns and tilts with the trunk); or the
-trunk's heading frame (x, y the trunk's axes projected on the horizontal, z world up)."""
 
 
 def check_command(command: Command) -> Command:
@@ -40,38 +38,6 @@ def check_command(command: Command) -> Command:
         if not np.isfinite(value) or abs(value) > limit:
             raise ValueError(f"command {name} = {value} is outside the trained range [-{limit}, {limit}] {unit}")
     return values
-
-
-@dataclass(frozen=True)
-class ForceWindow:
-    """A constant force on the trunk for start <= t < start + duration.
-
-    An impulse of J N s over a short duration d is ForceWindow.from_impulse(J, d, ...),
-    i.e. a force of J / d N.
-    """
-
-    start: float
-    """s."""
-    duration: float
-    """s."""
-    force: tuple[float, float, float]
-    """N, expressed in `frame`."""
-    frame: str = "world"
-    """One of FORCE_FRAMES: 'world', 'body' (the trunk frame) or 'heading' (horizontal trunk axes)."""
-
-    def __post_init__(self) -> None:
-        if self.frame not in FORCE_FRAMES:
-            raise ValueError(f"force frame must be one of {FORCE_FRAMES}, got {self.frame!r}")
-        if not self.duration > 0.0:
-            raise ValueError(f"a force window needs a positive duration, got {self.duration}")
-
-    @staticmethod
-    def from_impulse(start: float, duration: float, impulse: tuple[float, float, float], frame: str = "world"):
-        """A pulse of the given impulse (N s) spread evenly over `duration` (s)."""
-        return ForceWindow(start, duration, tuple(float(j) / duration for j in impulse), frame)
-
-    def active(self, time: float) -> bool:
-        return self.start <= time < self.start + self.duration
 
 
 @dataclass(frozen=True)
@@ -297,6 +263,7 @@ def load_scenario(path: str | Path) -> Scenario:
 
 __all__ = [
     "DEFAULT_SCENARIO",
+    "FORCE_FRAMES",
     "ForceWindow",
     "PendulumStrike",
     "RandomPushes",

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from paloco_drake.cli import OneLineErrorParser, output_folder_problem
+from paloco_drake.cli import OneLineErrorParser, output_folder_problem, policy_problem
 
 
 def _parse_arguments(argv: list[str] | None) -> argparse.Namespace:
@@ -69,43 +69,6 @@ def write_log_csv(log, path: Path) -> None:
 
 MAX_DURATION = 3600.0
 """s; the longest simulated run simulate accepts."""
-
-
-def policy_problem(policy) -> str | None:
-    """Why the Drake Diagram cannot run `policy` (None if it can).
-
-    Students (``student``), PA-LOCO (``residual``), teachers (``teacher``: their privileged systems are built
-    from the plant) and other history policies all run; a module of unknown kind must take H_t.
-    """
-    import torch
-
-    from paloco_drake.policies import non_finite_weights
-    from paloco_drake.policy.student import ResidualPolicy, StudentPolicy
-    from paloco_drake.policy.teacher import TeacherPolicy
-
-    if isinstance(policy, torch.nn.Module):
-        bad = non_finite_weights(policy.state_dict())
-        if bad:
-            return f"its weights are not finite ({bad[0]} holds NaN or inf)"
-    if isinstance(policy, (TeacherPolicy, StudentPolicy, ResidualPolicy)):
-        return None
-    forward = getattr(policy, "forward", None)
-    if forward is None:
-        return "not a torch module"
-    import inspect
-
-    parameters = [
-        parameter
-        for parameter in inspect.signature(forward).parameters.values()
-        if parameter.default is inspect.Parameter.empty
-        and parameter.kind in (parameter.POSITIONAL_ONLY, parameter.POSITIONAL_OR_KEYWORD)
-    ]
-    if len(parameters) != 1:
-        return (
-            f"its forward() takes {len(parameters)} arguments; the Drake controller gives a history policy one "
-            "(H_t), and builds teachers (F_t, T_t, S_t) and students from their policy files"
-        )
-    return None
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -9,9 +9,9 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForce_
 from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import BasicVector, Context, InputPort, LeafSystem, OutputPort
 
+from paloco_drake.force_window import ForceWindow
 from paloco_drake.go1_state import Go1StateIndexing, decode_state
 from paloco_drake.rotations import express_in_body, express_in_world, yaw_from_quaternion
-from paloco_drake.scenarios import ForceWindow
 
 
 class ForceDisturbance(LeafSystem):

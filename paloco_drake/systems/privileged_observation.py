@@ -13,7 +13,7 @@ from paloco_drake import privileged
 from paloco_drake.go1_state import Go1StateIndexing, decode_state
 from paloco_drake.models.go1 import constants
 from paloco_drake.rotations import express_in_body, rotation_matrix_from_quaternion, yaw_from_quaternion
-from paloco_drake.scene import SceneTerrain, terrain_height_and_normal
+from paloco_drake.terrain import SceneTerrain, terrain_height_and_normal
 
 
 class ForceHistory(LeafSystem):
