@@ -136,6 +136,25 @@ JOINT_LOSS_DRAWS = ("leg", "world")
 
 
 @dataclass(frozen=True)
+class ScaleCurriculumConfig:
+    """A scale in [0, 1] that grows by ``step`` at each curriculum check whose mean episode tracking passes
+    ``tracking_threshold`` (the force curriculum's rule, training.env.curricula), from ``start``; 1 is the configured
+    value itself, so ``start: 1`` (the default) is no curriculum."""
+
+    start: float = 1.0
+    """The scale a new run begins at."""
+    step: float = 0.2
+    """Added at each check that passes the threshold; the scale stops at 1."""
+    tracking_threshold: float = 0.6
+    """Mean episode tracking (the curricula's kernel, 0..1) of the interval's finished episodes above which the scale
+    grows."""
+
+    def __post_init__(self) -> None:
+        require_fraction(self, "start", "tracking_threshold")
+        require(0.0 < self.step <= 1.0, "step", self.step, "must be in (0, 1]")
+
+
+@dataclass(frozen=True)
 class ActuatorRandomizationConfig:
     """Joints and motors drawn anew for every episode of every world; a range left None is not randomized (the
     model's value, no random draw). o_t and the action mapping stay as they are. With ``observed`` the draws
@@ -169,6 +188,12 @@ class ActuatorRandomizationConfig:
     observed: bool = False
     """The state group is S_t followed by A_t (40) instead of S_t (28): teachers can adapt to the joints and
     motors they drew instead of averaging over them (a teacher and its student and residual runs agree on it)."""
+    range_curriculum: ScaleCurriculumConfig = field(default_factory=ScaleCurriculumConfig)
+    """Every draw is pulled towards the model's value by a scale s: value = model + s (draw - model), and the delay's
+    chance is s times its probability; s grows with tracking (ScaleCurriculumConfig). With s starting at 0 a new
+    policy first learns to walk on the model's joints and motors and meets the heavy damping and weak motors
+    (2.5 N m s/rad is 25 N m at 10 rad/s, more than the 23.7 N m torque limit) only once it walks: a cpu teacher
+    trained from scratch under the full ranges from the start stood still (vx 0.000 after 552 iterations)."""
 
     @property
     def enabled(self) -> bool:
@@ -248,6 +273,16 @@ class PerturbationConfig:
     kick_max_linear_velocity_xy: float = 0.0
     """m/s; a kick also adds a horizontal trunk velocity change uniform in +-this per world axis (x, y), like
     legged_gym's pushes and a short impact's impulse / mass; 0 (the paper's kicks) adds none."""
+    pulse_max_impulse_xy: float = 0.0
+    """N s; a kick also starts a horizontal force pulse on the trunk of impulse uniform in [0, this x Fmax /
+    max_force_xy_limit] in a uniformly random world direction, held for pulse_duration, through the constant
+    force's path (applied at the trunk, summed with the episode's force, recorded in F_t): the evaluation's hits
+    (16.6 N s is 166 N for 0.1 s) then lie inside what E^F and the student's estimate of l^F were trained on, which
+    velocity kicks, never seen by F_t, do not give. Scaled by the force curriculum, so that pulses grow as the robot
+    learns to take forces. 0: no pulses."""
+    pulse_duration: float = 0.1
+    """s; a pulse's duration (the evaluation protocol's, training.evaluation.protocols.IMPACT_PULSE_S), rounded to
+    whole policy steps."""
 
     def __post_init__(self) -> None:
         require_ordered(self, "window")
@@ -260,7 +295,14 @@ class PerturbationConfig:
             "kick_interval",
             "kick_max_angular_velocity",
         )
-        require_non_negative(self, "kick_max_linear_velocity_xy")
+        require_non_negative(self, "kick_max_linear_velocity_xy", "pulse_max_impulse_xy")
+        require_positive(self, "pulse_duration")
+        require(
+            self.pulse_max_impulse_xy == 0.0 or self.max_force_xy_limit > 0.0,
+            "pulse_max_impulse_xy",
+            self.pulse_max_impulse_xy,
+            "needs a positive max_force_xy_limit (pulses scale with the force curriculum)",
+        )
         require(
             self.max_force_xy_limit >= self.max_force_xy_start,
             "max_force_xy_limit",
@@ -324,6 +366,9 @@ class TerrainCurriculumConfig:
     """A world whose episode tracking is below this, or that fell, moves down a level."""
     flat_tracking_threshold: float = 0.8
     """In 'flat_then_curriculum', the mean tracking of finished episodes that ends flat pre-training."""
+    flat_until_curricula_complete: bool = False
+    """In 'flat_then_curriculum', flat pre-training also waits for the actuator range and shaping scales to reach 1:
+    the tiles arrive after the full randomization, not at the same check as its first widening."""
     keep_level_after_pushed_falls: bool = False
     """A world that falls while its episode's constant force acts keeps its terrain level instead of being demoted
     (the fall is the force curriculum's doing as much as the terrain's); False: the paper's rule, every fall
@@ -405,8 +450,15 @@ class RewardConfig:
     """s; time constant of the running (exponentially weighted) duty factor, a few strides."""
     only_positive_total: bool = True
     """Clip the summed reward of a step at zero from below (the authors' code)."""
+    shaping_terms: tuple[str, ...] = ()
+    """Terms (names in ``weights``) whose weights are multiplied by the shaping curriculum's scale."""
+    shaping_curriculum: ScaleCurriculumConfig = field(default_factory=ScaleCurriculumConfig)
+    """The scale of the shaping terms' weights: gait-style penalties that make moving cost more than standing while
+    a new policy has no gait yet come in once it tracks."""
 
     def __post_init__(self) -> None:
+        unknown = sorted(set(self.shaping_terms) - set(self.weights))
+        require(not unknown, "shaping_terms", list(self.shaping_terms), f"names terms without a weight: {unknown}")
         require_positive(self, "tracking_sigma", "foot_end_sigma", "duty_factor_time_constant")
         for name in ("yaw_rate_tracking_sigma", "curriculum_tracking_sigma"):
             value = getattr(self, name)

@@ -1,10 +1,10 @@
-"""The training curricula of one env: terrain levels per world, the force curriculum's Fmax, and the switch from
-flat pre-training to the terrain tiles.
+"""The training curricula of one env: terrain levels per world, the force curriculum's Fmax, the actuator range and
+reward shaping scales, and the switch from flat pre-training to the terrain tiles.
 
 Both curricula decide on every episode that ended since their last check, not on one step's few: episodes are
 recorded as they end (``end_episodes``, which also promotes and demotes each world's terrain level), and every
-``perturbation.curriculum_interval`` seconds the mean tracking of the recorded episodes raises Fmax and may end
-flat pre-training (``decide``).
+``perturbation.curriculum_interval`` seconds the mean tracking of the recorded episodes raises Fmax and the scales
+and may end flat pre-training (``decide``).
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import numpy as np
 import torch
 
 from paloco_drake.arrays import copy, device, namespace
-from training.env.config import EnvConfig
+from training.env.config import EnvConfig, ScaleCurriculumConfig
 from training.env.perturbation import next_max_force
 from training.env.terrain import update_terrain_levels
 
@@ -28,6 +28,15 @@ class CurriculumDecision:
     """Mean episode tracking (exp kernel of the velocity error) over the episodes of the interval."""
     start_terrain: bool
     """Whether flat pre-training ends now (the env then moves every world onto the tiles)."""
+
+
+def next_scale(scale: float, mean_tracking: float, config: ScaleCurriculumConfig) -> float:
+    """A scale curriculum's step: +step when mean tracking passes the threshold, capped at 1 (and landing on 1
+    exactly: five steps of 0.2 summed in floating point are 0.9999999999999999)."""
+    if mean_tracking <= config.tracking_threshold:
+        return scale
+    grown = scale + config.step
+    return 1.0 if grown > 1.0 - 1e-9 else grown
 
 
 class Curricula:
@@ -51,6 +60,15 @@ class Curricula:
         self._interval_episodes = 0
         self.demotion_hold_steps = 0
         """Policy steps left during which no world's terrain level goes down (hold_terrain_levels)."""
+        self.actuator_range_scale = config.domain_randomization.actuators.range_curriculum.start
+        """Scale of the joint and motor ranges (training.env.randomization.randomize_actuators' range_scale)."""
+        self.shaping_scale = config.rewards.shaping_curriculum.start
+        """Multiplies the weights of rewards.shaping_terms."""
+
+    @property
+    def scales_complete(self) -> bool:
+        """Whether the actuator range and shaping scales have reached 1 (the full randomization and rewards)."""
+        return self.actuator_range_scale >= 1.0 and self.shaping_scale >= 1.0
 
     @property
     def in_flat_pretraining(self) -> bool:
@@ -105,7 +123,19 @@ class Curricula:
         self._interval_tracking_sum, self._interval_episodes = 0.0, 0
         if self.force_curriculum_running:
             self.max_force_xy = next_max_force(self.max_force_xy, mean_tracking, self._config.perturbation)
-        start_terrain = self.in_flat_pretraining and mean_tracking >= self._config.terrain.flat_tracking_threshold
+        # Flat pre-training waiting for the scales ends one check after they fill, not at the check that fills them:
+        # the last widening of the ranges and the tiles then arrive apart.
+        scales_were_complete = self.scales_complete
+        self.actuator_range_scale = next_scale(
+            self.actuator_range_scale, mean_tracking, self._config.domain_randomization.actuators.range_curriculum
+        )
+        self.shaping_scale = next_scale(self.shaping_scale, mean_tracking, self._config.rewards.shaping_curriculum)
+        terrain = self._config.terrain
+        start_terrain = (
+            self.in_flat_pretraining
+            and mean_tracking >= terrain.flat_tracking_threshold
+            and (scales_were_complete or not terrain.flat_until_curricula_complete)
+        )
         return CurriculumDecision(mean_tracking=mean_tracking, start_terrain=start_terrain)
 
     def log(self) -> dict[str, float]:
@@ -113,6 +143,8 @@ class Curricula:
             "curriculum/max_force_xy": self.max_force_xy,
             "curriculum/terrain_level": self._mean_level() if self.terrain_active else 0.0,
             "curriculum/terrain_active": float(self.terrain_active),
+            "curriculum/actuator_range_scale": float(self.actuator_range_scale),
+            "curriculum/shaping_scale": float(self.shaping_scale),
         }
 
     def _mean_level(self):
@@ -130,6 +162,8 @@ class Curricula:
             "interval_tracking_sum": float(self._interval_tracking_sum),
             "interval_episodes": int(self._interval_episodes),
             "demotion_hold_steps": int(self.demotion_hold_steps),
+            "actuator_range_scale": float(self.actuator_range_scale),
+            "shaping_scale": float(self.shaping_scale),
         }
 
     def load_state_dict(self, state: dict) -> None:
@@ -144,3 +178,6 @@ class Curricula:
         self._interval_tracking_sum = float(state["interval_tracking_sum"])
         self._interval_episodes = int(state["interval_episodes"])
         self.demotion_hold_steps = int(state.get("demotion_hold_steps", 0))  # absent in older checkpoints
+        # Checkpoints from before the scale curricula trained under the full ranges and weights.
+        self.actuator_range_scale = float(state.get("actuator_range_scale", 1.0))
+        self.shaping_scale = float(state.get("shaping_scale", 1.0))

@@ -193,7 +193,11 @@ class Go1MujocoEnv(VecEnv):
             self.training_model.model, self.training_model.joint_dof, self.training_model.actuators
         ).on(self._qpos)
         self.actuator_parameters = randomize_actuators(
-            self.nominal_actuators, self._rng, config.domain_randomization.actuators, N
+            self.nominal_actuators,
+            self._rng,
+            config.domain_randomization.actuators,
+            N,
+            self.curricula.actuator_range_scale,
         )
         self.apply_actuator_parameters(self._all_worlds)
         self._targets = copy(self.xp.broadcast_to(self._default_joint_angles, (N, constants.NUM_JOINTS)))
@@ -205,6 +209,10 @@ class Go1MujocoEnv(VecEnv):
         self.last_joint_velocities = self._zeros((N, constants.NUM_JOINTS))
         self.episode_forces_W = self._zeros((N, 3))
         self.applied_force_W = self._zeros((N, 3))
+        self.pulse_force_W = self._zeros((N, 3))
+        """N; each world's current hit pulse (world frame), summed with the episode's force while it lasts."""
+        self.pulse_steps_left = self._zeros(N, self.xp.int64)
+        self._pulse_steps = max(int(round(config.perturbation.pulse_duration / self.dt)), 1)
         self.force_history_B = self._zeros((N, privileged.FORCE_HISTORY_LENGTH, 3))
         self.gait = GaitTracker(
             N, self.dt, config.rewards.contact_force_threshold, config.rewards.duty_factor_time_constant, self._qpos
@@ -594,7 +602,11 @@ class Go1MujocoEnv(VecEnv):
             self._apply_world_parameters(ids)
         if config.domain_randomization.actuators.enabled:
             new_actuators = randomize_actuators(
-                self.nominal_actuators, self._rng, config.domain_randomization.actuators, n
+                self.nominal_actuators,
+                self._rng,
+                config.domain_randomization.actuators,
+                n,
+                self.curricula.actuator_range_scale,
             )
             self.actuator_parameters = replace_rows(self.actuator_parameters, ids, new_actuators)
             self.apply_actuator_parameters(ids)
@@ -627,6 +639,8 @@ class Go1MujocoEnv(VecEnv):
             self._rng, n, self.curricula.max_force_xy, config.perturbation.force_z
         )
         self.applied_force_W[ids] = 0.0
+        self.pulse_force_W[ids] = 0.0
+        self.pulse_steps_left[ids] = 0
         self.force_history_B[ids] = 0.0
         self.gait.reset(ids)
         self.episode_tracking_sum[ids] = 0.0
@@ -766,7 +780,8 @@ class Go1MujocoEnv(VecEnv):
         self._ctrl[:, self._actuators] = self._targets
 
     def _apply_perturbations(self) -> None:
-        """Due kicks change the trunk velocity; the episode's constant force acts inside its window."""
+        """Due kicks change the trunk velocity and may start a force pulse; the episode's constant force acts inside
+        its window, the pulses on top of it."""
         config, xp, N = self.cfg.perturbation, self.xp, self.num_envs
         # Draws for every world and a select by the due mask (indices of the due worlds would wait for the device);
         # whether any world is due is known on the host.
@@ -779,9 +794,18 @@ class Go1MujocoEnv(VecEnv):
                 # An impulse: the horizontal trunk velocity (world frame) changes by a random amount.
                 impulses = perturbation.sample_linear_kicks(self._rng, N, config.kick_max_linear_velocity_xy)
                 self._qvel[:, 0:2] += xp.where(due, impulses, 0.0)
+            if config.pulse_max_impulse_xy > 0.0:
+                max_impulse = config.pulse_max_impulse_xy * self.max_force_xy / config.max_force_xy_limit
+                pulses = perturbation.sample_force_pulses(self._rng, N, max_impulse, self._pulse_steps * self.dt)
+                self.pulse_force_W = xp.where(due, pulses, self.pulse_force_W)
+                self.pulse_steps_left = xp.where(due[:, 0], self._pulse_steps, self.pulse_steps_left)
         self.kick_clock.advance()
         active = perturbation.force_window_active(self._episode_steps, self.max_episode_length, config.window)
         self.applied_force_W = self.episode_forces_W * active[:, None]
+        if config.pulse_max_impulse_xy > 0.0:
+            pulsing = (self.pulse_steps_left > 0)[:, None]
+            self.applied_force_W = self.applied_force_W + xp.where(pulsing, self.pulse_force_W, 0.0)
+            self.pulse_steps_left = xp.clip(self.pulse_steps_left - 1, min=0)
         self._xfrc_applied[:, self.training_model.trunk_body, 0:3] = self.applied_force_W
 
     def _step_physics(self) -> np.ndarray:
@@ -864,7 +888,7 @@ class Go1MujocoEnv(VecEnv):
             foot_clearance_above_ground=self.foot_clearance_above_ground(quantities),
         )
         rewards, weighted_terms = compute_rewards(
-            inputs, self._reward_parameters, config.weights, config.only_positive_total
+            inputs, self._reward_parameters, self.reward_weights(), config.only_positive_total
         )
         # The curricula's score, with its own kernel (rewards.curriculum_tracking_sigma), not the reward's.
         tracking = xp.exp(
@@ -875,6 +899,13 @@ class Go1MujocoEnv(VecEnv):
         self.episode_tracking_sum += tracking
         log = {f"reward/{name}": self._finite_mean(values) for name, values in weighted_terms.items()}
         return rewards, log
+
+    def reward_weights(self) -> dict[str, float]:
+        """The weights in force: the config's, those of rewards.shaping_terms times the shaping curriculum's scale."""
+        config, scale = self.cfg.rewards, self.curricula.shaping_scale
+        return {
+            name: weight * scale if name in config.shaping_terms else weight for name, weight in config.weights.items()
+        }
 
     def _finite_mean(self, values):
         """The mean of a reward term over the worlds, a non-finite value counted as 0 (a log figure)."""

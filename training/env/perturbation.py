@@ -72,3 +72,15 @@ def sample_kicks(
 def sample_linear_kicks(rng: np.random.Generator, num_worlds: int, max_velocity_xy: float) -> np.ndarray:
     """m/s; (num_worlds, 2) horizontal trunk velocity changes (world x, y), uniform in +-max per axis."""
     return rng.uniform(-1.0, 1.0, size=(num_worlds, 2)) * max_velocity_xy
+
+
+def sample_force_pulses(
+    rng: np.random.Generator, num_worlds: int, max_impulse_xy: float, duration_s: float
+) -> np.ndarray:
+    """N; (num_worlds, 3) world-frame horizontal pulse forces: impulse uniform in [0, max_impulse_xy] N s over
+    duration_s, in a uniformly random horizontal direction (Fz = 0)."""
+    impulse = rng.uniform(0.0, 1.0, size=num_worlds) * max_impulse_xy
+    heading = rng.uniform(-np.pi, np.pi, size=num_worlds)
+    xp = namespace(impulse)
+    magnitude = impulse / duration_s
+    return xp.stack([magnitude * xp.cos(heading), magnitude * xp.sin(heading), xp.zeros_like(magnitude)], axis=-1)

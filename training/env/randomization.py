@@ -135,9 +135,18 @@ class ActuatorParameters:
 
 
 def randomize_actuators(
-    nominal: NominalActuators, rng: np.random.Generator, config: ActuatorRandomizationConfig, num_worlds: int
+    nominal: NominalActuators,
+    rng: np.random.Generator,
+    config: ActuatorRandomizationConfig,
+    num_worlds: int,
+    range_scale: float = 1.0,
 ) -> ActuatorParameters:
-    """Draws for num_worlds worlds; a range left None keeps the nominal value and draws nothing."""
+    """Draws for num_worlds worlds; a range left None keeps the nominal value and draws nothing.
+
+    range_scale: the actuator range curriculum's scale s in [0, 1]; each joint and motor value is the model's plus
+    s times (its draw minus the model's), and the delay's chance is s times action_delay_probability (1: the
+    configured ranges; 0: the model's joints and motors, the draws still made, so that the random stream does not
+    depend on s)."""
 
     xp, like = namespace(nominal.kp), nominal.kp
 
@@ -165,10 +174,22 @@ def randomize_actuators(
     kp_factor, kd_factor, strength = factor(config.kp_factor), factor(config.kd_factor), factor(config.motor_strength)
     delay = xp.zeros(num_worlds, dtype=xp.int64, device=device(like))
     if config.action_delay_probability > 0.0:
-        delay = xp.astype(rng.random(num_worlds) < config.action_delay_probability, xp.int64)
+        delay = xp.astype(rng.random(num_worlds) < range_scale * config.action_delay_probability, xp.int64)
     kp = per_world(nominal.kp) * kp_factor * strength
     kd = per_world(nominal.kd) * kd_factor * strength
     torque_limit = per_world(nominal.torque_limit) * strength
+    if range_scale < 1.0:
+        damping, friction, armature, kp, kd, torque_limit = (
+            nominal_values + range_scale * (values - nominal_values)
+            for values, nominal_values in (
+                (damping, nominal.joint_damping),
+                (friction, nominal.joint_friction),
+                (armature, nominal.armature),
+                (kp, nominal.kp),
+                (kd, nominal.kd),
+                (torque_limit, nominal.torque_limit),
+            )
+        )
     if config.model_joint_probability > 0.0:
         # Worlds that keep the model's joints and motors: the corner of every range that the gait criteria are
         # measured at, which independent draws almost never reach together.

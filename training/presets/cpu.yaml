@@ -55,6 +55,14 @@ env:
       # 1 m/s command, their actions equally large in both (the joints' time constant (Kd + d) / Kp grows from
       # 0.025 s to 0.125 s at d = 2, and no torque neared its limit).
       observed: true
+      # The ranges grow from the model's joints and motors (scale 0) by a fifth at each curriculum check that tracks
+      # above 0.6 (training.env.config.ScaleCurriculumConfig): under the full ranges from the start, a teacher trained
+      # from scratch stood still (vx 0.000 after 552 iterations), the heavily damped and weak draws making every
+      # step cost more than standing.
+      range_curriculum:
+        start: 0.0
+        step: 0.2
+        tracking_threshold: 0.6
   perturbation:
     tracking_threshold: 0.6
     curriculum_interval: 10.0
@@ -66,7 +74,13 @@ env:
     # axis (not in the paper's kicks, which are angular only): the impact protocol's 16.6 and 25.5 N s hits
     # are lateral velocity jumps of 1.3 and 2 m/s, which constant curriculum forces do not teach.
     kick_interval: 10.0
-    kick_max_linear_velocity_xy: 1.5
+    # Each kick also starts a horizontal force pulse of 0.1 s through F_t's path, its impulse uniform up to 40 N s
+    # scaled by Fmax / 60 N (not in the paper): the evaluation's 16.6-35 N s hits are 166-350 N for 0.1 s in F_t,
+    # where training's constant forces reach 60 N and velocity kicks (the earlier +-1.5 m/s, set here to none) never
+    # reach F_t, so E^F and the student's estimate of l^F had never seen a hit.
+    kick_max_linear_velocity_xy: 0.0
+    pulse_max_impulse_xy: 40.0
+    pulse_duration: 0.1
   terrain:
     # Stair risers and block edges 2.5 cm wide instead of 10 cm (the height field's riser is a ramp one sample
     # wide): on the 10 cm map a 5 cm step is a 27 degree ramp that a foot slides up, and the generation-5 PA-LOCO
@@ -92,6 +106,9 @@ env:
     # more than the 23.7 N m torque limit) pull the mean down, and a fine-tuned PA-LOCO teacher tracked at
     # 0.59-0.64 for 250 iterations of flat pre-training.
     flat_tracking_threshold: 0.6
+    # The tiles come one check after the actuator ranges and the shaping weights are full, so that a new policy meets
+    # one new difficulty at a time.
+    flat_until_curricula_complete: true
   rewards:
     base_height_target: 0.30
     tracking_sigma: 0.1
@@ -116,6 +133,14 @@ env:
       dof_pos_limits: -1.0
       foot_slip: -0.25
       duty_factor_floor: -5.0
+    # Gait-style terms that make a step cost more than standing (or, foot_end_position, pay for feet under the hips
+    # as standing has them) come in with tracking, a fifth at each check above 0.6, from none: a new policy first
+    # learns that moving pays.
+    shaping_terms: [foot_end_position, duty_factor_floor, foot_slip, action_rate, dof_acc, torques]
+    shaping_curriculum:
+      start: 0.0
+      step: 0.2
+      tracking_threshold: 0.6
 teacher:
   # About 30-40 minutes on 2 cores for the flat-walking criterion; the terrain and force curricula keep
   # going after it (iterations can be raised, or a run resumed with more).
