@@ -36,6 +36,7 @@ does in MuJoCo; Drake has no dry joint friction.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import math
 import sys
@@ -107,6 +108,7 @@ MAX_IMPULSE = 100.0
 MAX_FORCE = 500.0
 """N; larger constant-force components are refused."""
 MAX_TRIALS = 1000
+MAX_JOBS = 256
 
 
 @dataclass(frozen=True)
@@ -305,25 +307,51 @@ def run_trial(policy_module, protocol: Protocol, hit_time: float) -> dict:
     return trial
 
 
-def evaluate(policy: str, protocol: Protocol, trials: int, seed: int, show_progress: bool = False) -> dict:
-    """The protocol's figures over `trials` trials (module docstring)."""
-    from paloco_drake.metrics import impact_summary
+@functools.lru_cache(maxsize=4)
+def cached_policy(policy: str):
+    """A policy module loaded once per process for all the trials it runs (a worker's, or this process's)."""
     from paloco_drake.policies import load_policy
 
-    module = load_policy(policy)
-    per_trial = []
+    return load_policy(policy)
+
+
+def run_trial_of_policy(policy: str, protocol: Protocol, hit_time: float) -> dict:
+    """run_trial with the policy given by name or path: what a worker process runs (paloco_drake.parallel)."""
+    return run_trial(cached_policy(policy), protocol, hit_time)
+
+
+def evaluate(
+    policy: str, protocol: Protocol, trials: int, seed: int, show_progress: bool = False, jobs: int | None = 1
+) -> dict:
+    """The protocol's figures over `trials` trials (module docstring), run in `jobs` processes (None: one per
+    core); the per-trial figures do not depend on `jobs`."""
+    from paloco_drake.metrics import impact_summary
+    from paloco_drake.parallel import TrialPool, available_cores
+
+    times = [float(hit_time) for hit_time in hit_times(protocol, trials, seed)]
     clock = time.perf_counter()
-    for k, hit_time in enumerate(hit_times(protocol, trials, seed)):
-        per_trial.append(run_trial(module, protocol, float(hit_time)))
+    finished = 0
+
+    def report(k: int, trial: dict) -> None:
+        nonlocal finished
+        finished += 1
         if show_progress:
             elapsed = time.perf_counter() - clock
             print(
-                f"\r{protocol.name}: trial {k + 1}/{trials}, {elapsed / (k + 1):.1f} s a trial, "
-                f"ETA {elapsed / (k + 1) * (trials - k - 1):.0f} s",
-                end="" if k + 1 < trials else "\n",
+                f"\r{protocol.name}: trial {finished}/{trials}, {elapsed / finished:.1f} s a trial, "
+                f"ETA {elapsed / finished * (trials - finished):.0f} s",
+                end="" if finished < trials else "\n",
                 file=sys.stderr,
                 flush=True,
             )
+
+    time_name = "hit" if protocol.name in ("lateral_impulse", "pendulum") else "walk shift"
+
+    def describe(k: int) -> str:
+        return f"trial {k + 1} of {trials} ({protocol.name}, {time_name} {times[k]:.3f} s)"
+
+    with TrialPool(min(jobs if jobs is not None else available_cores(), trials)) as pool:
+        per_trial = pool.map(run_trial_of_policy, [(policy, protocol, t) for t in times], describe, report)
     success = np.array([trial["success"] for trial in per_trial])
     if protocol.name == "walk":
         summary = {"success_rate": float(success.mean())}
@@ -427,6 +455,14 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
     )
     parser.add_argument("--trials", type=int, default=20)
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument(
+        "--jobs",
+        type=int,
+        default=None,
+        metavar="N",
+        help="trials run in N worker processes (default: the cores this process may use); the figures do not "
+        "depend on N",
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON line instead of a table")
     return parser.parse_args(argv)
 
@@ -440,6 +476,8 @@ def main(argv: list[str] | None = None) -> int:
 
     if not 1 <= arguments.trials <= MAX_TRIALS:
         return fail(f"--trials must be between 1 and {MAX_TRIALS}, got {arguments.trials}")
+    if arguments.jobs is not None and not 1 <= arguments.jobs <= MAX_JOBS:
+        return fail(f"--jobs must be between 1 and {MAX_JOBS}, got {arguments.jobs}")
     if not 0 <= arguments.seed < 2**63:
         return fail(f"--seed must be a non-negative integer below 2**63, got {arguments.seed}")
     try:
@@ -470,7 +508,9 @@ def main(argv: list[str] | None = None) -> int:
 
     limit_blas_threads()
     try:
-        figures = evaluate(arguments.policy, protocol, arguments.trials, arguments.seed, show_progress=True)
+        figures = evaluate(
+            arguments.policy, protocol, arguments.trials, arguments.seed, show_progress=True, jobs=arguments.jobs
+        )
     except RuntimeError as error:
         return fail(str(error).splitlines()[0])
     if arguments.json:

@@ -69,6 +69,7 @@ def test_the_wilson_interval_by_hand():
         (["--protocol", "walk", "--command", "nan", "0", "0"], "command vx = nan"),
         (["--protocol", "walk", "--trials", "0"], "--trials must be between 1"),
         (["--protocol", "walk", "--seed", "-1"], "--seed must be a non-negative integer"),
+        (["--protocol", "walk", "--jobs", "0"], "--jobs must be between 1 and 256, got 0"),
         (["--protocol", "walk", "--policy", "/nowhere.pt"], "not found"),
         (["--protocol", "walk", "--step-height", "0.05"], "--step-height goes with --terrain stairs"),
         (["--protocol", "walk", "--terrain", "stairs", "--step-height", "nan"], "--step-height nan m is outside"),

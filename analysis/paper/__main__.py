@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 from paloco_drake.cli import OneLineErrorParser
+from paloco_drake.parallel import TrialFailed
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -19,19 +20,38 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="reduced sizes (few trials, short runs), for CI")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
     parser.add_argument("--no-cache", action="store_true", help="recompute cells even if OUT/cache has them")
+    parser.add_argument(
+        "--jobs",
+        type=int,
+        default=None,
+        metavar="N",
+        help="Drake trials run in N worker processes (default: the cores this process may use); the figures do not "
+        "depend on N",
+    )
     arguments = parser.parse_args(argv)
     unknown = [name for name in arguments.experiments if name not in EXPERIMENTS]
     if unknown:
         parser.error(f"unknown experiment {unknown[0]!r}; choose from {', '.join(EXPERIMENTS)}")
+    if arguments.jobs is not None and arguments.jobs < 1:
+        parser.error(f"--jobs must be at least 1, got {arguments.jobs}")
     out = Path(arguments.out)
     if out.exists() and not out.is_dir():
         parser.error(f"--out {str(out)!r} exists and is not a folder")
     from analysis.paper.pipeline import run_experiments
 
     names = arguments.experiments or list(EXPERIMENTS)
-    sections = run_experiments(
-        names, out, quick=arguments.quick, progress=not arguments.no_progress, use_cache=not arguments.no_cache
-    )
+    try:
+        sections = run_experiments(
+            names,
+            out,
+            quick=arguments.quick,
+            progress=not arguments.no_progress,
+            use_cache=not arguments.no_cache,
+            jobs=arguments.jobs,
+        )
+    except TrialFailed as error:
+        print(f"error: {str(error).splitlines()[0]}", file=sys.stderr)
+        return 1
     for section in sections:
         print(f"{section.name}: {section.verdict} ({section.wall_s:.0f} s)")
     print(f"wrote {out / 'RESULTS.md'}")

@@ -98,6 +98,24 @@ class Run:
     seed: int = 1
     use_cache: bool = True
     version: str = field(default_factory=code_version)
+    jobs: int | None = 1
+    """Worker processes for independent trials (None: one per available core; paloco_drake.parallel)."""
+    _pool: object = field(default=None, init=False, repr=False)
+
+    def map_trials(self, function: Callable, arguments: Sequence[tuple], bar, describe: Callable[[int], str]) -> list:
+        """[function(*arguments[k])] run in run.jobs processes, the bar advanced as each trial finishes; a trial's
+        failure is a paloco_drake.parallel.TrialFailed naming it. The per-trial results do not depend on jobs."""
+        from paloco_drake.parallel import TrialPool
+
+        if self._pool is None:
+            self._pool = TrialPool(self.jobs)
+        return self._pool.map(function, arguments, describe, on_result=lambda k, result: bar.update(1))
+
+    def close(self) -> None:
+        """Stops the trial workers, if any were started."""
+        if self._pool is not None:
+            self._pool.close()
+            self._pool = None
 
     @property
     def cache_dir(self) -> Path:

@@ -64,36 +64,42 @@ def outdoor_scenarios() -> dict[str, tuple]:
     return scenarios
 
 
-def outdoor_cell(run: Run, name: str, policy: str, bar) -> list[dict]:
+def outdoor_trial(name: str, policy: str, hit_time: float) -> dict:
+    """One trial of outdoor scenario `name`: walk, a lateral kick at `hit_time` s (what a worker process runs)."""
     from analysis.paper.trials import impact_figures, run_trial
-    from paloco_drake.evaluate import OUTCOME_S, PULSE_S, Protocol, hit_times
-    from paloco_drake.policies import load_policy
+    from paloco_drake.evaluate import OUTCOME_S, PULSE_S, cached_policy
     from paloco_drake.scenarios import ForceWindow, Scenario
+
+    terrain, plant_config = outdoor_scenarios()[name]
+    scenario = Scenario(
+        name,
+        f"{name}: walk at {COMMAND_VX} m/s, a {KICK_IMPULSE} N s lateral kick",
+        hit_time + OUTCOME_S + 0.1,
+        command_schedule=((0.0, 0.0, 0.0, 0.0), (1.0, COMMAND_VX, 0.0, 0.0)),
+        force_windows=(ForceWindow.from_impulse(hit_time, PULSE_S, (0.0, KICK_IMPULSE, 0.0), "heading"),),
+        terrain=terrain,
+    )
+    record = run_trial(scenario, cached_policy(policy), plant_config=plant_config)
+    figures = impact_figures(record.log, hit_time)
+    figures["fell_before_hit"] = bool(record.log.fallen[int(round(hit_time / 0.02))])
+    return figures
+
+
+def outdoor_cell(run: Run, name: str, policy: str, bar) -> list[dict]:
+    from paloco_drake.evaluate import Protocol, hit_times
 
     trials = run.sizes.outdoor_trials
     spec = {"experiment": "outdoor", "scenario": name, "policy": policy, "trials": trials, "seed": run.seed}
 
     def compute():
-        terrain, plant_config = outdoor_scenarios()[name]
-        module = load_policy(policy)
-        results = []
-        for hit_time in hit_times(Protocol("lateral_impulse", impulse=KICK_IMPULSE), trials, run.seed):
-            scenario = Scenario(
-                name,
-                f"{name}: walk at {COMMAND_VX} m/s, a {KICK_IMPULSE} N s lateral kick",
-                float(hit_time) + OUTCOME_S + 0.1,
-                command_schedule=((0.0, 0.0, 0.0, 0.0), (1.0, COMMAND_VX, 0.0, 0.0)),
-                force_windows=(
-                    ForceWindow.from_impulse(float(hit_time), PULSE_S, (0.0, KICK_IMPULSE, 0.0), "heading"),
-                ),
-                terrain=terrain,
-            )
-            record = run_trial(scenario, module, plant_config=plant_config)
-            figures = impact_figures(record.log, float(hit_time))
-            figures["fell_before_hit"] = bool(record.log.fallen[int(round(hit_time / 0.02))])
-            results.append(figures)
-            bar.update(1)
-        return results
+        protocol = Protocol("lateral_impulse", impulse=KICK_IMPULSE)
+        times = [float(hit_time) for hit_time in hit_times(protocol, trials, run.seed)]
+        return run.map_trials(
+            outdoor_trial,
+            [(name, policy, hit_time) for hit_time in times],
+            bar,
+            lambda k: f"outdoor trial {k + 1} of {trials} ({name}, {policy}, hit {times[k]:.3f} s)",
+        )
 
     before = bar.n
     results = run.cached("outdoor", spec, compute)

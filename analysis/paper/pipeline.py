@@ -33,23 +33,34 @@ EXPERIMENTS = ("table5", "sweep", "kick", "tsne", "heatmap", "outdoor", "residua
 
 
 def run_experiments(
-    names: list[str], out: Path, quick: bool = False, progress: bool = True, use_cache: bool = True
+    names: list[str],
+    out: Path,
+    quick: bool = False,
+    progress: bool = True,
+    use_cache: bool = True,
+    jobs: int | None = 1,
 ) -> list[Section]:
-    """Runs the named experiments (in EXPERIMENTS order) into `out` and rewrites out/RESULTS.md."""
+    """Runs the named experiments (in EXPERIMENTS order) into `out` and rewrites out/RESULTS.md; the Drake trials
+    of table5, sweep and outdoor run in `jobs` worker processes (None: one per available core)."""
     from paloco_drake.systems.network import limit_blas_threads
 
     limit_blas_threads()
-    run = Run(out=Path(out), sizes=QUICK if quick else FULL, quick=quick, progress=progress, use_cache=use_cache)
+    run = Run(
+        out=Path(out), sizes=QUICK if quick else FULL, quick=quick, progress=progress, use_cache=use_cache, jobs=jobs
+    )
     run.out.mkdir(parents=True, exist_ok=True)
     functions = _experiments()
     sections = []
-    for name in [n for n in EXPERIMENTS if n in names]:
-        start = time.perf_counter()
-        section = functions[name](run)
-        section.wall_s = time.perf_counter() - start
-        (run.out / "sections").mkdir(exist_ok=True)
-        (run.out / "sections" / f"{name}.md").write_text(section.markdown(run))
-        sections.append(section)
+    try:
+        for name in [n for n in EXPERIMENTS if n in names]:
+            start = time.perf_counter()
+            section = functions[name](run)
+            section.wall_s = time.perf_counter() - start
+            (run.out / "sections").mkdir(exist_ok=True)
+            (run.out / "sections" / f"{name}.md").write_text(section.markdown(run))
+            sections.append(section)
+    finally:
+        run.close()
     write_results(run)
     return sections
 

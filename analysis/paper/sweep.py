@@ -23,20 +23,20 @@ SR_THRESHOLD = 0.9
 
 def sweep_cell(run: Run, policy: str, impulse: float, bar) -> list[dict]:
     """paloco_drake.evaluate's lateral_impulse protocol (run_trial) at `impulse` N s."""
-    from paloco_drake.evaluate import Protocol, hit_times, run_trial
-    from paloco_drake.policies import load_policy
+    from paloco_drake.evaluate import Protocol, hit_times, run_trial_of_policy
 
     trials = run.sizes.sweep_trials
     protocol = Protocol("lateral_impulse", impulse=float(impulse))
     spec = {"experiment": "sweep", "policy": policy, "impulse": impulse, "trials": trials, "seed": run.seed}
 
     def compute():
-        module = load_policy(policy)
-        results = []
-        for hit_time in hit_times(protocol, trials, run.seed):
-            results.append(run_trial(module, protocol, float(hit_time)))
-            bar.update(1)
-        return results
+        times = [float(hit_time) for hit_time in hit_times(protocol, trials, run.seed)]
+        return run.map_trials(
+            run_trial_of_policy,
+            [(policy, protocol, hit_time) for hit_time in times],
+            bar,
+            lambda k: f"sweep trial {k + 1} of {trials} ({policy}, {impulse:g} N s, hit {times[k]:.3f} s)",
+        )
 
     before = bar.n
     results = run.cached("sweep", spec, compute)

@@ -33,24 +33,31 @@ PAPER_TABLE5 = {
 """The paper's Table V (real Go1, pendulum impacts): SR, LO (m), RT (s), HO (m) per bob mass (kg)."""
 
 
+def pendulum_trial(policy: str, mass: float, hit_time: float) -> dict:
+    """One Drake trial of `policy` hit by the `mass` kg pendulum at `hit_time` s (what a worker process runs)."""
+    from analysis.paper.trials import impact_figures, run_trial
+    from paloco_drake.evaluate import Protocol, cached_policy, trial_scenario
+
+    record = run_trial(trial_scenario(Protocol("pendulum", pendulum_mass=mass), hit_time), cached_policy(policy))
+    return impact_figures(record.log, hit_time)
+
+
 def drake_cell(run: Run, policy: str, mass: float, bar) -> list[dict]:
     """Per-trial figures of `policy` hit by the `mass` kg pendulum, run.sizes.table5_trials trials."""
-    from analysis.paper.trials import impact_figures, run_trial
-    from paloco_drake.evaluate import Protocol, hit_times, trial_scenario
-    from paloco_drake.policies import load_policy
+    from paloco_drake.evaluate import Protocol, hit_times
 
     protocol = Protocol("pendulum", pendulum_mass=mass)
     trials = run.sizes.table5_trials
     spec = {"experiment": "table5", "policy": policy, "mass": mass, "trials": trials, "seed": run.seed}
 
     def compute():
-        module = load_policy(policy)
-        results = []
-        for hit_time in hit_times(protocol, trials, run.seed):
-            record = run_trial(trial_scenario(protocol, float(hit_time)), module)
-            results.append(impact_figures(record.log, float(hit_time)))
-            bar.update(1)
-        return results
+        times = [float(hit_time) for hit_time in hit_times(protocol, trials, run.seed)]
+        return run.map_trials(
+            pendulum_trial,
+            [(policy, mass, hit_time) for hit_time in times],
+            bar,
+            lambda k: f"table5 trial {k + 1} of {trials} ({policy}, {mass:g} kg bob, hit {times[k]:.3f} s)",
+        )
 
     before = bar.n
     results = run.cached("table5_drake", spec, compute)
