@@ -19,7 +19,7 @@ import numpy as np
 import torch
 from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams
 from pydrake.math import RigidTransform
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import InitializeParams, Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
@@ -375,6 +375,8 @@ class PendulumLog:
     release_time: float
     time_step: float
     """s; the plant step over which each logged contact force acts."""
+    swing_yaw: float = 0.0
+    """rad; the heading of the swing plane: the bob swings along (-sin, cos, 0) of it, world frame."""
 
     @property
     def delivered_impulse_W(self) -> np.ndarray:
@@ -553,6 +555,8 @@ class ScenarioRun:
         """s of wall clock spent in the simulator so far."""
         self._initialized = False
         self.pivot_W: np.ndarray | None = None
+        self.swing_yaw = 0.0
+        """rad; the heading of the pendulum's swing plane (its bob swings along this yaw's horizontal +y)."""
         if evaluation.pendulum is not None:
             # Held out of the way until it is aimed and released (pendulum_events).
             evaluation.pendulum.hold(scene.plant, self.plant_context, PARKED_PIVOT_W)
@@ -564,20 +568,25 @@ class ScenarioRun:
         return [(self.scenario.pendulum.release_time, ScenarioRun.aim_and_release_pendulum)]
 
     def aim_and_release_pendulum(self) -> None:
-        """Places the pivot so that the bob meets the trunk's right side at the scenario's hit time, and releases it.
+        """Places the pivot so that the bob meets the trunk's centre of mass from its right at the scenario's hit
+        time, swinging along the trunk's horizontal +y (PendulumModel.pivot_for_strike), and releases it.
 
-        The robot's position at the hit is predicted from its mean velocity and height over the last second.
+        The trunk's pose at the hit is not predicted but simulated: a clone of this run's context is advanced to
+        the hit time with the bob still parked far away, where it touches nothing, so the clone's closed loop is
+        this run's until the bob arrives (Drake's simulation is deterministic). A prediction from the last
+        second's mean velocity missed by up to 5 cm along the walk, behind the trunk: the robot's speed over the
+        0.85 s swing is a few cm/s off its past mean, and the state log lags the release by up to a sample.
         """
         pendulum, scene, strike = self.evaluation.pendulum, self.evaluation.scene, self.scenario.pendulum
-        log = self.evaluation.loggers["state"].FindLog(self.context)
-        times, states = log.sample_times(), log.data().T
-        recent = times >= self.time - 1.0
-        p_WB_now = states[-1, scene.indexing.position]
-        v_WB_W = states[recent][:, scene.indexing.linear_velocity].mean(axis=0)
-        p_WB_hit = p_WB_now + v_WB_W * (strike.hit_time - self.time)
-        p_WB_hit[2] = states[recent][:, scene.indexing.position[2]].mean()
-        self.pivot_W = pendulum.pivot_for_strike(p_WB_hit, trunk_half_width(scene))
-        pendulum.hold(scene.plant, self.plant_context, self.pivot_W)
+        lookahead_context = self.context.Clone()
+        lookahead = Simulator(self.evaluation.diagram, lookahead_context)
+        # The run is already initialized: its initialization events (the controllers' first updates) must not
+        # run again on the clone.
+        lookahead.Initialize(InitializeParams(suppress_initialization_events=True))
+        lookahead.AdvanceTo(strike.hit_time)
+        X_WB_hit = scene.plant.EvalBodyPoseInWorld(scene.plant.GetMyContextFromRoot(lookahead_context), scene.trunk)
+        self.pivot_W, self.swing_yaw = pendulum.pivot_for_strike(X_WB_hit, scene.p_BoBcm_B, trunk_half_width(scene))
+        pendulum.hold(scene.plant, self.plant_context, self.pivot_W, self.swing_yaw)
         pendulum.release(self.plant_context)
 
     @property
@@ -633,6 +642,7 @@ class ScenarioRun:
                 pivot_W=self.pivot_W if self.pivot_W is not None else PARKED_PIVOT_W,
                 release_time=strike.release_time if strike is not None else float("nan"),
                 time_step=self.evaluation.scene.plant.time_step(),
+                swing_yaw=self.swing_yaw,
             )
         return log
 

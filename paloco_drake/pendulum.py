@@ -10,11 +10,15 @@ hanging weight does. The rod has no collision geometry; the bob collides with th
 
 Geometry (defaults): rod 2.65 m from pivot to bob centre, released at rest 1.75 m to the side of
 the pivot, so the bob falls h = L - sqrt(L^2 - 1.75^2) = 0.66 m and passes the bottom at
-sqrt(2 g h) = 3.60 m/s. The pivot is placed when the bob is released (``PendulumModel.aim``): at
-the height that puts the bob's centre at the trunk's height at the bottom of the swing, laterally
-so that the bob reaches the trunk's right side 2 cm before the bottom, and along x where the
-walking robot will be when the bob gets there (a quarter period after release, from the exact
-large-amplitude period).
+sqrt(2 g h) = 3.60 m/s. The pivot is placed when the bob is released, a quarter period (the exact
+large-amplitude one) before the hit (``PendulumModel.pivot_for_strike``, from the trunk's pose at the hit):
+the bob swings along the trunk's horizontal +y, and at the bottom of its swing its centre is level with
+the trunk's centre of mass, along the walk and in height, and 2 cm inside the trunk's right face. That is
+where and along which the impulse protocol pushes (paloco_drake.systems.force_disturbance, at the trunk's
+centre of mass along its horizontal +y), so the two protocols differ in the hit's physics, not its aim. A
+hit a few centimetres behind the centre of mass yaws the walking robot by tenths of a radian (about 0.6
+N m s of angular impulse for 12 N s at 5 cm), which LO, measured along a line fixed at the hit, then shows
+as walking off the line.
 
 Contact. The bob's material is stiff (1e7 N/m point stiffness, in series with the robot's 2e5 N/m)
 and has zero relaxation time of its own. Drake's SAP sums the two geometries' relaxation times,
@@ -51,10 +55,12 @@ from pydrake.multibody.tree import (
 )
 from pydrake.systems.framework import BasicVector, Context, InputPort, LeafSystem, OutputPort
 
+from paloco_drake.rotations import yaw_from_quaternion
 from paloco_drake.scene import ContactParameters, Go1Model, TerrainModel, contact_properties
 
 R_WF = RotationMatrix(np.array([[0.0, -1.0, 0.0], [0.0, 0.0, 1.0], [-1.0, 0.0, 0.0]]))
-"""The pivot frame F in the world: x_F = world down (the hanging rod), y_F = world -x, z_F = world +y."""
+"""The pivot frame F in the world at zero swing yaw: x_F = world down (the hanging rod), y_F = world -x, z_F = world
++y (PendulumModel.hold turns it about world z by the swing's yaw)."""
 PARKED_PIVOT_W = np.array([0.0, 20.0, 3.0])
 """m; where the pendulum hangs, locked, before it is aimed (far from the robot)."""
 GRAVITY = 9.81
@@ -137,17 +143,31 @@ class PendulumModel:
     pivot_frame: FixedOffsetFrame
     bob_geometry_id: GeometryId
 
-    def pivot_for_strike(self, p_WB_hit: np.ndarray, trunk_half_width: float) -> np.ndarray:
-        """m; the pivot position that brings the bob to the trunk's right face (world -y of p_WB_hit) at the bottom."""
+    def pivot_for_strike(
+        self, X_WB_hit: RigidTransform, p_BoBcm_B: np.ndarray, trunk_half_width: float
+    ) -> tuple[np.ndarray, float]:
+        """(p_W_pivot m, swing_yaw rad) that bring the bob, at the bottom of its swing, to the trunk's centre of
+        mass as seen from its right: level with it along the walk and in height, reach_before_bottom inside the
+        trunk's right face (trunk_half_width m along -y_B from the trunk origin), swinging along the trunk's
+        horizontal +y. X_WB_hit: the trunk's pose at the hit; p_BoBcm_B: its centre of mass in the trunk frame."""
         config = self.config
-        y_bottom = p_WB_hit[1] - trunk_half_width - config.bob_radius + config.reach_before_bottom
-        return np.array([p_WB_hit[0], y_bottom, p_WB_hit[2] + config.rod_length])
+        swing_yaw = float(yaw_from_quaternion(X_WB_hit.rotation().ToQuaternion().wxyz()))
+        y_horizontal_W = np.array([-np.sin(swing_yaw), np.cos(swing_yaw), 0.0])
+        p_WBcm = X_WB_hit.multiply(np.asarray(p_BoBcm_B, dtype=float))
+        # The right face's lateral place relative to the centre of mass (which sits off the trunk's mid-plane).
+        face_lateral = float((X_WB_hit.translation() - p_WBcm) @ y_horizontal_W) - trunk_half_width
+        p_W_bottom = p_WBcm + y_horizontal_W * (face_lateral - config.bob_radius + config.reach_before_bottom)
+        return p_W_bottom + np.array([0.0, 0.0, config.rod_length]), swing_yaw
 
-    def hold(self, plant: MultibodyPlant, plant_context: Context, p_W_pivot: np.ndarray) -> None:
-        """Places the pivot at p_W_pivot and holds the bob at rest at its release pose (joint locked)."""
-        self.pivot_frame.SetPoseInParentFrame(plant_context, RigidTransform(R_WF, np.asarray(p_W_pivot, dtype=float)))
+    def hold(
+        self, plant: MultibodyPlant, plant_context: Context, p_W_pivot: np.ndarray, swing_yaw: float = 0.0
+    ) -> None:
+        """Places the pivot at p_W_pivot, its swing plane turned swing_yaw (rad) about world z (0: the bob swings
+        along world +y), and holds the bob at rest at its release pose (joint locked)."""
+        R_WP = RotationMatrix.MakeZRotation(swing_yaw).multiply(R_WF)
+        self.pivot_frame.SetPoseInParentFrame(plant_context, RigidTransform(R_WP, np.asarray(p_W_pivot, dtype=float)))
         # The rod's direction in F is (cos p cos y, cos p sin y, -sin p) for pitch p and yaw y: pitch theta0 puts
-        # the bob at world -y of the pivot (the robot's right), theta0 from the vertical, rod taut.
+        # the bob at -y of the pivot in the swing plane (the robot's right), theta0 from the vertical, rod taut.
         self.joint.set_angles(plant_context, np.array([0.0, self.config.release_angle, 0.0]))
         self.joint.set_angular_velocity(plant_context, np.zeros(3))
         self.joint.Lock(plant_context)

@@ -8,6 +8,7 @@ from pydrake.systems.primitives import LogVectorOutput
 
 from paloco_drake.evaluation import build_evaluation_diagram, run_scenario
 from paloco_drake.pendulum import GRAVITY, PENDULUM_MASSES, BodyMotion, PendulumConfig, add_pendulum, bob_energy
+from paloco_drake.rotations import rotation_matrix_from_quaternion, yaw_from_quaternion
 from paloco_drake.scenarios import PendulumStrike, make_scenario
 from paloco_drake.scene import PlantConfig, add_plant, add_terrain
 
@@ -109,3 +110,33 @@ def test_the_bob_strikes_the_walking_robots_right_side_near_the_bottom(strike):
     # Later touches (the slowed bob following the robot) add to the total, in the same direction.
     assert pendulum.delivered_impulse_W[1] >= strike_impulse[1] - 0.5
     assert not log.fell
+
+
+def test_the_bob_arrives_at_the_walking_trunks_centre_of_mass_along_its_y_at_the_hit_time(strike):
+    # Where the impulse protocol pushes (the trunk's centre of mass, along its horizontal +y): a bob a few cm
+    # behind it yaws the walking robot, which LO then measures as walking off the line (paloco_drake.pendulum).
+    _, scenario, evaluation, log = strike
+    pendulum, hit_time = log.pendulum, scenario.pendulum.hit_time
+    walking = (log.time >= hit_time - 1.0) & (log.time < hit_time)
+    assert 0.9 < log.v_WB_B[walking, 0].mean() < 1.2  # the robot walks at about 1 m/s into the swing
+    before_contact = pendulum.first_strike.start - 1
+    # When: the bob's centre touches the face reach_before_bottom before the bottom, reached at the hit time.
+    config = pendulum.config
+    expected_contact = hit_time - config.reach_before_bottom / config.bottom_speed
+    assert abs(pendulum.contact_start_time - expected_contact) <= 1.5 * pendulum.time_step
+    # Where: the bob's centre just before contact (its along-walk place and height are those of the bottom of the
+    # swing) against the trunk's centre of mass at the hit time, in the trunk's heading frame.
+    p_WB_hit = np.array([np.interp(hit_time, log.time, log.p_WB[:, k]) for k in range(3)])
+    quaternion_WB_hit = log.quaternion_WB[int(np.argmin(np.abs(log.time - hit_time)))]
+    R_WB_hit = rotation_matrix_from_quaternion(quaternion_WB_hit)
+    p_WBcm_hit = p_WB_hit + R_WB_hit @ evaluation.scene.p_BoBcm_B
+    yaw = float(yaw_from_quaternion(quaternion_WB_hit))
+    forward_W, lateral_W = np.array([np.cos(yaw), np.sin(yaw), 0.0]), np.array([-np.sin(yaw), np.cos(yaw), 0.0])
+    p_bob_from_cm = pendulum.bob_motion[before_contact, :3] - p_WBcm_hit
+    assert abs(p_bob_from_cm @ forward_W) < 0.005
+    assert abs(p_bob_from_cm[2]) < 0.005
+    assert -0.16 < p_bob_from_cm @ lateral_W < -0.09  # on the right, a bob radius and a bit outside the face
+    # Along what: the bob's velocity before contact is the trunk's horizontal +y at the hit.
+    v_bob_W = pendulum.bob_motion[before_contact, 3:6]
+    assert abs(v_bob_W @ forward_W) < 0.01 * np.linalg.norm(v_bob_W)
+    assert v_bob_W @ lateral_W > 0.99 * np.linalg.norm(v_bob_W)
