@@ -9,6 +9,9 @@ machine inflates them less; compare figures of one run, not across runs):
 - ``full_loop_rtf``: the evaluation Diagram of ``evaluate`` (PA-LOCO as encoder, actor, residual and mixer
   systems; PD, disturbance, observation and history systems; state and signals logged at 50 Hz)
   walking at 1 m/s for --duration s.
+- ``composed_script_rtf``: the same walk in a Diagram a script composes itself (README, "Composing a scene"),
+  with no thread setting made by anyone but the network calls themselves: within a few per cent of
+  ``full_loop_rtf`` when the library's speed does not depend on its caller.
 - ``inference_ms``: one policy step of PA-LOCO's networks (E^H, pi^S, R) as the systems evaluate them
   (``MatrixMlp``: numpy float32 matrices).
 - ``plant_pd_plant_only_rtf``, ``plant_pd_full_loop_rtf``: the same with the PD inside the plant
@@ -109,6 +112,35 @@ def full_loop_rtf(duration: float, before: bool = False, joint_pd: str = "system
     return log.real_time_factor
 
 
+def composed_script_rtf(duration: float) -> float:
+    """The walk of full_loop_rtf in a Diagram composed as the README's "Composing a scene" does (the script owns
+    the builder and plant, finalizes it, wires the evaluation systems in, advances a ScenarioRun): what a script
+    gets with no thread setting of its own (the network calls choose theirs, paloco_drake.systems.network)."""
+    from pydrake.systems.framework import DiagramBuilder
+
+    from paloco_drake.evaluation import ScenarioRun, build_evaluation_diagram
+    from paloco_drake.policies import load_policy
+    from paloco_drake.scenarios import make_scenario
+    from paloco_drake.scene import PlantConfig, SceneTerrain, add_go1, add_plant, add_terrain, make_go1_scene
+
+    builder = DiagramBuilder()
+    plant, scene_graph = add_plant(builder, PlantConfig())
+    go1 = add_go1(plant, scene_graph)
+    terrain = add_terrain(plant, SceneTerrain())
+    plant.Finalize()
+    scene = make_go1_scene(plant, scene_graph, go1, terrain)
+    scenario = make_scenario("walk", duration=duration)
+    evaluation = build_evaluation_diagram(
+        scenario, load_policy("paloco"), builder=builder, scene=scene, log_period=0.02
+    )
+    run = ScenarioRun(evaluation, scenario)
+    run.advance_to(scenario.duration)
+    log = run.log()
+    if log.fell:
+        raise RuntimeError("the composed benchmark walk fell")
+    return log.real_time_factor
+
+
 def inference_ms(repeats: int = 200, before: bool = False) -> float:
     import torch
 
@@ -161,9 +193,6 @@ def main(argv: list[str] | None = None) -> int:
     if not 1 <= arguments.repeats <= 100:
         print(f"error: --repeats must be in [1, 100], got {arguments.repeats}", file=sys.stderr)
         return 2
-    from paloco_drake.systems.network import limit_blas_threads
-
-    blas_limited = limit_blas_threads()
 
     def best(figure) -> float:
         return max(figure() for _ in range(arguments.repeats))
@@ -172,10 +201,10 @@ def main(argv: list[str] | None = None) -> int:
     figures = {
         "plant_only_rtf": best(lambda: plant_only_rtf(duration)),
         "full_loop_rtf": best(lambda: full_loop_rtf(duration)),
+        "composed_script_rtf": best(lambda: composed_script_rtf(duration)),
         "inference_ms": inference_ms(),
         "plant_pd_plant_only_rtf": best(lambda: plant_only_rtf(duration, joint_pd="plant")),
         "plant_pd_full_loop_rtf": best(lambda: full_loop_rtf(duration, joint_pd="plant")),
-        "single_blas_thread": blas_limited,
     }
     if arguments.before:
         figures["before_plant_only_rtf"] = best(lambda: plant_only_rtf(duration, sampled_output_ports=True))

@@ -46,6 +46,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from paloco_drake.cli import MAX_JOINT_DAMPING, OneLineErrorParser, policy_problem
+from paloco_drake.metrics import wilson_interval
 
 PROTOCOLS = ("walk", "lateral_impulse", "pendulum", "constant_force")
 TERRAINS = ("flat", "slope", "stairs")
@@ -230,16 +231,6 @@ def trial_scenario(protocol: Protocol, hit_time: float):
         joint_damping=protocol.joint_damping,
         heading_hold_gain=HEADING_HOLD_GAIN if protocol.hold_heading else None,
     )
-
-
-def wilson_interval(successes: int, trials: int, z: float = 1.96) -> tuple[float, float]:
-    """The Wilson score interval (95 % by default) of a success rate."""
-    if trials == 0:
-        return (float("nan"), float("nan"))
-    p = successes / trials
-    centre = (p + z * z / (2 * trials)) / (1 + z * z / trials)
-    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / (1 + z * z / trials)
-    return (max(0.0, centre - half), min(1.0, centre + half))
 
 
 def hit_figures(log, hit_time: float, pulse: float) -> tuple[dict, np.ndarray]:
@@ -504,9 +495,6 @@ def main(argv: list[str] | None = None) -> int:
         return fail(str(error))
     if problem is not None:
         return fail(f"policy {arguments.policy!r}: {problem}")
-    from paloco_drake.systems.network import limit_blas_threads
-
-    limit_blas_threads()
     try:
         figures = evaluate(
             arguments.policy, protocol, arguments.trials, arguments.seed, show_progress=True, jobs=arguments.jobs

@@ -116,9 +116,6 @@ def main(argv: list[str] | None = None) -> int:
     if problem is not None:
         return fail(problem)
 
-    from paloco_drake.systems.network import limit_blas_threads
-
-    limit_blas_threads()
     from paloco_drake.evaluation import build_evaluation_diagram, run_scenario
     from paloco_drake.plotting import plot_simulation_log
 

@@ -42,9 +42,6 @@ def run_experiments(
 ) -> list[Section]:
     """Runs the named experiments (in EXPERIMENTS order) into `out` and rewrites out/RESULTS.md; the Drake trials
     of table5, sweep and outdoor run in `jobs` worker processes (None: one per available core)."""
-    from paloco_drake.systems.network import limit_blas_threads
-
-    limit_blas_threads()
     run = Run(
         out=Path(out), sizes=QUICK if quick else FULL, quick=quick, progress=progress, use_cache=use_cache, jobs=jobs
     )

@@ -6,8 +6,11 @@ torch module's numbers to float32 round-off (tests/test_drake_controller.py). A 
 can be run instead (``TorchNetwork``), e.g. for an architecture that is not a plain MLP.
 
 Threads: a batch-one matrix-vector product gains nothing from BLAS threads, and on a busy machine loses
-badly to them (0.33 ms against 0.53 ms for PA-LOCO's three networks, measured with another job running).
-The entry points (simulate, evaluate, bench) call ``limit_blas_threads()``; a script may do the same.
+badly to them (0.33 ms against 0.53 ms for PA-LOCO's three networks, measured with another job running; a
+composed script with the default threads measured 4.5 ms a call under load). So every network call here
+(``MatrixMlp``, ``TorchNetwork``, ``TorchPolicy``) runs inside ``inference_threads``: one BLAS thread and one
+torch thread for the call, the process's own settings restored after it (a few microseconds, threadpoolctl's
+controllers found once). No caller has to set anything, and nothing outside the call is changed.
 """
 
 from __future__ import annotations
@@ -22,8 +25,59 @@ NetworkFunction = Callable[[np.ndarray], np.ndarray]
 """Maps one input vector (the concatenated input ports) to one output vector."""
 
 
+class InferenceThreads:
+    """A context manager: one BLAS thread (and with torch=True one torch intra-op thread) inside, the process's
+    settings restored on leaving. Re-entrant; the BLAS libraries are found (threadpoolctl) at the first use."""
+
+    def __init__(self, torch_threads: bool = False):
+        self._torch_threads = torch_threads
+        self._blas_libraries: list | None = None
+        self._saved: list[tuple[object, int]] = []
+        self._saved_torch: int | None = None
+        self._depth = 0
+
+    def __enter__(self) -> InferenceThreads:
+        self._depth += 1
+        if self._depth > 1:
+            return self
+        if self._blas_libraries is None:
+            from threadpoolctl import ThreadpoolController
+
+            self._blas_libraries = list(ThreadpoolController().select(user_api="blas").lib_controllers)
+        self._saved = []
+        for library in self._blas_libraries:
+            threads = library.get_num_threads()
+            if threads != 1:
+                library.set_num_threads(1)
+                self._saved.append((library, threads))
+        if self._torch_threads:
+            threads = torch.get_num_threads()
+            self._saved_torch = threads if threads != 1 else None
+            if threads != 1:
+                torch.set_num_threads(1)
+        return self
+
+    def __exit__(self, *exception) -> None:
+        self._depth -= 1
+        if self._depth > 0:
+            return
+        for library, threads in self._saved:
+            library.set_num_threads(threads)
+        self._saved = []
+        if self._saved_torch is not None:
+            torch.set_num_threads(self._saved_torch)
+            self._saved_torch = None
+
+
+inference_threads = InferenceThreads()
+"""One BLAS thread for a numpy network call (MatrixMlp)."""
+torch_inference_threads = InferenceThreads(torch_threads=True)
+"""One BLAS and one torch thread for a torch module's call (TorchNetwork, TorchPolicy)."""
+
+
 def limit_blas_threads() -> bool:
-    """Limits this process's BLAS to one thread (with threadpoolctl, installed with scikit-learn); False if absent."""
+    """Limits this whole process's BLAS to one thread. Not needed by the library (its network calls limit their
+    own threads, ``inference_threads``); kept for scripts written before that. False if threadpoolctl is absent."""
     try:
         from threadpoolctl import threadpool_limits
     except ImportError:
@@ -93,6 +147,11 @@ class MatrixMlp:
         self.output_size = self.layers[-1][0].shape[0]
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
+        with inference_threads:
+            return self.evaluate(x)
+
+    def evaluate(self, x: np.ndarray) -> np.ndarray:
+        """The network's output under whatever thread settings are in force (__call__ sets one BLAS thread)."""
         y = np.asarray(x, dtype=np.float32)
         for (weight, bias, activations), buffer in zip(self.layers, self._buffers):
             y = np.matmul(weight, y, out=buffer)
@@ -111,7 +170,7 @@ class TorchNetwork:
         self.input_size, self.output_size = int(input_size), int(output_size)
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        with torch.inference_mode():
+        with torch_inference_threads, torch.inference_mode():
             y = self.module(torch.as_tensor(np.asarray(x), dtype=torch.float32)[None])
         return y.reshape(-1).double().numpy()
 

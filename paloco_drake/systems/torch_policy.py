@@ -11,6 +11,7 @@ from pydrake.systems.framework import Context, DiscreteValues, InputPort, LeafSy
 from paloco_drake.action import joint_targets_from_action
 from paloco_drake.models.go1 import constants
 from paloco_drake.observation import HISTORY_LENGTH, OBSERVATION_SIZE
+from paloco_drake.systems.network import torch_inference_threads
 
 
 class TorchPolicy(LeafSystem):
@@ -61,7 +62,7 @@ class TorchPolicy(LeafSystem):
 
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
         history = torch.as_tensor(self._history.Eval(context), dtype=torch.float32).reshape(self._history_shape)
-        with torch.inference_mode():
+        with torch_inference_threads, torch.inference_mode():  # one thread for a batch of one (network.py)
             action = self._module(history).reshape(-1).double().numpy()
         if action.shape != (constants.NUM_JOINTS,) or not np.all(np.isfinite(action)):
             raise RuntimeError(f"the policy returned {action!r}; expected {constants.NUM_JOINTS} finite numbers")
