@@ -92,6 +92,10 @@ class ReceivedMessage:
     """How many messages the subscriber has taken in (0: none yet); it changes with each new one."""
     receive_time: float = -np.inf
     """s, on the receiving Diagram's clock: when the newest one was taken in (-inf: never)."""
+    refused: int = 0
+    """How many messages were refused so far (a refused one followed at once by a good one still counts)."""
+    last_refusal: str | None = None
+    """Why the newest refused one was refused."""
 
 
 class ReceiptClock:
@@ -135,8 +139,9 @@ class CheckedMessageSerializer(SerializerInterface):
 
     Drake's own PySerializer raises out of the Simulator on a wrong fingerprint (and reads a short or long
     buffer as far as it goes); this one gives the subscriber a ReceivedMessage with the reason instead, so the
-    safety supervisor sees a bad message as a fault and holds the robot in damping. Each message is stamped
-    with a sequence number and its time of receipt (``clock``).
+    safety supervisor sees a bad message as a fault and holds the robot in damping. A message with a NaN or an
+    infinity in a field is refused too. Each message is stamped with a sequence number and its time of receipt
+    (``clock``), and the count of refused ones, so that one bad message between good ones is still seen.
     """
 
     def __init__(self, channel: str, clock: ReceiptClock | None = None):
@@ -146,6 +151,8 @@ class CheckedMessageSerializer(SerializerInterface):
         self._channel, self._type = channel, MESSAGE_TYPES[channel]
         self._clock = clock
         self._sequence = 0
+        self._refused = 0
+        self._last_refusal: str | None = None
 
     def __repr__(self) -> str:
         return f"CheckedMessageSerializer({self._channel!r})"
@@ -158,8 +165,15 @@ class CheckedMessageSerializer(SerializerInterface):
         data = bytes(buffer)
         problem = message_problem(self._channel, data)
         message = self._type.decode(data) if problem is None else None
+        if message is not None and non_finite_fields(message):
+            problem, message = f"non-finite value in {self._channel}: {', '.join(non_finite_fields(message))}", None
+        if problem is not None:
+            self._refused += 1
+            self._last_refusal = problem
         receive_time = self._clock.now() if self._clock is not None else -np.inf
-        abstract_value.set_value(ReceivedMessage(message, problem, self._sequence, receive_time))
+        abstract_value.set_value(
+            ReceivedMessage(message, problem, self._sequence, receive_time, self._refused, self._last_refusal)
+        )
 
     def Serialize(self, abstract_value: AbstractValue) -> bytes:
         message = abstract_value.get_value()

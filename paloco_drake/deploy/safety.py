@@ -43,7 +43,6 @@ from paloco_drake.deploy.messages import (
     STATE_CHANNEL,
     ReceivedMessage,
     decode_measured_state,
-    non_finite_fields,
 )
 from paloco_drake.models.go1 import constants
 from paloco_drake.observation import projected_gravity
@@ -138,6 +137,8 @@ class SupervisorState:
     """rad, joint order; STANDING_UP's starting targets."""
     last_command_q: np.ndarray | None = None
     """rad, joint order; the targets in effect before this tick (None in DAMPING: start from the measured pose)."""
+    refused_seen: tuple[int, ...] = (0, 0, 0)
+    """Refused messages counted so far on the state, leg and remote channels (a new one is a fault)."""
     last_operator_request: Request = Request.NONE
     last_remote_request: Request = Request.NONE
     transitions: tuple[tuple[float, Mode, str], ...] = field(default_factory=tuple)
@@ -243,6 +244,9 @@ class SafetySupervisor(LeafSystem):
     def supervisor_state(self, context: Context) -> SupervisorState:
         return context.get_abstract_state(self._state_index).get_value()
 
+    def _message_ports(self) -> tuple[InputPort, InputPort, InputPort]:
+        return self._state_message, self._leg_message, self._remote_message
+
     def _operator_request_value(self, context: Context) -> Request:
         value = float(self._operator_request.Eval(context)[0])
         return Request(int(value)) if value in (0.0, 1.0, 2.0, 3.0) else Request.NONE
@@ -250,22 +254,22 @@ class SafetySupervisor(LeafSystem):
     def fault(self, context: Context, mode: Mode | None = None) -> str | None:
         """The first fault visible on the inputs at the context's time (None: none), in the module's order."""
         config, now = self._config, context.get_time()
-        channels = [(STATE_CHANNEL, self._state_message, config.state_timeout)]
-        channels.append((LEG_CHANNEL, self._leg_message, config.state_timeout))
+        seen = self.supervisor_state(context).refused_seen
+        channels = [(STATE_CHANNEL, self._state_message, config.state_timeout, seen[0])]
+        channels.append((LEG_CHANNEL, self._leg_message, config.state_timeout, seen[1]))
         if config.use_remote:
-            channels.append((REMOTE_CHANNEL, self._remote_message, config.remote_timeout))
-        for channel, port, timeout in channels:
+            channels.append((REMOTE_CHANNEL, self._remote_message, config.remote_timeout, seen[2]))
+        for channel, port, timeout, refused_seen in channels:
             received: ReceivedMessage = port.Eval(context)
             if received.error is not None:
                 return received.error
+            if received.refused > refused_seen:
+                return received.last_refusal
             if received.sequence == 0:
                 return f"no message on {channel} yet"
             age = now - received.receive_time
             if not age <= timeout:
                 return f"stale {channel}: no message for {age * 1e3:.0f} ms (timeout {timeout * 1e3:.0f} ms)"
-            bad = non_finite_fields(received.message)
-            if bad:
-                return f"non-finite value in {channel}: {', '.join(bad)}"
         if self._operator_request_value(context) == Request.STOP:
             return "stop input (operator)"
         if config.use_remote and remote_request(self._remote_message.Eval(context).message) == Request.STOP:
@@ -334,7 +338,8 @@ class SafetySupervisor(LeafSystem):
         new = replace(old, last_command_q=q_des if np.any(kp > 0.0) else None)
         operator = self._operator_request_value(context)
         request = operator if operator != old.last_operator_request else Request.NONE
-        new = replace(new, last_operator_request=operator)
+        refused = tuple(port.Eval(context).refused for port in self._message_ports())
+        new = replace(new, last_operator_request=operator, refused_seen=refused)
         if self._config.use_remote:
             received: ReceivedMessage = self._remote_message.Eval(context)
             remote = remote_request(received.message) if received.message is not None else Request.NONE

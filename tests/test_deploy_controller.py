@@ -1,0 +1,187 @@
+"""The deploy controller over LCM's in-process provider: the safety triggers on a scripted bridge, bad input, and
+the full chain with the simulated Go1 (memq:// only, never a network address)."""
+
+import subprocess
+import sys
+
+import lcm
+import numpy as np
+import pytest
+from pydrake.lcm import DrakeLcm
+
+from paloco_drake.action import pd_torque
+from paloco_drake.deploy.bench import (
+    SAFETY_TRIGGERS,
+    ScriptedBridge,
+    damping_latency,
+    evaluation_speed_and_fall,
+    lcm_speed_and_fall,
+    operator_stop_latency,
+    run_over_lcm,
+    standing_messages,
+)
+from paloco_drake.deploy.controller import (
+    CONTROL_PERIOD,
+    Deployment,
+    PolicyNotDeployable,
+    build_deploy_diagram,
+    run_in_lockstep,
+)
+from paloco_drake.deploy.message_log import MessageLog
+from paloco_drake.deploy.messages import MESSAGE_TYPES, STATE_CHANNEL, TARGETS_CHANNEL
+from paloco_drake.deploy.safety import Mode, Request, SafetyConfig
+from paloco_drake.deploy.sim_robot import SimRobot, bridge_motor_torque, build_sim_robot_diagram
+from paloco_drake.models.go1 import constants
+from paloco_drake.scenarios import kick, stand, walk
+
+
+@pytest.mark.parametrize("trigger", list(SAFETY_TRIGGERS))
+def test_each_safety_trigger_damps_within_one_control_period(trigger):
+    latency, deployment, bridge = damping_latency(trigger)
+    modes = [mode for _, mode, _ in deployment.transitions]
+    assert Mode.STANDING in modes, deployment.transitions  # it stood before the broken input
+    assert deployment.mode == Mode.DAMPING
+    assert 0.0 <= latency <= CONTROL_PERIOD, (trigger, latency)
+    # Damping is Kp 0 and the damping Kd on every motor, and every later message damps too.
+    damped_at = bridge.first_damping_after(0.2)
+    late = [message for time, message in bridge.targets if time >= damped_at]
+    assert late and all(not any(message.kp) for message in late)
+    assert all(np.allclose(message.kd, SafetyConfig().damping_kd) for message in late)
+
+
+def test_operator_stop_damps_within_one_control_period():
+    latency, deployment = operator_stop_latency()
+    assert deployment.mode == Mode.DAMPING and 0.0 <= latency <= CONTROL_PERIOD
+
+
+def test_stale_state_is_judged_on_the_diagram_clock():
+    # The scripted bridge stops at 0.30 s; the simulated clock (no sleep) runs on: damping exactly when the last
+    # message is older than the timeout, not before.
+    lcm_bus = DrakeLcm("memq://")
+    config = SafetyConfig(stand_up_duration=0.1)
+    deployment = Deployment(build_deploy_diagram(lcm_bus, "paloco", config))
+    bridge = ScriptedBridge(lcm_bus)
+    deployment.request(Request.STAND)
+    bridge.run(deployment, 0.30, lambda time: standing_messages())
+    last_message_time = max(t for t in np.arange(0, 0.30, 0.005) + 0.00125 if t < 0.30)
+    bridge.run(deployment, last_message_time + config.state_timeout - 0.001, lambda time: {})
+    assert deployment.mode == Mode.STANDING
+    assert all(any(message.kp) for _, message in bridge.targets if _ > 0.2)
+    bridge.run(deployment, 0.5, lambda time: {})
+    assert deployment.mode == Mode.DAMPING and "stale state_estimator_data" in deployment.transitions[-1][2]
+    assert (
+        bridge.first_damping_after(last_message_time + config.state_timeout)
+        - (last_message_time + config.state_timeout)
+        <= CONTROL_PERIOD
+    )
+
+
+def test_a_bad_message_keeps_the_robot_in_damping_after_good_ones_resume():
+    lcm_bus = DrakeLcm("memq://")
+    deployment = Deployment(build_deploy_diagram(lcm_bus, "paloco", SafetyConfig(stand_up_duration=0.1)))
+    bridge = ScriptedBridge(lcm_bus)
+    deployment.request(Request.STAND)
+    bridge.run(deployment, 0.3, lambda time: standing_messages())
+    bad = {**standing_messages(), STATE_CHANNEL: standing_messages()[STATE_CHANNEL][:-1]}
+    bridge.run(deployment, 0.31, lambda time: bad)
+    bridge.run(deployment, 0.8, lambda time: standing_messages())
+    assert deployment.mode == Mode.DAMPING
+    assert "bad message on state_estimator_data: 159 bytes" in deployment.transitions[-1][2]
+    assert all(not any(message.kp) for time, message in bridge.targets if time > 0.33)
+    # A walk request is refused in damping; a stand request, with the messages good again, stands it up.
+    deployment.request(Request.WALK)
+    bridge.run(deployment, 0.9, lambda time: standing_messages())
+    assert deployment.mode == Mode.DAMPING and "refused" in deployment.transitions[-1][2]
+    deployment.request(Request.STAND)
+    bridge.run(deployment, 1.0, lambda time: standing_messages())
+    assert deployment.mode in (Mode.STANDING_UP, Mode.STANDING)
+
+
+def test_walk_is_refused_until_standing_and_targets_are_clamped():
+    lcm_bus = DrakeLcm("memq://")
+    deployment = Deployment(build_deploy_diagram(lcm_bus, "paloco", SafetyConfig(stand_up_duration=0.5)))
+    bridge = ScriptedBridge(lcm_bus)
+    deployment.request(Request.WALK)
+    bridge.run(deployment, 0.1, lambda time: standing_messages())
+    assert deployment.mode == Mode.DAMPING and "WALK refused" in deployment.transitions[-1][2]
+    # Standing up from a crouch: the targets start at the measured pose and move by at most the step limit.
+    crouch = constants.DEFAULT_JOINT_ANGLES.copy()
+    crouch[2::3] = constants.JOINT_LOWER_LIMITS[2::3] + 0.05
+    deployment.request(Request.STAND)
+    bridge.run(deployment, 0.7, lambda time: standing_messages(joint_positions=crouch))
+    q_des = np.array([message.q_des for time, message in bridge.targets if time > 0.1 and any(message.kp)])
+    assert len(q_des) > 10
+    np.testing.assert_allclose(q_des[0], crouch, atol=0.1)
+    assert np.all(np.abs(np.diff(q_des, axis=0)) <= np.asarray(SafetyConfig().max_target_step) + 1e-9)
+    np.testing.assert_allclose(q_des[-1], constants.DEFAULT_JOINT_ANGLES, atol=1e-9)
+
+
+def test_a_teacher_policy_is_refused_before_anything_runs():
+    with pytest.raises(PolicyNotDeployable, match="paloco_teacher.*is a teacher, not deployable"):
+        build_deploy_diagram(DrakeLcm("memq://"), "paloco_teacher")
+    result = subprocess.run(
+        [sys.executable, "-m", "paloco_drake.deploy", "--policy", "paloco_teacher", "--lcm-url", "memq://"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert result.returncode == 2
+    assert result.stderr.count("\n") == 1 and "is a teacher, not deployable" in result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_bridge_motor_law_is_the_training_pd_with_zero_feedforward():
+    rng = np.random.default_rng(1)
+    q_des, q, v = rng.normal(size=(3, 12))
+    zero = np.zeros(12)
+    np.testing.assert_allclose(
+        bridge_motor_torque(q_des, zero, zero, np.full(12, constants.KP), np.full(12, constants.KD), q, 10 * v),
+        pd_torque(q_des, q, 10 * v),
+    )
+
+
+def test_full_chain_over_memq_stands_walks_and_logs_every_message(tmp_path):
+    lcm_bus = DrakeLcm("memq://")
+    scenario = stand(3.0)
+    robot = SimRobot(build_sim_robot_diagram(lcm_bus, scenario), scenario)
+    deployment = Deployment(build_deploy_diagram(lcm_bus, "paloco", SafetyConfig(stand_up_duration=0.5)))
+    message_log = MessageLog(lcm_bus, tmp_path / "run.lcmlog", clock=lambda: deployment.time)
+    deployment.request(Request.STAND)
+    run_in_lockstep([robot, deployment], 0.7)
+    assert deployment.mode == Mode.STANDING
+    deployment.request(Request.WALK)
+    deployment.set_command((0.5, 0.0, 0.0))
+    run_in_lockstep([robot, deployment], 2.5)
+    message_log.close()
+    assert deployment.mode == Mode.WALKING, deployment.transitions
+    times, states = robot.logged_states()
+    indexing = robot.sim.scene.indexing
+    assert states[-1, indexing.position[0]] > 0.3  # it walked forward
+    assert states[:, indexing.position[2]].min() > 0.2
+    # The log reads back: every event decodes as its channel's type, in and out, at the rates they were sent.
+    counts = dict.fromkeys(MESSAGE_TYPES, 0)
+    for event in lcm.EventLog(str(tmp_path / "run.lcmlog"), "r"):
+        MESSAGE_TYPES[event.channel].decode(event.data)
+        counts[event.channel] += 1
+    assert counts[STATE_CHANNEL] >= 0.99 * 2.5 / constants.SIMULATION_TIME_STEP
+    assert abs(counts[TARGETS_CHANNEL] - 2.5 / CONTROL_PERIOD) <= 1
+
+
+@pytest.mark.slow
+def test_walk_over_lcm_matches_the_in_process_evaluation():
+    scenario = walk(10.0)
+    run = run_over_lcm(scenario)
+    speed, fell = lcm_speed_and_fall(run, scenario)
+    reference_speed, reference_fell = evaluation_speed_and_fall(scenario)
+    assert not fell and not reference_fell
+    assert abs(speed - reference_speed) <= 0.15, (speed, reference_speed)
+    assert run.deployment.mode == Mode.WALKING
+
+
+@pytest.mark.slow
+def test_kick_over_lcm_is_survived():
+    scenario = kick(8.0)
+    run = run_over_lcm(scenario)
+    _, fell = lcm_speed_and_fall(run, scenario)
+    assert not fell
+    assert run.deployment.mode == Mode.WALKING, run.deployment.transitions
