@@ -1,4 +1,5 @@
-"""Locomotion figures from recorded trajectories (numpy only), shared by the MuJoCo and Drake evaluations.
+"""Locomotion figures from recorded trajectories (numpy, and scipy.stats for intervals), shared by the MuJoCo and
+Drake evaluations.
 
 Arrays are time-major: (T, N, ...) for T samples of N worlds, with a boolean ``valid`` (T, N) mask
 that is False after a world fell (and, if wanted, during a settling period).
@@ -183,3 +184,14 @@ def impact_summary(trials: dict[str, np.ndarray]) -> dict[str, float]:
         "recovered_rate": float(recovered.mean()) if success.size else float("nan"),
         "height_offset": mean_over_successes(trials["height_offset"]),
     }
+
+
+def wilson_interval(successes: int, trials: int, confidence_level: float = 0.95) -> tuple[float, float]:
+    """The Wilson score interval (95 % by default) of a success rate, scipy.stats.binomtest's proportion_ci; NaNs
+    for no trials."""
+    if trials == 0:
+        return (float("nan"), float("nan"))
+    from scipy.stats import binomtest
+
+    interval = binomtest(int(successes), int(trials)).proportion_ci(confidence_level=confidence_level, method="wilson")
+    return (float(interval.low), float(interval.high))

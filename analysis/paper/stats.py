@@ -1,4 +1,4 @@
-"""Uncertainty of the paper figures: Wilson intervals of rates, bootstrap intervals of means (numpy only)."""
+"""Uncertainty of the paper figures (scipy.stats): Wilson intervals of rates, bootstrap intervals of means."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from paloco_drake.evaluate import wilson_interval
+from paloco_drake.metrics import wilson_interval
 
 BOOTSTRAP_SAMPLES = 2000
 """Resamples of a bootstrap interval."""
@@ -29,15 +29,28 @@ def bootstrap_mean_interval(
 
     No finite value: NaN mean and interval (n = 0); one value: the interval is that value.
     """
+    from scipy.stats import bootstrap
+
     values = np.asarray(values, dtype=float)
     values = values[np.isfinite(values)]
     if values.size == 0:
         return {"mean": math.nan, "low": math.nan, "high": math.nan, "n": 0}
-    rng = np.random.default_rng(seed)
-    means = values[rng.integers(0, values.size, size=(samples, values.size))].mean(axis=1)
-    tail = 50.0 * (1.0 - level)
-    low, high = np.percentile(means, [tail, 100.0 - tail])
-    return {"mean": float(values.mean()), "low": float(low), "high": float(high), "n": int(values.size)}
+    mean = float(values.mean())
+    if values.size == 1:  # scipy's bootstrap needs two values; every resample of one is that value
+        return {"mean": mean, "low": mean, "high": mean, "n": 1}
+    # One batch of resamples from a generator seeded here: the draws (and so the interval) are those of numpy's
+    # integers(0, n, (samples, n)), the same for the same inputs.
+    result = bootstrap(
+        (values,),
+        np.mean,
+        confidence_level=level,
+        n_resamples=samples,
+        method="percentile",
+        vectorized=True,
+        rng=np.random.default_rng(seed),
+    )
+    interval = result.confidence_interval
+    return {"mean": mean, "low": float(interval.low), "high": float(interval.high), "n": int(values.size)}
 
 
 def format_rate(interval: dict[str, float]) -> str:
