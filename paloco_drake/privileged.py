@@ -193,3 +193,42 @@ def actuator_observation(
         axis=-1,
     )
     return raw * constant(ACTUATOR_SCALES, raw)
+
+
+# The nil value of each privileged channel: what a teacher's encoder reads when that channel is blinded, to measure
+# what the channel contributes (training.evaluate --blind).
+
+BLINDABLE_CHANNELS = ("force", "terrain", "state")
+"""The privileged groups a teacher evaluation can blind, one at a time."""
+
+NOMINAL_FRICTION = 1.0
+"""The model's ground friction coefficient (models/go1/mujoco_spec.add_ground_plane's)."""
+STANDARD_GRAVITY = 9.81
+"""m/s^2."""
+
+
+def nil_force_observation(like):
+    """F_t of a zero force history: no external force in the last 10 steps (zeros of like's shape and kind)."""
+    return like * 0.0
+
+
+def nil_terrain_observation(like):
+    """T_t of flat ground with the trunk at its nominal height above it (every relative height 0)."""
+    return like * 0.0
+
+
+def nominal_state_observation(command, like):
+    """S_t (and A_t, when like has its 40 columns) of the nominal robot doing what it is told: the trunk at the
+    commanded velocity (vx, vy; no vertical velocity), no added mass or COM displacement, the model's ground
+    friction, its weight shared evenly by four feet (trunk frame, upright) and no thigh or calf contact; A_t of the
+    model's joints and motors (no damping or friction, gains and strength ratios 1, no delay) is all zeros.
+
+    command: (..., 3) vx (m/s), vy (m/s), wz (rad/s); like: (..., 28) or (..., 40), S_t's shape, dtype and kind."""
+    nominal = like * 0.0
+    velocity = STATE_SLICES["base_lin_vel"]
+    nominal[..., velocity.start : velocity.start + 2] = command[..., :2] * STATE_SCALES[velocity.start]
+    nominal[..., STATE_SLICES["friction"]] = NOMINAL_FRICTION * STATE_SCALES[STATE_SLICES["friction"].start]
+    forces = STATE_SLICES["foot_contact_forces"]
+    weight_per_foot = constants.TOTAL_MASS * STANDARD_GRAVITY / constants.NUM_LEGS
+    nominal[..., forces.start + 2 : forces.stop : 3] = weight_per_foot * STATE_SCALES[forces.start + 2]
+    return nominal

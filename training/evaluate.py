@@ -16,6 +16,10 @@ climbs out onto the flat border; the figures add ``reached_top_rate``, the world
 0.5 m past the last riser (``protocols.stairs_top_x``). Drake's stairs (``paloco_drake.evaluate --terrain stairs``)
 have vertical risers.
 
+``--blind force|terrain|state`` evaluates a teacher with that privileged channel's input replaced by its nil value
+(``training.evaluation.protocols.teacher_inputs``: a zero force history, flat ground at the nominal trunk height, the
+nominal state), all else unchanged, so that what each channel contributes is one command against the intact run.
+
 ``--lateral-impulse NS --trials K`` runs the paper's impact protocol instead: K worlds (one trial each) walk at
 the command; each is hit once, at its own random time uniform in [3 s, 4 s) (after a 3 s settling period; the
 1 s spread covers more than a stride, so hits land at every gait phase), by a 0.1 s force pulse of the given
@@ -103,6 +107,13 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
         "--joint-friction", type=finite_float, default=None, metavar="NM", help="N m of dry friction on every joint"
     )
     parser.add_argument(
+        "--blind",
+        choices=("force", "terrain", "state"),
+        default=None,
+        help="a teacher --policy with one privileged channel's input replaced by its nil value (zero force history, "
+        "flat ground at the nominal trunk height, the nominal state), to measure what the channel contributes",
+    )
+    parser.add_argument(
         "--actuators",
         choices=ACTUATOR_MODES,
         default="nominal",
@@ -153,6 +164,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
 
     from paloco_drake.policies import PolicyLoadError, load_policy
+    from paloco_drake.policy.teacher import TeacherPolicy
     from paloco_drake.typed_yaml import ConfigError
     from training.env.config import load_env_config
     from training.evaluation.protocols import (
@@ -173,16 +185,22 @@ def main(argv: list[str] | None = None) -> int:
         base = load_env_config(arguments.preset)
     except (PolicyLoadError, ConfigError) as error:
         return fail(str(error))
+    if arguments.blind is not None and not isinstance(policy, TeacherPolicy):
+        return fail(f"--blind {arguments.blind} is for a teacher policy; {arguments.policy!r} reads only o_t's history")
     if arguments.lateral_impulse is not None:
         env_config = impact_env_config(base, arguments.trials, arguments.command, arguments.seed, arguments.actuators)
         env_config = with_joint_losses(env_config, arguments.joint_damping, arguments.joint_friction)
         try:
-            figures = evaluate_impacts(policy, env_config, arguments.lateral_impulse, arguments.seed)
+            figures = evaluate_impacts(
+                policy, env_config, arguments.lateral_impulse, arguments.seed, blind=arguments.blind
+            )
         except NonFiniteError as error:
             return fail(str(error))
         figures["policy"] = arguments.policy
         figures["action_clip"] = env_config_for_policy(env_config, policy).action_clip
         figures.update(_joint_record(arguments))
+        if arguments.blind is not None:
+            figures["blind"] = arguments.blind
         if arguments.json:
             print(json_line(figures))
             return 0
@@ -217,13 +235,21 @@ def main(argv: list[str] | None = None) -> int:
             return fail(str(error))
     try:
         figures = evaluate(
-            policy, env_config, arguments.settle, arguments.constant_force, teacher, stairs=arguments.stairs is not None
+            policy,
+            env_config,
+            arguments.settle,
+            arguments.constant_force,
+            teacher,
+            stairs=arguments.stairs is not None,
+            blind=arguments.blind,
         )
     except NonFiniteError as error:
         return fail(str(error))
     figures["policy"] = arguments.policy
     figures["action_clip"] = env_config_for_policy(env_config, policy).action_clip
     figures.update(_joint_record(arguments))
+    if arguments.blind is not None:
+        figures["blind"] = arguments.blind
     if teacher is not None:
         figures["teacher"] = arguments.teacher
     if arguments.constant_force is not None:

@@ -138,8 +138,31 @@ def env_config_for_policy(config, policy):
     return actuators_observed(config, policy.state_size == privileged.STATE_WITH_ACTUATORS_SIZE)
 
 
-def policy_runner(policy):
-    """obs TensorDict -> actions, for teacher policies (privileged groups) and history policies."""
+def teacher_inputs(obs, blind: str | None = None) -> tuple:
+    """(o_t, F_t, T_t, S_t) of a teacher from the env's observation groups, with the blinded channel (one of
+    paloco_drake.privileged.BLINDABLE_CHANNELS) replaced by its nil value: a zero force history, flat ground at the
+    nominal trunk height, the nominal state (paloco_drake.privileged); None blinds nothing."""
+    from paloco_drake import privileged
+    from paloco_drake.arrays import constant
+    from paloco_drake.observation import OBSERVATION_SCALES, OBSERVATION_SLICES
+
+    inputs = {"force": obs["force"], "terrain": obs["terrain"], "state": obs["state"]}
+    if blind == "force":
+        inputs["force"] = privileged.nil_force_observation(obs["force"])
+    elif blind == "terrain":
+        inputs["terrain"] = privileged.nil_terrain_observation(obs["terrain"])
+    elif blind == "state":
+        commands = OBSERVATION_SLICES["command"]
+        command = obs["policy"][..., commands] / constant(OBSERVATION_SCALES[commands], obs["policy"])
+        inputs["state"] = privileged.nominal_state_observation(command, obs["state"])
+    elif blind is not None:
+        raise ValueError(f"blind must be one of {', '.join(privileged.BLINDABLE_CHANNELS)} or None, got {blind!r}")
+    return obs["policy"], inputs["force"], inputs["terrain"], inputs["state"]
+
+
+def policy_runner(policy, blind: str | None = None):
+    """obs TensorDict -> actions, for teacher policies (privileged groups, one of them blinded if ``blind`` names
+    it: teacher_inputs) and history policies."""
     import torch
 
     from paloco_drake.policy.teacher import TeacherPolicy
@@ -148,8 +171,10 @@ def policy_runner(policy):
         groups = ("policy", "force", "terrain", "state", "critic")
 
         def act(obs):
-            return policy(obs["policy"], obs["force"], obs["terrain"], obs["state"])
+            return policy(*teacher_inputs(obs, blind))
     else:
+        if blind is not None:
+            raise ValueError("--blind is for a teacher policy: a student or residual reads only o_t's history")
         groups = ("policy", "history", "force", "terrain", "state", "critic")
 
         def act(obs):
@@ -211,7 +236,9 @@ FINAL_WINDOW_S = 1.0
 """s at the end of a walking evaluation over which final_second_forward_velocity is taken."""
 
 
-def evaluate(policy, env_config, settle: float, constant_force=None, teacher=None, stairs: bool = False) -> dict:
+def evaluate(
+    policy, env_config, settle: float, constant_force=None, teacher=None, stairs: bool = False, blind: str | None = None
+) -> dict:
     """Runs one episode in every world and returns the figures (see the module docstring).
 
     stairs: env_config is a stairs_env_config; the figures add ``reached_top_rate`` (worlds upright at the end with
@@ -233,7 +260,7 @@ def evaluate(policy, env_config, settle: float, constant_force=None, teacher=Non
     from paloco_drake.models.go1.constants import FOOT_RADIUS
     from training.env.go1_env import Go1MujocoEnv
 
-    groups, act = policy_runner(policy)
+    groups, act = policy_runner(policy, blind)
     probe = imitation_probe(policy, teacher) if teacher is not None else None
     student_act = (policy.student if hasattr(policy, "student") else policy) if teacher is not None else None
     env = Go1MujocoEnv(env_config_for_policy(env_config, policy), observation_groups=groups)
@@ -336,14 +363,16 @@ def impact_env_config(base, trials: int, command, seed: int, actuators: str = "n
     return evaluation_env_config(base, trials, duration, command, seed, (0.0, duration), actuators)
 
 
-def evaluate_impacts(policy, env_config, impulse: float, seed: int, show_progress: bool = True) -> dict:
+def evaluate_impacts(
+    policy, env_config, impulse: float, seed: int, show_progress: bool = True, blind: str | None = None
+) -> dict:
     """The impact protocol (module docstring) in every world of env_config; figures per trial and overall."""
     from tqdm import tqdm
 
     from paloco_drake.metrics import RecoveryTolerances, impact_summary, impact_trial_metrics
     from training.env.go1_env import Go1MujocoEnv
 
-    groups, act = policy_runner(policy)
+    groups, act = policy_runner(policy, blind)
     env = Go1MujocoEnv(env_config_for_policy(env_config, policy), observation_groups=groups)
     N, dt = env.num_envs, env.dt
     rng = np.random.default_rng(seed)
