@@ -14,7 +14,7 @@
 #   iterations) settled into standing still with tracking stuck at its standing value.
 # - duty_factor_floor -5 below a running duty factor of 0.4 (not in the paper): the first cpu teachers
 #   (trained without it) trotted with one front foot down only 32-34 % of the time. (A floor of 0.35 with
-#   trot_symmetry 0.5 was tried on the generation-3 teacher: docs/issue13_generation3/README.md.)
+#   trot_symmetry 0.5 was tried on the generation-3 teacher: experiments/shipped_policies_fine_tune_chain/generation3.md.)
 # - force curriculum: threshold 0.6 (paper 85 %), decided every 10 s: cpu-budget teachers track at
 #   0.6-0.7 on terrain with falls counted, so at 0.85 Fmax never left 5 N in the first cpu runs, and a
 #   20 s interval is one decision per ~40 iterations.
@@ -85,21 +85,21 @@ env:
     # Stair risers and block edges 2.5 cm wide instead of 10 cm (the height field's riser is a ramp one sample
     # wide): on the 10 cm map a 5 cm step is a 27 degree ramp that a foot slides up, and the generation-5 PA-LOCO
     # policy that climbs 5 cm MuJoCo stairs in 97 % of 32 worlds at 0.1 m reached the top in 66 % at 0.025 m,
-    # 44 % at 0.02 m and 2 of 10 in Drake, whose risers are vertical (docs/issue13_generation6/README.md). The
+    # 44 % at 0.02 m and 2 of 10 in Drake, whose risers are vertical (experiments/shipped_policies_fine_tune_chain/generation6.md). The
     # rough tiles keep their 0.1 m noise. Costs 31 % of the env's steps/s on the tiles (14.9k -> 10.3k).
     horizontal_resolution: 0.025
     roughness_resolution: 0.1
     # A world that falls while its episode's constant force acts keeps its level (not in the paper, whose rule
     # demotes every fall): with Fmax at 60 N, 73 % of a generation-5 teacher's falls came inside the force window
     # (35 % of an episode), and its mean level fell from 0.93 to 0.59 in 250 iterations; 120 iterations with this
-    # rule took it from 0.59 to 1.00 (docs/issue13_generation5/README.md).
+    # rule took it from 0.59 to 1.00 (experiments/shipped_policies_fine_tune_chain/generation5.md).
     keep_level_after_pushed_falls: true
     num_levels: 6
     num_columns: 12
     # The student and the residual take the teacher's terrain levels, and for 300 s of simulated time (~625
     # student iterations, more than either stage's budget here) no world is demoted while promotions go on: the
     # new policy learns on the teacher's terrain instead of undoing it with its early falls. A 60 s hold let the
-    # generation-4 student's mean level fall from 0.56 to 0.25 after it (docs/issue13_generation4).
+    # generation-4 student's mean level fall from 0.56 to 0.25 after it (experiments/shipped_policies_fine_tune_chain/generation4.md).
     warm_start_hold: 300.0
     # Flat pre-training ends at a finished-episode tracking of 0.6 (default 0.8), as the force curriculum's
     # threshold: with the joints randomized the weakest draws (2.5 N m s/rad of damping is 25 N m at 10 rad/s,
@@ -114,7 +114,7 @@ env:
     tracking_sigma: 0.1
     yaw_rate_tracking_sigma: 0.1
     # The curricula keep scoring episodes with the paper's kernel, the one their thresholds were set for: scored
-    # with the reward's 0.1, the generation-3 teacher's terrain level fell from 0.92 to 0.37 (docs/issue13_generation4).
+    # with the reward's 0.1, the generation-3 teacher's terrain level fell from 0.92 to 0.37 (experiments/shipped_policies_fine_tune_chain/generation4.md).
     curriculum_tracking_sigma: 0.25
     feet_air_time_target: 0.25
     weights:
@@ -166,7 +166,7 @@ teacher:
     mirror_augmentation: true
     # 1.0, not 0.1: at 0.1 the generation-6 teacher's mirror loss rose from 0.23 to 0.45 over 300 iterations on the
     # steep-riser map and it turned at +0.111 rad/s under a zero yaw command; 60 iterations at 1.0 took the loss to
-    # 0.013 and the yaw rate to +0.001 rad/s, and its speed from 0.93 to 1.03 m/s (docs/issue13_generation6).
+    # 0.013 and the yaw rate to +0.001 rad/s, and its speed from 0.93 to 1.03 m/s (experiments/shipped_policies_fine_tune_chain/generation6.md).
     mirror_loss_coefficient: 1.0
 student:
   # Distillation is supervised and cheap per sample next to the 1024-world rollout with H_t; 1000
