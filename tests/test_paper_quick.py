@@ -34,6 +34,9 @@ EXPECTED_FILES = [
     "outdoor.csv",
     "residual.png",
     "residual.csv",
+    "seeds.png",
+    "seeds.csv",
+    "seeds_claims.csv",
 ]
 POLICIES = {"robust", "sefa", "mefa", "paloco"}
 

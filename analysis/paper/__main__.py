@@ -40,6 +40,14 @@ def main(argv: list[str] | None = None) -> int:
     from analysis.paper.pipeline import run_experiments
 
     names = arguments.experiments or list(EXPERIMENTS)
+    if "seeds" in names and not arguments.quick:
+        from analysis.paper.seeds import SEED_EVALUATIONS, SeedFiguresError, read_seed_figures
+
+        if SEED_EVALUATIONS.is_dir():  # refused before any experiment runs
+            try:
+                read_seed_figures(SEED_EVALUATIONS)
+            except SeedFiguresError as error:
+                parser.error(str(error))
     try:
         sections = run_experiments(
             names,

@@ -14,6 +14,7 @@ def _experiments():
     from analysis.paper.latents import heatmap, tsne
     from analysis.paper.outdoor import outdoor
     from analysis.paper.residual import residual
+    from analysis.paper.seeds import seeds
     from analysis.paper.sweep import sweep
     from analysis.paper.table5 import table5
 
@@ -25,11 +26,13 @@ def _experiments():
         "heatmap": heatmap,
         "outdoor": outdoor,
         "residual": residual,
+        "seeds": seeds,
     }
 
 
-EXPERIMENTS = ("table5", "sweep", "kick", "tsne", "heatmap", "outdoor", "residual")
-"""In RESULTS.md's order; 'residual' compares MEFA and PA-LOCO on the others' results, so it runs last."""
+EXPERIMENTS = ("table5", "sweep", "kick", "tsne", "heatmap", "outdoor", "residual", "seeds")
+"""In RESULTS.md's order; 'residual' compares MEFA and PA-LOCO on the others' results, so it runs after them;
+'seeds' reads per-seed evaluations of its own (analysis.paper.seeds)."""
 
 
 def run_experiments(

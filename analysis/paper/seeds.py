@@ -1,0 +1,488 @@
+"""Experiment 8: the four lines over training seeds: each figure's mean and spread per line, the paper's claims as
+orderings with a verdict from a test suited to few seeds, and how many seeds would resolve what is not resolved.
+
+Input: a folder (SEED_EVALUATIONS, or any folder given to ``read_seed_figures``) with one folder per line, named
+as the policy it ships (``robust``, ``sefa``, ``mefa``, ``paloco``; the MEFA line is the PA-LOCO line's student),
+and in it one folder per seed, ``seed_<S>``, holding that seed's evaluation files as
+``python -m training.evaluation.suite --policy POLICY --name LINE --out DIR/LINE/seed_S`` writes them
+(``<name>_eval_<case>.json``), and where the Drake pendulum was run, the JSON line of ``python -m
+paloco_drake.evaluate --protocol pendulum --pendulum-mass 2.2 --trials 50 --json`` saved beside them as
+``<name>_eval_drake_pendulum_2_2.json`` (``_4_6`` for 4.6 kg). Every seed of a line must hold the same cases, and
+every figure used must be a number: a NaN or null is refused with a one-line error naming the seed and figure.
+
+Statistics (scipy.stats), with the seed as the unit: per line, the mean over seeds with its Student t 95 %
+interval; a claim "A better than B" is Welch's t-test across the two lines' seeds (no equal variances assumed), and
+the residual's effect, PA-LOCO against MEFA, is the paired t-test over the seeds both have, since a seed's PA-LOCO is
+that seed's MEFA with the residual added. A claim holds where the difference is in the claimed direction at p < 0.05,
+is reversed where it is in the other at p < 0.05, and is not resolved otherwise. The seeds needed are the fewest
+per line at which the same test, given the measured difference and spreads, would reach p < 0.05 with 80 % power
+(the noncentral t).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from analysis.paper.common import (
+    POLICIES,
+    POLICY_COLOURS,
+    POLICY_LABELS,
+    Run,
+    Section,
+    markdown_table,
+    save_figure,
+    write_csv,
+)
+from paloco_drake.models.go1.constants import LEG_NAMES
+
+SEED_EVALUATIONS = Path("experiments/controlled_replication/evaluations")
+"""Where the full run reads the per-seed evaluations (module docstring); --quick makes example ones instead."""
+LINES = POLICIES
+"""The four lines, in the paper's column order."""
+SEED_FOLDER = re.compile(r"seed_(\d+)")
+LEVEL = 0.95
+"""Confidence level of the t intervals."""
+ALPHA = 0.05
+"""A claim is resolved (holds or reversed) at p below this."""
+POWER = 0.8
+"""The power the seeds-needed estimate asks for."""
+MAX_SEEDS = 100
+"""Seeds needed beyond this are reported as more than it."""
+
+IMPACT_FIGURES = ("success_rate", "lateral_offset", "recovery_time", "height_offset")
+CASE_FIGURES: dict[str, tuple[str, ...]] = {
+    "flat": (
+        "survival_rate",
+        "mean_forward_velocity",
+        "mean_yaw_rate",
+        "mean_trunk_height",
+        "mean_foot_slip_speed",
+        *(f"duty_factor_{leg}" for leg in LEG_NAMES),
+    ),
+    "flat_damping_2_friction_0_2": ("survival_rate", "mean_forward_velocity"),
+    "impact_16_6": IMPACT_FIGURES,
+    "impact_25_5": IMPACT_FIGURES,
+    "impact_35": IMPACT_FIGURES,
+    "drake_pendulum_2_2": IMPACT_FIGURES,
+    "drake_pendulum_4_6": IMPACT_FIGURES,
+}
+"""The figures read from each case's file (a case absent from every seed of a line is left out)."""
+CASE_LABELS = {
+    "flat": "flat, 1 m/s",
+    "flat_damping_2_friction_0_2": "joints damping 2 + friction 0.2",
+    "impact_16_6": "MuJoCo 16.6 N s",
+    "impact_25_5": "MuJoCo 25.5 N s",
+    "impact_35": "MuJoCo 35 N s",
+    "drake_pendulum_2_2": "Drake pendulum 2.2 kg",
+    "drake_pendulum_4_6": "Drake pendulum 4.6 kg",
+}
+FIGURE_LABELS = {"success_rate": "SR", "lateral_offset": "LO (m)", "recovery_time": "RT (s)"}
+HIGHER_IS_BETTER = {"success_rate": True, "lateral_offset": False, "recovery_time": False}
+CLAIM_CASES = ("impact_16_6", "impact_25_5", "drake_pendulum_2_2", "drake_pendulum_4_6")
+"""Where the paper's claims are checked: the MuJoCo impulses that stand for the bobs, and the Drake pendulum."""
+ORDERINGS = (("paloco", "robust"), ("mefa", "robust"), ("mefa", "sefa"), ("paloco", "mefa"))
+"""(better, worse): the paper's Table V orderings; PA-LOCO against MEFA is the residual's effect, paired by seed."""
+
+
+class SeedFiguresError(ValueError):
+    """Per-seed evaluations that cannot be read as they are (a one-line message naming the seed and figure)."""
+
+
+def case_figures(record: dict, case: str) -> dict[str, object]:
+    """The figures CASE_FIGURES names, from one case's JSON (the flat walk's duty factors one per foot)."""
+    values = dict(record)
+    if "duty_factor" in values and isinstance(values["duty_factor"], list):
+        values.update({f"duty_factor_{leg}": v for leg, v in zip(LEG_NAMES, values["duty_factor"])})
+    return {name: values.get(name) for name in CASE_FIGURES[case]}
+
+
+def read_seed_figures(folder: Path) -> dict[str, dict[int, dict[str, float]]]:
+    """{line: {seed: {"<case>.<figure>": value}}} from `folder` (module docstring); SeedFiguresError if anything
+    is not as it should be, before any statistic is computed."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise SeedFiguresError(f"{folder}: no such folder of per-seed evaluations")
+    figures: dict[str, dict[int, dict[str, float]]] = {}
+    for line_folder in sorted(path for path in folder.iterdir() if path.is_dir()):
+        line = line_folder.name
+        if line not in LINES:
+            raise SeedFiguresError(f"{line_folder}: not a line folder (one of {', '.join(LINES)})")
+        seeds: dict[int, dict[str, float]] = {}
+        cases_of_seed: dict[int, set[str]] = {}
+        for seed_folder in sorted(path for path in line_folder.iterdir() if path.is_dir()):
+            match = SEED_FOLDER.fullmatch(seed_folder.name)
+            if match is None:
+                raise SeedFiguresError(f"{seed_folder}: a seed folder is named seed_<S>")
+            seed = int(match.group(1))
+            values: dict[str, float] = {}
+            cases_of_seed[seed] = set()
+            for case in CASE_FIGURES:
+                files = sorted(seed_folder.glob(f"*_eval_{case}.json"))
+                if not files:
+                    continue
+                if len(files) > 1:
+                    raise SeedFiguresError(f"{line} {seed_folder.name}: {len(files)} files of case {case}")
+                try:
+                    record = json.loads(files[0].read_text())
+                except (OSError, json.JSONDecodeError) as error:
+                    raise SeedFiguresError(f"{files[0]}: not a JSON evaluation ({error})") from None
+                cases_of_seed[seed].add(case)
+                for name, value in case_figures(record, case).items():
+                    number = value if isinstance(value, (int, float)) and not isinstance(value, bool) else None
+                    if number is None or not math.isfinite(number):
+                        raise SeedFiguresError(
+                            f"{line} {seed_folder.name}: {case} {name} is not a number ({value!r} in {files[0].name})"
+                        )
+                    values[f"{case}.{name}"] = float(number)
+            seeds[seed] = values
+        if not seeds:
+            continue
+        every = set.union(*cases_of_seed.values())
+        for seed, cases in cases_of_seed.items():
+            if cases != every:
+                missing = sorted(every - cases)
+                raise SeedFiguresError(f"{line} seed_{seed}: no {', '.join(missing)} (other seeds of {line} have it)")
+        figures[line] = seeds
+    if not figures:
+        raise SeedFiguresError(f"{folder}: no line folder with seed folders in it")
+    return figures
+
+
+@dataclass(frozen=True)
+class Spread:
+    """A figure's mean over seeds, its standard deviation and Student t interval (NaN with one seed)."""
+
+    n: int
+    mean: float
+    sd: float
+    low: float
+    high: float
+
+
+def spread(values: np.ndarray, level: float = LEVEL) -> Spread:
+    from scipy import stats
+
+    values = np.asarray(values, dtype=float)
+    n, mean = values.size, float(values.mean())
+    if n < 2:
+        return Spread(n, mean, math.nan, math.nan, math.nan)
+    sd = float(values.std(ddof=1))
+    if sd == 0.0:
+        return Spread(n, mean, 0.0, mean, mean)
+    low, high = stats.t.interval(level, n - 1, loc=mean, scale=sd / math.sqrt(n))
+    return Spread(n, mean, sd, float(low), float(high))
+
+
+def seeds_needed(difference: float, sds: tuple[float, ...], paired: bool) -> int | None:
+    """The fewest seeds per line (2..MAX_SEEDS) at which a two-sided t-test at ALPHA reaches POWER for a true
+    `difference` of means: Welch's with the lines' standard deviations `sds` (two), or the paired one with the
+    standard deviation of the per-seed differences (one). None: no difference to find, or more than MAX_SEEDS."""
+    from scipy import stats
+
+    if not math.isfinite(difference) or difference == 0.0 or not all(math.isfinite(sd) for sd in sds):
+        return None
+    if all(sd == 0.0 for sd in sds):
+        return 2  # no spread: two seeds each already show the difference
+    for n in range(2, MAX_SEEDS + 1):
+        if paired:
+            standard_error, dof = sds[0] / math.sqrt(n), n - 1
+        else:
+            variances = [sd * sd / n for sd in sds]
+            standard_error = math.sqrt(sum(variances))
+            dof = sum(variances) ** 2 / sum(v * v / (n - 1) for v in variances)
+        critical = stats.t.ppf(1.0 - ALPHA / 2.0, dof)
+        shift = abs(difference) / standard_error
+        power = stats.nct.sf(critical, dof, shift) + stats.nct.cdf(-critical, dof, shift)
+        if power >= POWER:
+            return n
+    return None
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """Two lines' per-seed values of one figure, tested: is the first better than the second?"""
+
+    better_mean: float
+    worse_mean: float
+    n_better: int
+    n_worse: int
+    """Seeds behind each mean (for a paired test, the seeds both lines have)."""
+    paired: bool
+    p_value: float
+    """Two-sided p of the t-test (NaN with fewer than two seeds, or no spread and no difference)."""
+    verdict: str
+    """'holds', 'reversed' or 'not resolved'."""
+    seeds_needed: int | None
+    """Per line, for the test to resolve the measured difference (seeds_needed); None: none or > MAX_SEEDS."""
+
+
+def compare(better: dict[int, float], worse: dict[int, float], higher_is_better: bool, paired: bool) -> Comparison:
+    """Whether the line with per-seed values `better` ({seed: value}) beats the one with `worse`: Welch's t-test
+    across seeds, or with `paired` the paired t-test over the seeds both have."""
+    from scipy import stats
+
+    if paired:
+        common = sorted(set(better) & set(worse))
+        a, b = np.array([better[s] for s in common]), np.array([worse[s] for s in common])
+    else:
+        a, b = np.array(list(better.values()), dtype=float), np.array(list(worse.values()), dtype=float)
+    difference = float(a.mean() - b.mean()) if a.size and b.size else math.nan
+    p_value, needed = math.nan, None
+    if min(a.size, b.size) >= 2:
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            # Identical values (every seed at 100 %) make scipy warn of precision loss; their p is NaN or exact.
+            warnings.simplefilter("ignore", RuntimeWarning)
+            result = stats.ttest_rel(a, b) if paired else stats.ttest_ind(a, b, equal_var=False)
+        p_value = float(result.pvalue)
+        sds = (float((a - b).std(ddof=1)),) if paired else (float(a.std(ddof=1)), float(b.std(ddof=1)))
+        needed = seeds_needed(difference, sds, paired)
+    if math.isfinite(p_value) and p_value < ALPHA:
+        right_way = difference > 0.0 if higher_is_better else difference < 0.0
+        verdict = "holds" if right_way else "reversed"
+    else:
+        verdict = "not resolved"
+    mean_a = float(a.mean()) if a.size else math.nan
+    mean_b = float(b.mean()) if b.size else math.nan
+    return Comparison(mean_a, mean_b, int(a.size), int(b.size), paired, p_value, verdict, needed)
+
+
+@dataclass(frozen=True)
+class Judgement:
+    """One of the paper's claims, "better beats worse on figure in case", over seeds."""
+
+    case: str
+    figure: str
+    better: str
+    worse: str
+    comparison: Comparison
+
+
+def claims(figures: dict[str, dict[int, dict[str, float]]]) -> list[Judgement]:
+    """Every ORDERINGS claim on SR, LO and RT in every CLAIM_CASES case both lines have; PA-LOCO against MEFA
+    paired by seed."""
+    judgements = []
+    for case in CLAIM_CASES:
+        for figure in FIGURE_LABELS:
+            key = f"{case}.{figure}"
+            for better, worse in ORDERINGS:
+                if better not in figures or worse not in figures:
+                    continue
+                a = {seed: values[key] for seed, values in figures[better].items() if key in values}
+                b = {seed: values[key] for seed, values in figures[worse].items() if key in values}
+                if not a or not b:
+                    continue
+                paired = (better, worse) == ("paloco", "mefa")
+                comparison = compare(a, b, HIGHER_IS_BETTER[figure], paired)
+                judgements.append(Judgement(case, figure, better, worse, comparison))
+    return judgements
+
+
+def claim_text(judgement: Judgement) -> str:
+    relation = ">" if HIGHER_IS_BETTER[judgement.figure] else "<"
+    label = FIGURE_LABELS[judgement.figure].split(" ")[0]
+    return f"{label} {POLICY_LABELS[judgement.better]} {relation} {POLICY_LABELS[judgement.worse]}"
+
+
+EXAMPLE_WOBBLE = {
+    "robust": (0.6, -1.0, 0.4),
+    "sefa": (-0.5, 0.8, -0.3),
+    "mefa": (1.0, -0.4, -0.6),
+    "paloco": (-0.7, 0.1, 0.6),
+}
+"""Each line's small per-seed departures (times a scale) in the example figures, so that no spread is zero."""
+
+
+def write_example_seed_evaluations(folder: Path) -> None:
+    """Example per-seed evaluation files (not results), three seeds a line, whose claims' answers are known; for
+    the --quick run.
+
+    In both MuJoCo impact cases: SR MEFA > SEFA holds (SEFA 60 +- 4 %, the others 100 %); LO and RT PA-LOCO < MEFA
+    hold, paired by seed (a seed's PA-LOCO is its MEFA less 0.1 m and 0.1 s, while the seeds' LO spread over
+    +-0.4 m, which hides the 0.1 m from a test across seeds); RT PA-LOCO < Robust, MEFA < Robust and MEFA < SEFA are
+    reversed (Robust recovers in 0.4 s, SEFA in 1.0 s, MEFA in 1.2 s); every other claim is not resolved.
+    """
+    seed_level = (-0.4, 0.0, 0.4)  # a seed's own LO level, shared by its MEFA and PA-LOCO
+    for line in LINES:
+        for seed, (level, wobble) in enumerate(zip(seed_level, EXAMPLE_WOBBLE[line])):
+            seed_folder = Path(folder) / line / f"seed_{seed}"
+            seed_folder.mkdir(parents=True, exist_ok=True)
+            flat = {
+                "survival_rate": 1.0,
+                "mean_forward_velocity": 1.0 + 0.02 * wobble,
+                "mean_yaw_rate": 0.01 * wobble,
+                "mean_trunk_height": 0.32 + 0.01 * wobble,
+                "mean_foot_slip_speed": 0.04,
+                "duty_factor": [0.5, 0.5, 0.5, 0.5],
+                "example": "made by analysis.paper.seeds.write_example_seed_evaluations, not a result",
+            }
+            damped = {"survival_rate": 1.0, "mean_forward_velocity": 0.9 + 0.02 * wobble}
+            (seed_folder / f"{line}_eval_flat.json").write_text(json.dumps(flat))
+            (seed_folder / f"{line}_eval_flat_damping_2_friction_0_2.json").write_text(json.dumps(damped))
+            lateral_offset = {"robust": 1.5, "sefa": 1.8, "mefa": 1.2 + level, "paloco": 1.1 + level}[line]
+            recovery_time = {"robust": 0.4, "sefa": 1.0, "mefa": 1.2, "paloco": 1.1}[line]
+            success_rate = 0.6 + 0.04 * wobble if line == "sefa" else 1.0
+            for case, scale in (("impact_16_6", 1.0), ("impact_25_5", 1.5)):
+                impact = {
+                    "success_rate": success_rate,
+                    "lateral_offset": scale * lateral_offset + 0.005 * wobble,
+                    "recovery_time": scale * recovery_time + 0.01 * wobble,
+                    "height_offset": -0.01,
+                }
+                (seed_folder / f"{line}_eval_{case}.json").write_text(json.dumps(impact))
+
+
+def seed_table(figures: dict[str, dict[int, dict[str, float]]]) -> tuple[list[dict], str]:
+    """Per line and figure: seeds, mean, sd and t interval (rows for seeds.csv, and the markdown table)."""
+    rows, table = [], []
+    lines = [line for line in LINES if line in figures]
+    keys = [f"{case}.{name}" for case, names in CASE_FIGURES.items() for name in names]
+    for key in keys:
+        cells = []
+        for line in lines:
+            values = [v[key] for v in figures[line].values() if key in v]
+            if not values:
+                cells.append("-")
+                continue
+            s = spread(np.array(values))
+            rows.append({"line": line, "figure": key, **s.__dict__})
+            interval = f" [{s.low:.3g}, {s.high:.3g}]" if math.isfinite(s.low) else ""
+            sd = f" sd {s.sd:.2g}" if math.isfinite(s.sd) else ""
+            cells.append(f"{s.mean:.3g}{interval}{sd} (n={s.n})")
+        if any(cell != "-" for cell in cells):
+            case, name = key.split(".")
+            table.append([CASE_LABELS[case], name, *cells])
+    header = ["case", "figure", *(POLICY_LABELS[line] for line in lines)]
+    return rows, markdown_table(header, table)
+
+
+def seeds_figure(figures: dict[str, dict[int, dict[str, float]]], path: Path) -> bool:
+    """Per claim case (rows) and SR, LO, RT (columns): each seed a dot, the mean a bar with its t interval."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    cases = [c for c in CLAIM_CASES if any(f"{c}.success_rate" in v for s in figures.values() for v in s.values())]
+    if not cases:
+        return False
+    lines = [line for line in LINES if line in figures]
+    figure, axes = plt.subplots(len(cases), 3, figsize=(12, 3.0 * len(cases)), layout="constrained", squeeze=False)
+    for row, case in enumerate(cases):
+        for column, name in enumerate(FIGURE_LABELS):
+            axis, key = axes[row, column], f"{case}.{name}"
+            scale = 100.0 if name == "success_rate" else 1.0
+            for x, line in enumerate(lines):
+                values = np.array([v[key] for v in figures[line].values() if key in v]) * scale
+                if values.size == 0:
+                    continue
+                s = spread(values)
+                error = [[s.mean - s.low], [s.high - s.mean]] if math.isfinite(s.low) else None
+                axis.bar(x, s.mean, width=0.6, color=POLICY_COLOURS[line], alpha=0.35)
+                axis.errorbar(x, s.mean, yerr=error, color="black", capsize=4, fmt="none")
+                jitter = np.linspace(-0.12, 0.12, values.size) if values.size > 1 else np.zeros(1)
+                axis.scatter(x + jitter, values, color=POLICY_COLOURS[line], edgecolor="black", zorder=3, s=22)
+            axis.set_xticks(range(len(lines)), [POLICY_LABELS[line] for line in lines])
+            axis.set_title(f"{CASE_LABELS[case]}: {FIGURE_LABELS[name].replace('SR', 'SR (%)')}", fontsize=9)
+            axis.grid(alpha=0.3, axis="y")
+    figure.suptitle("Per seed (dots), mean over seeds and its t 95 % interval (bar)")
+    save_figure(figure, path)
+    return True
+
+
+def seeds(run: Run) -> Section:
+    if run.quick:
+        source = run.out / "seeds_example"
+        write_example_seed_evaluations(source)
+        origin = (
+            f"**Quick run: example per-seed figures made by `write_example_seed_evaluations` into `{source.name}/`, "
+            "not results**; their answers are known (its docstring)."
+        )
+    else:
+        source = SEED_EVALUATIONS
+        origin = f"Per-seed evaluations from `{source}`."
+        if not source.is_dir():
+            body = (
+                f"No per-seed evaluations in `{source}` yet. Each line's seeds go to `{source}/LINE/seed_S/`, written "
+                "by `python -m training.evaluation.suite --policy POLICY --name LINE --out ...` (and the Drake "
+                "pendulum's `python -m paloco_drake.evaluate ... --json` as `LINE_eval_drake_pendulum_2_2.json`)."
+            )
+            return Section("seeds", "8. The lines over seeds", body, f"not run (no {source} yet)", [])
+    figures = read_seed_figures(source)
+    rows, table = seed_table(figures)
+    write_csv(run.out / "seeds.csv", rows)
+    judgements = claims(figures)
+    claim_rows = [
+        {
+            "case": j.case,
+            "figure": j.figure,
+            "better": j.better,
+            "worse": j.worse,
+            "claim": claim_text(j),
+            "test": "paired t" if j.comparison.paired else "Welch t",
+            **{k: v for k, v in j.comparison.__dict__.items() if k != "paired"},
+        }
+        for j in judgements
+    ]
+    write_csv(run.out / "seeds_claims.csv", claim_rows)
+    has_figure = seeds_figure(figures, run.out / "seeds.png")
+
+    def needed(comparison: Comparison) -> str:
+        if comparison.verdict != "not resolved":
+            return "-"
+        if comparison.seeds_needed is None:
+            return "no difference" if comparison.better_mean == comparison.worse_mean else f"> {MAX_SEEDS}"
+        return str(comparison.seeds_needed)
+
+    scale = {"success_rate": 100.0, "lateral_offset": 1.0, "recovery_time": 1.0}
+    claim_table = markdown_table(
+        ["case", "claim", "means", "test", "p", "verdict", "seeds needed"],
+        [
+            [
+                CASE_LABELS[j.case],
+                claim_text(j),
+                f"{scale[j.figure] * c.better_mean:.3g} vs {scale[j.figure] * c.worse_mean:.3g} (n={c.n_better}, "
+                f"{c.n_worse})",
+                "paired t" if c.paired else "Welch t",
+                f"{c.p_value:.3g}" if math.isfinite(c.p_value) else "-",
+                c.verdict,
+                needed(c),
+            ]
+            for j, c in ((j, j.comparison) for j in judgements)
+        ],
+    )
+    counts = {
+        word: sum(j.comparison.verdict == word for j in judgements) for word in ("holds", "reversed", "not resolved")
+    }
+    if judgements and counts["holds"] == len(judgements):
+        word = "reproduced"
+    elif counts["holds"] == 0:
+        word = "not reproduced"
+    else:
+        word = "partly reproduced"
+    seeds_per_line = ", ".join(f"{POLICY_LABELS[line]} {len(figures[line])}" for line in LINES if line in figures)
+    word += (
+        f" ({counts['holds']} of {len(judgements)} orderings hold at p < {ALPHA}, {counts['reversed']} reversed, "
+        f"{counts['not resolved']} not resolved; seeds: {seeds_per_line}"
+        + ("; example figures, not results)" if run.quick else ")")
+    )
+    body = (
+        origin + " The seed is the unit: per line the mean over seeds with its Student t 95 % interval and standard "
+        "deviation; a claim is Welch's t-test across seeds, PA-LOCO against MEFA (the residual's effect) the paired "
+        f"t-test by seed. 'holds' / 'reversed': the difference lies in / against the claimed direction at p < {ALPHA}; "
+        f"'not resolved' otherwise, with the seeds per line that would resolve it at {POWER:.0%} power given the "
+        "measured difference and spread (`analysis/paper/seeds.py`).\n\n"
+        + ("![seeds](seeds.png)\n\n" if has_figure else "")
+        + "**The paper's claims over seeds**\n\n"
+        + claim_table
+        + "\n\n**Per line: mean [t 95 % interval] sd (seeds)**\n\n"
+        + table
+    )
+    files = ["seeds.csv", "seeds_claims.csv"] + (["seeds.png"] if has_figure else [])
+    return Section("seeds", "8. The lines over seeds: the paper's claims with intervals", body, word, files)
