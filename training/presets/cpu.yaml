@@ -142,9 +142,9 @@ env:
       step: 0.2
       tracking_threshold: 0.6
 teacher:
-  # About 30-40 minutes on 2 cores for the flat-walking criterion; the terrain and force curricula keep
-  # going after it (iterations can be raised, or a run resumed with more).
-  iterations: 1500
+  # The controlled replication's budget (experiments/controlled_replication/README.md): nine lines of teacher,
+  # student (and residual) in about 20 hours of this 2-core machine; a run can be resumed with more.
+  iterations: 1200
   checkpoint_interval: 50
   networks:
     # Leaner than the paper's [512, 256, 128]: on 2 cores the update step is a large share of an
@@ -169,9 +169,10 @@ teacher:
     # 0.013 and the yaw rate to +0.001 rad/s, and its speed from 0.93 to 1.03 m/s (experiments/shipped_policies_fine_tune_chain/generation6.md).
     mirror_loss_coefficient: 1.0
 student:
-  # Distillation is supervised and cheap per sample next to the 1024-world rollout with H_t; 1000
-  # iterations is ~24 M samples. pi^S takes the teacher's shape (the cpu teacher's [256, 128, 64]).
-  iterations: 1000
+  # Distillation is supervised and cheap per sample next to the 1024-world rollout with H_t; 250 iterations (the
+  # shipped students', and the replication's budget) is ~6 M samples. pi^S takes the teacher's shape (the cpu
+  # teacher's [256, 128, 64]).
+  iterations: 250
   # Leaner than the paper's E^H [1024, 512, 256]: its first layer (2250 x 1024 = 2.3 M weights) would be most of
   # a student update on 2 cores; [512, 256, 128] keeps three layers at half the width (1.2 M weights in the
   # first). Expect a somewhat larger latent imitation error than with the paper's E^H.
@@ -184,7 +185,8 @@ student:
   # stepped left at +0.029 m/s on flat ground and +0.066 on stairs, and walked off the side of Drake's stairs.
   mirror_augmentation: true
 residual:
-  iterations: 1000
+  # The replication's budget; the shipped residual trained 400.
+  iterations: 250
   # The critic is the teacher's (its shape too) when the student run names a teacher run; this is only
   # the fallback shape, the cpu teacher's.
   critic_hidden: [256, 128, 64]

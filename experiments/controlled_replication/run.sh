@@ -1,0 +1,14 @@
+#!/usr/bin/env bash
+# The controlled replication's training queue: the three lines from scratch over three seeds, one run at a time, each
+# with training.pipeline under the cpu preset (one config and one budget per stage for every line). Seed-major, so that
+# a stopped queue always has whole seeds of every line before the next seed starts. Every line is resumable, so the
+# same command continues the queue where it stopped (a finished line is skipped in seconds).
+#   nohup bash experiments/controlled_replication/run.sh > logs/controlled_replication.log 2>&1 &
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+for seed in ${SEEDS:-0 1 2}; do
+  for variant in paloco sefa robust; do
+    python -m training.pipeline --variant "$variant" --seed "$seed" --preset cpu \
+      --out "experiments/controlled_replication/lines/${variant}_seed${seed}" --no-progress
+  done
+done
