@@ -20,6 +20,13 @@ have vertical risers.
 (``training.evaluation.protocols.teacher_inputs``: a zero force history, flat ground at the nominal trunk height, the
 nominal state), all else unchanged, so that what each channel contributes is one command against the intact run.
 
+``--record FILE.npz`` also writes what the policy's inputs and latents do through the hit, per trial and policy
+step, from 0.5 s before it to the end (``training.evaluation.hit_record`` lists the arrays: the force observation
+F_t's newest entry and the applied force, the trunk velocity and yaw rate, each encoder's latent of a teacher, a
+student's estimate split by ``--teacher``'s encoder slices beside that teacher's latents, a residual's correction);
+with ``--lateral-impulse``, or on a walk with ``--constant-force``, whose window's start is then the hit.
+``python -m analysis.hit_record FILE.npz --out DIR`` draws it.
+
 ``--lateral-impulse NS --trials K`` runs the paper's impact protocol instead: K worlds (one trial each) walk at
 the command; each is hit once, at its own random time uniform in [3 s, 4 s) (after a 3 s settling period; the
 1 s spread covers more than a stride, so hits land at every gait phase), by a 0.1 s force pulse of the given
@@ -44,7 +51,9 @@ an error naming the worlds and the time, never a figure made of it.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
+from pathlib import Path
 
 from paloco_drake.cli import (
     MAX_JOINT_DAMPING,
@@ -53,6 +62,7 @@ from paloco_drake.cli import (
     check_range,
     check_seed,
     finite_float,
+    output_file_problem,
 )
 from training.evaluation.protocols import ACTUATOR_MODES, STAIRS_MAX_STEP_HEIGHT_M
 
@@ -114,6 +124,14 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
         "flat ground at the nominal trunk height, the nominal state), to measure what the channel contributes",
     )
     parser.add_argument(
+        "--record",
+        type=Path,
+        default=None,
+        metavar="FILE.npz",
+        help="also write the inputs and latents of every trial through its hit (training.evaluation.hit_record), "
+        "with --lateral-impulse or --constant-force (the force window's start is the hit)",
+    )
+    parser.add_argument(
         "--actuators",
         choices=ACTUATOR_MODES,
         default="nominal",
@@ -144,7 +162,27 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
         t0, t1 = arguments.force_window
         if not 0.0 <= t0 < t1 <= arguments.duration:
             parser.error(f"--force-window needs 0 <= T0 < T1 <= duration, got {t0:g} {t1:g}")
+    if arguments.teacher is not None and arguments.lateral_impulse is not None and arguments.record is None:
+        parser.error("--teacher with --lateral-impulse goes with --record (the protocol gives no imitation errors)")
+    if arguments.record is not None:
+        _check_record(parser, arguments)
     return arguments
+
+
+def _check_record(parser: argparse.ArgumentParser, arguments: argparse.Namespace) -> None:
+    record = arguments.record
+    if record.suffix != ".npz":
+        parser.error(f"--record needs a .npz file name, got {str(record)!r}")
+    if not record.parent.is_dir():
+        parser.error(f"--record {str(record)!r}: the folder {str(record.parent)!r} does not exist")
+    problem = output_file_problem(record)
+    if problem is not None:
+        parser.error(f"--record: {problem}")
+    if arguments.lateral_impulse is None:
+        if arguments.constant_force is None:
+            parser.error("--record needs a hit: --lateral-impulse NS, or --constant-force with --force-window")
+        if arguments.force_window[0] <= 0.0:
+            parser.error("--record on a walk needs --force-window T0 > 0 (rows before the force starts)")
 
 
 def _joint_record(arguments: argparse.Namespace) -> dict:
@@ -187,15 +225,50 @@ def main(argv: list[str] | None = None) -> int:
         return fail(str(error))
     if arguments.blind is not None and not isinstance(policy, TeacherPolicy):
         return fail(f"--blind {arguments.blind} is for a teacher policy; {arguments.policy!r} reads only o_t's history")
+    teacher = None
+    if arguments.teacher is not None:
+        try:
+            teacher = load_policy(arguments.teacher)
+            imitation_probe(policy, teacher)
+        except (PolicyLoadError, ValueError) as error:
+            return fail(str(error))
+    recorder = None
+    if arguments.record is not None:
+        from training.evaluation.hit_record import HitRecorder
+
+        try:
+            recorder = HitRecorder(policy, teacher, arguments.blind)
+        except ValueError as error:
+            return fail(str(error))
+    record_metadata = {
+        "policy": arguments.policy,
+        "teacher": arguments.teacher,
+        "seed": arguments.seed,
+        "blind": arguments.blind,
+    }
     if arguments.lateral_impulse is not None:
         env_config = impact_env_config(base, arguments.trials, arguments.command, arguments.seed, arguments.actuators)
         env_config = with_joint_losses(env_config, arguments.joint_damping, arguments.joint_friction)
         try:
             figures = evaluate_impacts(
-                policy, env_config, arguments.lateral_impulse, arguments.seed, blind=arguments.blind
+                policy, env_config, arguments.lateral_impulse, arguments.seed, blind=arguments.blind, recorder=recorder
             )
         except NonFiniteError as error:
             return fail(str(error))
+        if recorder is not None:
+            recorder.save(
+                arguments.record,
+                record_metadata
+                | {
+                    "protocol": "lateral_impulse",
+                    "impulse_ns": arguments.lateral_impulse,
+                    "force_N": figures["pulse_force"],
+                    "pulse_duration_s": figures["pulse_duration_s"],
+                },
+            )
+            figures["record"] = str(arguments.record)
+            if teacher is not None:
+                figures["teacher"] = arguments.teacher
         figures["policy"] = arguments.policy
         figures["action_clip"] = env_config_for_policy(env_config, policy).action_clip
         figures.update(_joint_record(arguments))
@@ -226,13 +299,6 @@ def main(argv: list[str] | None = None) -> int:
     env_config = with_joint_losses(env_config, arguments.joint_damping, arguments.joint_friction)
     if arguments.stairs is not None:
         env_config = stairs_env_config(env_config, arguments.stairs)
-    teacher = None
-    if arguments.teacher is not None:
-        try:
-            teacher = load_policy(arguments.teacher)
-            imitation_probe(policy, teacher)
-        except (PolicyLoadError, ValueError) as error:
-            return fail(str(error))
     try:
         figures = evaluate(
             policy,
@@ -242,9 +308,23 @@ def main(argv: list[str] | None = None) -> int:
             teacher,
             stairs=arguments.stairs is not None,
             blind=arguments.blind,
+            recorder=recorder,
         )
     except NonFiniteError as error:
         return fail(str(error))
+    if recorder is not None:
+        t0, t1 = arguments.force_window
+        recorder.save(
+            arguments.record,
+            record_metadata
+            | {
+                "protocol": "constant_force",
+                "impulse_ns": math.nan,
+                "force_N": math.hypot(*arguments.constant_force),
+                "pulse_duration_s": t1 - t0,
+            },
+        )
+        figures["record"] = str(arguments.record)
     figures["policy"] = arguments.policy
     figures["action_clip"] = env_config_for_policy(env_config, policy).action_clip
     figures.update(_joint_record(arguments))

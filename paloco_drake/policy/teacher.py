@@ -67,8 +67,18 @@ class MultiEncoder(torch.nn.Module):
             "force": slice(sizes.terrain_latent + sizes.state_latent, self.latent_dim),
         }
 
+    def encoder_latents(
+        self, force: torch.Tensor, terrain: torch.Tensor, state: torch.Tensor
+    ) -> dict[str, torch.Tensor]:
+        """Each encoder's own latent, by the name of its group (latent_slices' keys, in l's order)."""
+        return {
+            "terrain": self.terrain_encoder(terrain),
+            "state": self.state_encoder(state),
+            "force": self.force_encoder(force),
+        }
+
     def forward(self, force: torch.Tensor, terrain: torch.Tensor, state: torch.Tensor) -> torch.Tensor:
-        return torch.cat([self.terrain_encoder(terrain), self.state_encoder(state), self.force_encoder(force)], dim=-1)
+        return torch.cat(list(self.encoder_latents(force, terrain, state).values()), dim=-1)
 
 
 class SingleEncoder(torch.nn.Module):
@@ -81,7 +91,13 @@ class SingleEncoder(torch.nn.Module):
         self.latent_dim = sizes.terrain_latent + sizes.state_latent + sizes.force_latent
         input_size = TERRAIN_SIZE + sizes.state_input + FORCE_SIZE
         self.encoder = mlp(input_size, sizes.single_hidden, self.latent_dim, activation)
-        self.latent_slices = {"all": slice(0, self.latent_dim)}
+        self.latent_slices = {"single": slice(0, self.latent_dim)}
+
+    def encoder_latents(
+        self, force: torch.Tensor, terrain: torch.Tensor, state: torch.Tensor
+    ) -> dict[str, torch.Tensor]:
+        """The one encoder's latent, named "single" (latent_slices' key)."""
+        return {"single": self(force, terrain, state)}
 
     def forward(self, force: torch.Tensor, terrain: torch.Tensor, state: torch.Tensor) -> torch.Tensor:
         return self.encoder(torch.cat([terrain, state, force], dim=-1))
@@ -99,8 +115,14 @@ class RobustEncoder(torch.nn.Module):
         self.latent_dim = sizes.terrain_latent + sizes.state_latent
         self.latent_slices = {"terrain": slice(0, sizes.terrain_latent), "state": slice(sizes.terrain_latent, None)}
 
+    def encoder_latents(
+        self, force: torch.Tensor | None, terrain: torch.Tensor, state: torch.Tensor
+    ) -> dict[str, torch.Tensor]:
+        """Each encoder's own latent, by the name of its group (latent_slices' keys, in l's order)."""
+        return {"terrain": self.terrain_encoder(terrain), "state": self.state_encoder(state)}
+
     def forward(self, force: torch.Tensor | None, terrain: torch.Tensor, state: torch.Tensor) -> torch.Tensor:
-        return torch.cat([self.terrain_encoder(terrain), self.state_encoder(state)], dim=-1)
+        return torch.cat(list(self.encoder_latents(force, terrain, state).values()), dim=-1)
 
 
 ENCODERS: dict[str, type[torch.nn.Module]] = dict(
@@ -142,6 +164,13 @@ class TeacherPolicy(torch.nn.Module):
 
     def latent(self, force: torch.Tensor, terrain: torch.Tensor, state: torch.Tensor) -> torch.Tensor:
         return self.encoder(force, terrain, state)
+
+    def encoder_latents(
+        self, force: torch.Tensor, terrain: torch.Tensor, state: torch.Tensor
+    ) -> dict[str, torch.Tensor]:
+        """Each of the encoder's own latents by group name (force, terrain, state; single for SEFA's one
+        encoder): the parts of latent(...) at ``encoder.latent_slices``."""
+        return self.encoder.encoder_latents(force, terrain, state)
 
     def forward(
         self, observation: torch.Tensor, force: torch.Tensor, terrain: torch.Tensor, state: torch.Tensor

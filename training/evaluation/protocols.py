@@ -237,9 +237,19 @@ FINAL_WINDOW_S = 1.0
 
 
 def evaluate(
-    policy, env_config, settle: float, constant_force=None, teacher=None, stairs: bool = False, blind: str | None = None
+    policy,
+    env_config,
+    settle: float,
+    constant_force=None,
+    teacher=None,
+    stairs: bool = False,
+    blind: str | None = None,
+    recorder=None,
 ) -> dict:
     """Runs one episode in every world and returns the figures (see the module docstring).
+
+    recorder: a training.evaluation.hit_record.HitRecorder, with constant_force: every world's inputs and latents
+    from before the force window's start (its "hit") to the end of the episode.
 
     stairs: env_config is a stairs_env_config; the figures add ``reached_top_rate`` (worlds upright at the end with
     the trunk past stairs_top_x) and ``step_height``.
@@ -259,6 +269,7 @@ def evaluate(
     )
     from paloco_drake.models.go1.constants import FOOT_RADIUS
     from training.env.go1_env import Go1MujocoEnv
+    from training.env.perturbation import force_window_active
 
     groups, act = policy_runner(policy, blind)
     probe = imitation_probe(policy, teacher) if teacher is not None else None
@@ -277,6 +288,13 @@ def evaluate(
     }
     settle_steps = int(round(settle / env.dt))
     threshold = env_config.rewards.contact_force_threshold
+    if recorder is not None:
+        if constant_force is None:
+            raise ValueError("a walk's record needs a constant force: its window's start is the hit")
+        window = env_config.perturbation.window
+        force_start = int(np.flatnonzero(force_window_active(np.arange(steps), steps, window))[0])
+        # The last step's observation is of the next episode (the env resets every world there).
+        recorder.start(np.full(N, force_start), env.dt, steps - 1 - force_start)
     for step in range(steps):
         actions = act(obs)
         if probe is not None and alive.any() and step >= settle_steps:
@@ -294,6 +312,8 @@ def evaluate(
             env.episode_forces_W[:] = np.asarray(constant_force, dtype=float)
         if step + 1 >= steps:
             break  # the env has just reset every world: this sample is of the new episode
+        if recorder is not None:
+            recorder.record(step, obs, env, ~alive)
         q = env.robot_quantities()
         records["valid"].append(alive & (step >= settle_steps))
         records["v_WB_B"].append(q.v_WB_B)
@@ -364,9 +384,19 @@ def impact_env_config(base, trials: int, command, seed: int, actuators: str = "n
 
 
 def evaluate_impacts(
-    policy, env_config, impulse: float, seed: int, show_progress: bool = True, blind: str | None = None
+    policy,
+    env_config,
+    impulse: float,
+    seed: int,
+    show_progress: bool = True,
+    blind: str | None = None,
+    recorder=None,
 ) -> dict:
-    """The impact protocol (module docstring) in every world of env_config; figures per trial and overall."""
+    """The impact protocol (module docstring) in every world of env_config; figures per trial and overall.
+
+    recorder: a training.evaluation.hit_record.HitRecorder: every trial's inputs and latents from before its hit to
+    the end of its outcome window.
+    """
     from tqdm import tqdm
 
     from paloco_drake.metrics import RecoveryTolerances, impact_summary, impact_trial_metrics
@@ -383,6 +413,8 @@ def evaluate_impacts(
     steps = int(hit_index.max()) + int(round(IMPACT_OUTCOME_S / dt)) + 1
     if steps >= env.max_episode_length:
         raise ValueError(f"the episode ({env.max_episode_length} steps) is shorter than the protocol ({steps})")
+    if recorder is not None:
+        recorder.start(hit_index, dt, int(round(IMPACT_OUTCOME_S / dt)))
     obs = env.get_observations()
     fallen = np.zeros(N, dtype=bool)
     records = {name: [] for name in ("p_WB_xy", "v_WB_B_y", "height", "fallen")}
@@ -404,6 +436,8 @@ def evaluate_impacts(
         obs, _, dones, extras = env.step(actions)
         check_step(actions, extras, step, env.dt)
         fallen |= dones.numpy() & ~extras["time_outs"].numpy()
+        if recorder is not None:
+            recorder.record(step, obs, env, fallen)
     env.close()
     p_WB_xy = np.stack(records["p_WB_xy"])
     lateral_position = np.einsum("tnk,nk->tn", p_WB_xy, push_direction_W)

@@ -147,3 +147,18 @@ def test_the_state_encoder_takes_the_envs_state_group_and_refuses_another():
         TeacherActorModel(observations(), OBS_GROUPS, "actor", 12, encoder_sizes={"state_input": 40})
     with pytest.raises(ValueError, match="state_input must be one of"):
         EncoderSizes(state_input=30)
+
+
+@pytest.mark.parametrize(
+    "variant, groups",
+    [("paloco", ["terrain", "state", "force"]), ("sefa", ["single"]), ("robust", ["terrain", "state"])],
+)
+def test_each_encoders_latent_is_its_slice_of_l_by_the_encoders_name(variant, groups):
+    encoder = make_encoder(variant)
+    force, terrain, state = torch.randn(4, FORCE_SIZE), torch.randn(4, TERRAIN_SIZE), torch.randn(4, STATE_SIZE)
+    latent = encoder(force, terrain, state)
+    parts = encoder.encoder_latents(force, terrain, state)
+    assert list(parts) == list(encoder.latent_slices) == groups
+    for group, part in parts.items():
+        torch.testing.assert_close(part, latent[:, encoder.latent_slices[group]], rtol=0, atol=0)
+    assert sum(part.shape[-1] for part in parts.values()) == encoder.latent_dim
