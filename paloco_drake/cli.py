@@ -141,3 +141,75 @@ def policy_problem(policy) -> str | None:
             "(H_t), and builds teachers (F_t, T_t, S_t) and students from their policy files"
         )
     return None
+
+
+def add_go1_model_arguments(parser: argparse.ArgumentParser) -> None:
+    """--go1-model PATH and its options (paloco_drake.go1_model)."""
+    parser.add_argument(
+        "--go1-model",
+        type=Path,
+        default=None,
+        metavar="PATH",
+        help="a Go1 model file (URDF, SDF or MJCF) instead of the project's go1.xml: joints found by the Go1's names "
+        "(FR/FL/RR/RL and hip/thigh/calf), feet as the calves' distal spheres; the PD, observation and actions stay "
+        "the project's",
+    )
+    parser.add_argument(
+        "--go1-foot",
+        action="append",
+        default=[],
+        metavar="LEG=GEOMETRY",
+        help="name a leg's foot sphere (collision geometry) in --go1-model, e.g. FR=FR_foot (repeat per leg)",
+    )
+    parser.add_argument(
+        "--go1-package",
+        action="append",
+        default=[],
+        metavar="NAME=FOLDER",
+        help="the folder of a URDF's package://NAME mesh paths (repeat per package)",
+    )
+    parser.add_argument(
+        "--go1-missing-meshes",
+        choices=("refuse", "drop"),
+        default="refuse",
+        help="a mesh file of --go1-model that is missing: an error (refuse, default) or its geometries left out",
+    )
+    parser.add_argument(
+        "--go1-joint-damping",
+        choices=("file", "zero"),
+        default="file",
+        help="keep --go1-model's joint damping (file, default) or set it to zero",
+    )
+
+
+def go1_model_from_arguments(arguments: argparse.Namespace):
+    """The Go1ModelFile the arguments name (None: the project's go1.xml), loaded once as a check; raises
+    paloco_drake.go1_model.Go1ModelError with a one-line reason."""
+    from paloco_drake.go1_model import Go1ModelError, Go1ModelFile, check_go1_model
+
+    given = arguments.go1_foot or arguments.go1_package or arguments.go1_missing_meshes != "refuse"
+    if arguments.go1_model is None:
+        if given or arguments.go1_joint_damping != "file":
+            raise Go1ModelError(
+                "--go1-foot, --go1-package, --go1-missing-meshes and --go1-joint-damping need --go1-model"
+            )
+        return None
+
+    def pairs(values: list[str], flag: str) -> tuple[tuple[str, str], ...]:
+        result = []
+        for value in values:
+            key, separator, item = value.partition("=")
+            if not separator or not key or not item:
+                raise Go1ModelError(f"{flag} takes NAME=VALUE, got {value!r}")
+            result.append((key, item))
+        return tuple(result)
+
+    model_file = Go1ModelFile(
+        arguments.go1_model,
+        feet=pairs(arguments.go1_foot, "--go1-foot"),
+        package_paths=pairs(arguments.go1_package, "--go1-package"),
+        missing_meshes=arguments.go1_missing_meshes,
+        joint_damping=arguments.go1_joint_damping,
+    )
+    check_go1_model(model_file)
+    return model_file

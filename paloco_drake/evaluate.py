@@ -45,7 +45,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from paloco_drake.cli import MAX_JOINT_DAMPING, OneLineErrorParser, policy_problem
+from paloco_drake.cli import (
+    MAX_JOINT_DAMPING,
+    OneLineErrorParser,
+    add_go1_model_arguments,
+    go1_model_from_arguments,
+    policy_problem,
+)
 from paloco_drake.metrics import wilson_interval
 
 PROTOCOLS = ("walk", "lateral_impulse", "pendulum", "constant_force")
@@ -131,6 +137,8 @@ class Protocol:
     """N m s/rad on the thigh and calf joints, abduction at constants.ABDUCTION_DAMPING_FACTOR of it (Scenario)."""
     hold_heading: bool = False
     """Steer wz back to the start heading (Scenario.heading_hold_gain, legged_gym's gain); the command's wz is 0."""
+    go1_model: object = None
+    """A paloco_drake.go1_model.Go1ModelFile to load instead of the project's go1.xml (None)."""
 
     def __post_init__(self) -> None:
         from paloco_drake.pendulum import PendulumConfig
@@ -262,9 +270,12 @@ def hit_figures(log, hit_time: float, pulse: float) -> tuple[dict, np.ndarray]:
 def run_trial(policy_module, protocol: Protocol, hit_time: float) -> dict:
     """One trial: the run, its log resampled at SAMPLE_PERIOD, and its figures."""
     from paloco_drake.evaluation import build_evaluation_diagram, run_scenario
+    from paloco_drake.scene import PlantConfig
 
     scenario = trial_scenario(protocol, hit_time)
-    log = run_scenario(build_evaluation_diagram(scenario, policy_module, log_period=SAMPLE_PERIOD), scenario)
+    plant_config = PlantConfig(go1_model=protocol.go1_model) if protocol.go1_model is not None else None
+    evaluation = build_evaluation_diagram(scenario, policy_module, plant_config, log_period=SAMPLE_PERIOD)
+    log = run_scenario(evaluation, scenario)
     if not (np.all(np.isfinite(log.p_WB)) and np.all(np.isfinite(log.quaternion_WB))):
         raise RuntimeError(f"the {protocol.name} trial at {hit_time:.3f} s produced a non-finite robot state")
     walk_start = STAND_S + (hit_time if protocol.name == "walk" else 0.0)
@@ -380,6 +391,8 @@ def evaluate(
         figures["joint_damping"] = protocol.joint_damping
     if protocol.hold_heading:
         figures["hold_heading"] = True
+    if protocol.go1_model is not None:
+        figures["go1_model"] = str(protocol.go1_model.path)
     if protocol.name == "lateral_impulse":
         figures["lateral_impulse"] = protocol.impulse
     if protocol.name == "constant_force":
@@ -455,6 +468,7 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
         "depend on N",
     )
     parser.add_argument("--json", action="store_true", help="print one JSON line instead of a table")
+    add_go1_model_arguments(parser)
     return parser.parse_args(argv)
 
 
@@ -487,6 +501,14 @@ def main(argv: list[str] | None = None) -> int:
         )
     except ValueError as error:
         return fail(str(error).replace("takes no command", "takes no --command"))
+    from dataclasses import replace
+
+    from paloco_drake.go1_model import Go1ModelError
+
+    try:
+        protocol = replace(protocol, go1_model=go1_model_from_arguments(arguments))
+    except Go1ModelError as error:
+        return fail(f"--go1-model: {error}")
     from paloco_drake.policies import PolicyLoadError, load_policy
 
     try:

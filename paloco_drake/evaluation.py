@@ -41,6 +41,7 @@ from paloco_drake.policy.teacher import TeacherPolicy
 from paloco_drake.rotations import express_in_body, rotation_matrix_from_quaternion
 from paloco_drake.scenarios import Scenario
 from paloco_drake.scene import (
+    Go1ModelFile,
     Go1Scene,
     PlantConfig,
     add_go1,
@@ -312,7 +313,13 @@ def build_evaluation_diagram(
         else:
             # The composition of the README: the Go1, the terrain and the pendulum in one plant.
             plant, scene_graph = add_plant(builder, plant_config)
-            go1 = add_go1(plant, scene_graph, plant_config.contact, joint_pd=plant_config.joint_pd)
+            go1 = add_go1(
+                plant,
+                scene_graph,
+                plant_config.contact,
+                joint_pd=plant_config.joint_pd,
+                model_file=plant_config.go1_model,
+            )
             terrain = add_terrain(plant, scenario.terrain, plant_config.contact)
             pendulum = add_pendulum(plant, scene_graph, scenario.pendulum.pendulum, go1, terrain, plant_config.contact)
             plant.Finalize()
@@ -338,10 +345,11 @@ FOOTPRINT_HALF_LENGTH = 0.25
 """m; half the length of the box around the standing Go1's feet (they sit at about x = +-0.19 m, y = +-0.13 m)."""
 
 
-def initial_go1_state(scenario: Scenario) -> Go1State:
-    """The Go1 at rest with a level trunk, standing on the ground unless the scenario says otherwise."""
+def initial_go1_state(scenario: Scenario, model_file: Go1ModelFile | None = None) -> Go1State:
+    """The Go1 (of `model_file`; None: the project's) at rest with a level trunk, standing on the ground unless
+    the scenario says otherwise."""
     if scenario.initial_joint_positions is None:
-        joint_positions = loaded_standing_pose()
+        joint_positions = loaded_standing_pose(model_file=model_file)
     else:
         joint_positions = np.asarray(scenario.initial_joint_positions, dtype=float)
     height = scenario.initial_trunk_height
@@ -349,7 +357,7 @@ def initial_go1_state(scenario: Scenario) -> Go1State:
         # On sloped or stepped terrain, the trunk starts high enough for the highest point under its feet.
         footprint = np.array([[x, y] for x in (-FOOTPRINT_HALF_LENGTH, FOOTPRINT_HALF_LENGTH) for y in (-0.15, 0.15)])
         terrain_top = max(0.0, float(terrain_height_and_normal(scenario.terrain, footprint)[0].max()))
-        height = terrain_top + standing_trunk_height(joint_positions, clearance=0.001)
+        height = terrain_top + standing_trunk_height(joint_positions, clearance=0.001, model_file=model_file)
     return Go1State(
         quaternion_WB=np.array([1.0, 0.0, 0.0, 0.0]),
         p_WB=np.array([0.0, 0.0, height]),
@@ -514,9 +522,9 @@ class SimulationLog:
 
 
 def trunk_half_width(scene: Go1Scene) -> float:
-    """m; half the width (y) of the trunk's collision box."""
-    (trunk_geometry,) = scene.trunk_geometry_ids
-    return 0.5 * scene.scene_graph.model_inspector().GetShape(trunk_geometry).depth()
+    """m; how far the trunk's collision geometry reaches to its right (-y of the trunk frame): for go1.xml's box,
+    half its width."""
+    return scene.go1.trunk_half_width
 
 
 REPLAY_FRAMES_PER_SECOND = 25.0
@@ -546,9 +554,12 @@ class ScenarioRun:
         scene = evaluation.scene
         self.context = evaluation.diagram.CreateDefaultContext()
         self.plant_context = scene.plant.GetMyMutableContextFromRoot(self.context)
-        x0 = encode_state(initial_go1_state(scenario), scene.indexing)
+        x0 = encode_state(initial_go1_state(scenario, scene.go1.model_file), scene.indexing)
         scene.plant.SetPositionsAndVelocities(self.plant_context, scene.model_instance, x0)
-        set_joint_damping(scene.plant, self.plant_context, scene.model_instance, scenario.joint_damping)
+        if scenario.joint_damping:  # otherwise the model's own (go1.xml: none; a model file's is kept)
+            set_joint_damping(
+                scene.plant, self.plant_context, scene.model_instance, scenario.joint_damping, scene.go1.joint_names
+            )
         self.simulator = Simulator(evaluation.diagram, self.context)
         self.simulator.set_target_realtime_rate(realtime_rate)
         self.wall_time = 0.0

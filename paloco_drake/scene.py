@@ -40,6 +40,7 @@ in the plant do not shift them.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 from pydrake.geometry import (
@@ -53,7 +54,6 @@ from pydrake.geometry import (
     SceneGraph,
 )
 from pydrake.math import RigidTransform, RollPitchYaw
-from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import (
     AddMultibodyPlant,
     CoulombFriction,
@@ -63,12 +63,22 @@ from pydrake.multibody.plant import (
 from pydrake.multibody.tree import Body, JacobianWrtVariable, ModelInstanceIndex, PdControllerGains
 from pydrake.systems.framework import Context, DiagramBuilder, InputPort, OutputPort
 
+from paloco_drake.go1_model import (
+    Go1ModelError,
+    Go1ModelFile,
+    find_go1_parts,
+    load_go1_model,
+    set_go1_actuators,
+    set_go1_joint_damping,
+)
 from paloco_drake.go1_state import Go1State, Go1StateIndexing, decode_state, encode_state
 from paloco_drake.models.go1 import constants
 from paloco_drake.terrain import SceneTerrain, TerrainBox, stairs, terrain_height_and_normal
 
 __all__ = [
     "ContactParameters",
+    "Go1ModelError",
+    "Go1ModelFile",
     "Go1Model",
     "Go1Scene",
     "Go1State",
@@ -135,6 +145,9 @@ class PlantConfig:
     contact forces of the last step, as the training env's sensors). build_evaluation_diagram turns None into
     the one its policy needs."""
 
+    go1_model: Go1ModelFile | None = None
+    """The Go1 model file add_go1_scene loads (None: the project's go1.xml; paloco_drake.go1_model)."""
+
     def __post_init__(self) -> None:
         if self.joint_pd not in JOINT_PD_LOCATIONS:
             raise ValueError(f"unknown joint_pd {self.joint_pd!r}; choose one of {JOINT_PD_LOCATIONS}")
@@ -150,24 +163,39 @@ def drake_friction_for_effective(effective: float, other: float) -> float:
     return effective * other / (2.0 * other - effective)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Go1Model:
     """What add_go1 added to a plant that is not finalized yet."""
 
     model_instance: ModelInstanceIndex
     trunk: Body
+    """The hip joints' parent body (disturbance forces act at its centre of mass)."""
     robot_geometry_ids: tuple[GeometryId, ...]
     """Every collision geometry of the Go1."""
     foot_geometry_ids: tuple[GeometryId, ...]
     """Foot spheres, leg order."""
     trunk_geometry_ids: tuple[GeometryId, ...]
-    """The trunk's collision geometry."""
-    thigh_geometry_ids: tuple[GeometryId, ...]
-    """Thigh collision geometries, leg order."""
-    calf_geometry_ids: tuple[GeometryId, ...]
-    """Calf collision geometries (without the foot spheres), leg order."""
+    """The trunk's collision geometries."""
+    thigh_geometry_ids: tuple[tuple[GeometryId, ...], ...]
+    """Per leg (leg order), the thigh's collision geometries."""
+    calf_geometry_ids: tuple[tuple[GeometryId, ...], ...]
+    """Per leg (leg order), the calf's collision geometries without the foot sphere."""
     joint_pd: str = "system"
     """Where the joint PD runs (JOINT_PD_LOCATIONS): "plant" if the actuators are PD-controlled."""
+    joint_names: tuple[str, ...] = constants.JOINT_NAMES
+    """The model's names of the 12 joints, in the project's joint order."""
+    floating_body_name: str = constants.TRUNK_BODY_NAME
+    """The body that floats (the trunk, or a body welded to it without offset)."""
+    p_CalfFoot_Calf: np.ndarray = field(default_factory=lambda: np.tile(constants.p_CalfFoot_Calf, (4, 1)))
+    """m; (4, 3) foot sphere centres in the calf frames, leg order."""
+    foot_radii: np.ndarray = field(default_factory=lambda: np.full(4, constants.FOOT_RADIUS))
+    """m; (4,) foot sphere radii, leg order."""
+    trunk_half_width: float = float(-constants.p_TrunkHip_Trunk[0, 1])
+    """m; how far the trunk's collision geometry reaches along -y of the trunk frame (its right side)."""
+    model_file: Go1ModelFile | None = None
+    """The file it came from (None: the project's go1.xml)."""
+    notes: tuple[str, ...] = ()
+    """What the loader adapted (paloco_drake.go1_model), for the user to read."""
 
 
 @dataclass(frozen=True)
@@ -266,17 +294,27 @@ def plant_pd_gains(time_step: float, kp: float = constants.KP, kd: float = const
 
 
 def set_joint_damping(
-    plant: MultibodyPlant, context: Context, model_instance: ModelInstanceIndex, damping: float
+    plant: MultibodyPlant,
+    context: Context,
+    model_instance: ModelInstanceIndex,
+    damping: float,
+    joint_names: tuple[str, ...] = constants.JOINT_NAMES,
 ) -> None:
     """Sets, in `context`, the viscous damping of the Go1's joints: `damping` (N m s/rad) on thigh and calf,
-    constants.ABDUCTION_DAMPING_FACTOR of it on hip abduction. Joints found by name."""
-    for name in constants.JOINT_NAMES:
+    constants.ABDUCTION_DAMPING_FACTOR of it on hip abduction. Joints found by name (the model's names, in the
+    project's joint order: Go1Model.joint_names)."""
+    for name, kind in zip(joint_names, constants.JOINT_KINDS * constants.NUM_LEGS):
         joint = plant.GetJointByName(name, model_instance)
-        factor = constants.ABDUCTION_DAMPING_FACTOR if name.endswith("_hip_joint") else 1.0
+        factor = constants.ABDUCTION_DAMPING_FACTOR if kind == "hip" else 1.0
         joint.SetDampingVector(context, np.array([factor * damping]))
 
 
-def go1_state_indexing(plant: MultibodyPlant, model_instance: ModelInstanceIndex) -> Go1StateIndexing:
+def go1_state_indexing(
+    plant: MultibodyPlant,
+    model_instance: ModelInstanceIndex,
+    floating_body_name: str = constants.TRUNK_BODY_NAME,
+    joint_names: tuple[str, ...] = constants.JOINT_NAMES,
+) -> Go1StateIndexing:
     """The Go1's indices in its instance's own state vector, found by name on a finalized plant.
 
     Each whole-plant position and velocity index is tagged with its own number, then read back
@@ -288,12 +326,12 @@ def go1_state_indexing(plant: MultibodyPlant, model_instance: ModelInstanceIndex
     q_local = {int(global_index): k for k, global_index in enumerate(instance_q)}
     v_local = {int(global_index): k for k, global_index in enumerate(instance_v)}
     nq_go1 = instance_q.size
-    trunk = plant.GetBodyByName(constants.TRUNK_BODY_NAME, model_instance)
+    trunk = plant.GetBodyByName(floating_body_name, model_instance)
     if not trunk.is_floating_base_body():
-        raise RuntimeError(f"the Go1's {constants.TRUNK_BODY_NAME!r} must be a floating body")
+        raise RuntimeError(f"the Go1's {floating_body_name!r} must be a floating body")
     q_start = q_local[trunk.floating_positions_start()]
     v_start = nq_go1 + v_local[trunk.floating_velocities_start_in_v()]
-    joints = [plant.GetJointByName(name, model_instance) for name in constants.JOINT_NAMES]
+    joints = [plant.GetJointByName(name, model_instance) for name in joint_names]
     return Go1StateIndexing(
         num_positions=nq_go1,
         num_velocities=instance_v.size,
@@ -338,6 +376,7 @@ def add_go1(
     contact: ContactParameters | None = None,
     model_name: str | None = None,
     joint_pd: str = "system",
+    model_file: Go1ModelFile | str | Path | None = None,
 ) -> Go1Model:
     """Adds the Go1 to a plant that is not finalized, with explicit contact properties and no self-collision.
 
@@ -345,18 +384,21 @@ def add_go1(
     from the plant before Finalize, and the robot's contact properties are replaced there.
     `model_name` renames the model instance (needed for a second Go1 in one plant).
     `joint_pd` "plant" makes the actuators PD-controlled (plant_pd_gains), "system" leaves them torque inputs.
+    `model_file` (a Go1ModelFile or a path) loads a URDF, SDF or MJCF Go1 instead of the project's go1.xml; its
+    joints, feet and actuators are found and adapted as paloco_drake.go1_model says (both go through that path),
+    and a file that is not a Go1 raises a Go1ModelError naming what is missing.
     """
     contact = contact if contact is not None else ContactParameters()
     if joint_pd not in JOINT_PD_LOCATIONS:
         raise ValueError(f"unknown joint_pd {joint_pd!r}; choose one of {JOINT_PD_LOCATIONS}")
     _check_not_finalized(plant)
-    parser = Parser(plant)
-    if model_name is not None:
-        parser.SetAutoRenaming(True)
-    (model_instance,) = parser.AddModels(str(constants.go1_mjcf_path()))
-    if model_name is not None:
-        plant.RenameModelInstance(model_instance, model_name)
-    trunk = plant.GetBodyByName(constants.TRUNK_BODY_NAME, model_instance)
+    if model_file is not None and not isinstance(model_file, Go1ModelFile):
+        model_file = Go1ModelFile(Path(model_file))
+    model_instance, notes = load_go1_model(plant, model_file, model_name)
+    parts = find_go1_parts(plant, scene_graph, model_instance, dict(model_file.feet) if model_file else None)
+    notes += parts.notes
+    notes += set_go1_actuators(plant, model_instance, parts)
+    notes += set_go1_joint_damping(parts, model_file)
 
     # Every robot geometry gets explicit contact properties (see the module docstring).
     source_id = plant.get_source_id()
@@ -369,11 +411,6 @@ def add_go1(
             set_contact_material(properties, contact, contact.robot_friction)
             scene_graph.AssignRole(source_id, geometry_id, properties, RoleAssign.kReplace)
             robot_geometry_ids.append(geometry_id)
-    names_to_ids = {inspector.GetName(geometry_id).split("::")[-1]: geometry_id for geometry_id in robot_geometry_ids}
-    missing = [name for name in constants.ROBOT_GEOM_NAMES if name not in names_to_ids]
-    if missing:
-        raise RuntimeError(f"go1.xml lacks the collision geometries {missing}")
-    foot_geometry_ids = tuple(names_to_ids[name] for name in constants.FOOT_GEOM_NAMES)
 
     # The robot does not collide with itself, as in the MuJoCo scene.
     scene_graph.collision_filter_manager().Apply(
@@ -382,22 +419,26 @@ def add_go1(
 
     if joint_pd == "plant":
         gains = plant_pd_gains(plant.time_step())
-        for name, torque_limit in zip(constants.ACTUATOR_NAMES, constants.TORQUE_LIMITS):
-            actuator = plant.GetJointActuatorByName(name, model_instance)
-            # The plant clamps its PD to the effort limit, which must be the training torque limit.
-            if not np.isclose(actuator.effort_limit(), torque_limit, rtol=0.0, atol=1e-9):
-                raise RuntimeError(f"{name}'s effort limit {actuator.effort_limit()} is not {torque_limit} N m")
-            actuator.set_controller_gains(gains)
+        for index in plant.GetJointActuatorIndices():  # (per instance only after Finalize)
+            if plant.get_joint_actuator(index).model_instance() == model_instance:
+                plant.get_joint_actuator(index).set_controller_gains(gains)
 
     return Go1Model(
         model_instance=model_instance,
-        trunk=trunk,
+        trunk=parts.trunk,
         robot_geometry_ids=tuple(robot_geometry_ids),
-        foot_geometry_ids=foot_geometry_ids,
-        trunk_geometry_ids=(names_to_ids[constants.TRUNK_GEOM_NAME],),
-        thigh_geometry_ids=tuple(names_to_ids[name] for name in constants.THIGH_GEOM_NAMES),
-        calf_geometry_ids=tuple(names_to_ids[name] for name in constants.CALF_GEOM_NAMES),
+        foot_geometry_ids=parts.foot_geometry_ids,
+        trunk_geometry_ids=parts.trunk_geometry_ids,
+        thigh_geometry_ids=parts.thigh_geometry_ids,
+        calf_geometry_ids=parts.calf_geometry_ids,
         joint_pd=joint_pd,
+        joint_names=tuple(joint.name() for joint in parts.joints),
+        floating_body_name=parts.floating_body.name(),
+        p_CalfFoot_Calf=parts.p_CalfFoot_Calf,
+        foot_radii=parts.foot_radii,
+        trunk_half_width=parts.trunk_half_width,
+        model_file=model_file,
+        notes=tuple(notes),
     )
 
 
@@ -441,16 +482,14 @@ def make_go1_scene(
     actuator_joints = [
         plant.get_joint_actuator(index).joint().name() for index in plant.GetJointActuatorIndices(go1.model_instance)
     ]
-    if tuple(actuator_joints) != constants.JOINT_NAMES:
-        raise RuntimeError(
-            f"go1.xml's actuators must follow the joint order {constants.JOINT_NAMES}, got {actuator_joints}"
-        )
+    if tuple(actuator_joints) != go1.joint_names:
+        raise RuntimeError(f"the Go1's actuators must follow the joint order {go1.joint_names}, got {actuator_joints}")
     return Go1Scene(
         plant=plant,
         scene_graph=scene_graph,
         model_instance=go1.model_instance,
         trunk=go1.trunk,
-        indexing=go1_state_indexing(plant, go1.model_instance),
+        indexing=go1_state_indexing(plant, go1.model_instance, go1.floating_body_name, go1.joint_names),
         foot_geometry_ids=go1.foot_geometry_ids,
         robot_geometry_ids=go1.robot_geometry_ids,
         p_BoBcm_B=np.asarray(go1.trunk.default_com()),
@@ -471,7 +510,9 @@ def add_go1_scene(
     """
     plant_config = plant_config if plant_config is not None else PlantConfig()
     plant, scene_graph = add_plant(builder, plant_config)
-    go1 = add_go1(plant, scene_graph, plant_config.contact, joint_pd=plant_config.joint_pd)
+    go1 = add_go1(
+        plant, scene_graph, plant_config.contact, joint_pd=plant_config.joint_pd, model_file=plant_config.go1_model
+    )
     terrain_model = add_terrain(plant, terrain, plant_config.contact)
     plant.Finalize()
     return make_go1_scene(plant, scene_graph, go1, terrain_model)
@@ -480,14 +521,21 @@ def add_go1_scene(
 class _KinematicGo1:
     """A throw-away continuous plant of the Go1 alone, for kinematic and static computations."""
 
-    def __init__(self) -> None:
+    def __init__(self, model_file: Go1ModelFile | None = None) -> None:
         self.plant = MultibodyPlant(0.0)
-        (self.model_instance,) = Parser(self.plant).AddModels(str(constants.go1_mjcf_path()))
+        self.scene_graph = SceneGraph()  # the feet are found among the collision geometries
+        self.plant.RegisterAsSourceForSceneGraph(self.scene_graph)
+        self.model_instance, _ = load_go1_model(self.plant, model_file)
+        parts = find_go1_parts(
+            self.plant, self.scene_graph, self.model_instance, dict(model_file.feet) if model_file else None
+        )
         self.plant.Finalize()
         self.context = self.plant.CreateDefaultContext()
-        self.trunk = self.plant.GetBodyByName(constants.TRUNK_BODY_NAME, self.model_instance)
-        self.calves = [self.plant.GetBodyByName(name, self.model_instance) for name in constants.CALF_BODY_NAMES]
-        self.joints = [self.plant.GetJointByName(name, self.model_instance) for name in constants.JOINT_NAMES]
+        self.trunk = parts.floating_body
+        self.calves = list(parts.calves)
+        self.joints = list(parts.joints)
+        self.p_CalfFoot_Calf = parts.p_CalfFoot_Calf
+        self.foot_radii = parts.foot_radii
 
     def set_level_pose(self, joint_positions: np.ndarray) -> None:
         for joint, angle in zip(self.joints, joint_positions):
@@ -495,24 +543,32 @@ class _KinematicGo1:
         self.plant.SetFreeBodyPose(self.context, self.trunk, RigidTransform())
 
     def foot_heights(self) -> np.ndarray:
+        """m; the lowest point of each foot sphere, leg order."""
         return np.array(
-            [calf.EvalPoseInWorld(self.context).multiply(constants.p_CalfFoot_Calf)[2] for calf in self.calves]
+            [
+                calf.EvalPoseInWorld(self.context).multiply(p_CalfFoot_Calf)[2] - radius
+                for calf, p_CalfFoot_Calf, radius in zip(self.calves, self.p_CalfFoot_Calf, self.foot_radii)
+            ]
         )
 
 
 def standing_trunk_height(
-    joint_positions: np.ndarray = constants.DEFAULT_JOINT_ANGLES, clearance: float = 0.0
+    joint_positions: np.ndarray = constants.DEFAULT_JOINT_ANGLES,
+    clearance: float = 0.0,
+    model_file: Go1ModelFile | None = None,
 ) -> float:
-    """Trunk height (m) at which the lowest foot sphere touches flat ground, for a level trunk."""
-    go1 = _KinematicGo1()
+    """Trunk height (m) at which the lowest foot sphere touches flat ground, for a level trunk (of the Go1 of
+    `model_file`, None: the project's)."""
+    go1 = _KinematicGo1(model_file)
     go1.set_level_pose(np.asarray(joint_positions, dtype=float))
-    return float(-go1.foot_heights().min() + constants.FOOT_RADIUS + clearance)
+    return float(-go1.foot_heights().min() + clearance)
 
 
 def loaded_standing_pose(
     q_desired: np.ndarray = constants.DEFAULT_JOINT_ANGLES,
     kp: float = constants.KP,
     iterations: int = 8,
+    model_file: Go1ModelFile | None = None,
 ) -> np.ndarray:
     """Joint angles (rad) at which a PD holding q_desired carries the robot's weight at rest.
 
@@ -525,7 +581,7 @@ def loaded_standing_pose(
     determined by statics, and in simulation a standing Go1's feet stay put and friction
     holds the hips near their targets.
     """
-    go1 = _KinematicGo1()
+    go1 = _KinematicGo1(model_file)
     plant, context = go1.plant, go1.context
     q_desired = np.asarray(q_desired, dtype=float)
     q = q_desired.copy()
@@ -541,11 +597,11 @@ def loaded_standing_pose(
                     context,
                     JacobianWrtVariable.kV,
                     calf.body_frame(),
-                    constants.p_CalfFoot_Calf,
+                    p_CalfFoot_Calf,
                     plant.world_frame(),
                     plant.world_frame(),
                 )
-                for calf in go1.calves
+                for calf, p_CalfFoot_Calf in zip(go1.calves, go1.p_CalfFoot_Calf)
             ]
         )
         # Static balance M vdot = tau_act + tau_gravity + J^T F = 0; the base has no actuator.

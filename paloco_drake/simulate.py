@@ -16,7 +16,13 @@ from pathlib import Path
 
 import numpy as np
 
-from paloco_drake.cli import OneLineErrorParser, output_folder_problem, policy_problem
+from paloco_drake.cli import (
+    OneLineErrorParser,
+    add_go1_model_arguments,
+    go1_model_from_arguments,
+    output_folder_problem,
+    policy_problem,
+)
 
 
 def _parse_arguments(argv: list[str] | None) -> argparse.Namespace:
@@ -54,6 +60,7 @@ def _parse_arguments(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--out", type=Path, default=None, help="output folder (default: runs/simulate/SCENARIO)")
     parser.add_argument("--meshcat", action="store_true", help="show the run live in Meshcat, at real time")
     parser.add_argument("--html", action="store_true", help="save a Meshcat replay as replay.html in --out")
+    add_go1_model_arguments(parser)
     return parser.parse_args(argv)
 
 
@@ -115,6 +122,12 @@ def main(argv: list[str] | None = None) -> int:
     problem = output_folder_problem(out)
     if problem is not None:
         return fail(problem)
+    from paloco_drake.go1_model import Go1ModelError
+
+    try:
+        go1_model = go1_model_from_arguments(arguments)
+    except Go1ModelError as error:
+        return fail(f"--go1-model: {error}")
 
     from paloco_drake.evaluation import build_evaluation_diagram, run_scenario
     from paloco_drake.plotting import plot_simulation_log
@@ -125,7 +138,14 @@ def main(argv: list[str] | None = None) -> int:
 
         meshcat = StartMeshcat()
     print(f"scenario {scenario.name}: {scenario.description}; {scenario.duration:g} s; policy {arguments.policy}")
-    evaluation = build_evaluation_diagram(scenario, policy, meshcat=meshcat)
+    plant_config = None
+    if go1_model is not None:
+        from paloco_drake.scene import PlantConfig
+
+        plant_config = PlantConfig(go1_model=go1_model)
+    evaluation = build_evaluation_diagram(scenario, policy, plant_config=plant_config, meshcat=meshcat)
+    for note in evaluation.scene.go1.notes if go1_model is not None else ():
+        print(f"go1 model: {note}")
     try:
         log = run_scenario(evaluation, scenario, realtime_rate=1.0 if arguments.meshcat else 0.0, meshcat=meshcat)
     except RuntimeError as error:  # e.g. a policy output that is not finite, with where and when

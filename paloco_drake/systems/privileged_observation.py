@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import GeometryId
@@ -105,6 +107,15 @@ class TerrainScan(LeafSystem):
         output.SetFromVector(privileged.terrain_observation(state.p_WB[2], heights))
 
 
+def _leg_of_geometry(per_leg: Sequence[GeometryId | Sequence[GeometryId]]) -> dict[GeometryId, int]:
+    """{geometry: leg index} from one geometry or several per leg, leg order."""
+    legs = {}
+    for leg, geometries in enumerate(per_leg):
+        for geometry_id in (geometries,) if isinstance(geometries, GeometryId) else geometries:
+            legs[geometry_id] = leg
+    return legs
+
+
 class PrivilegedState(LeafSystem):
     """S_t: trunk velocity, the model's added mass and COM offset, friction, foot forces and thigh/calf contacts;
     with `actuator_observation` given, A_t follows S_t (for teachers whose ``state_size`` is 40).
@@ -127,8 +138,8 @@ class PrivilegedState(LeafSystem):
         self,
         indexing: Go1StateIndexing,
         foot_geometry_ids: tuple[GeometryId, ...],
-        thigh_geometry_ids: tuple[GeometryId, ...],
-        calf_geometry_ids: tuple[GeometryId, ...],
+        thigh_geometry_ids: Sequence[GeometryId | Sequence[GeometryId]],
+        calf_geometry_ids: Sequence[GeometryId | Sequence[GeometryId]],
         friction: float,
         added_mass: float = 0.0,
         com_displacement_B: np.ndarray | None = None,
@@ -137,8 +148,8 @@ class PrivilegedState(LeafSystem):
         super().__init__()
         self._indexing = indexing
         self._foot = {geometry_id: k for k, geometry_id in enumerate(foot_geometry_ids)}
-        self._thigh = {geometry_id: k for k, geometry_id in enumerate(thigh_geometry_ids)}
-        self._calf = {geometry_id: k for k, geometry_id in enumerate(calf_geometry_ids)}
+        self._thigh = _leg_of_geometry(thigh_geometry_ids)
+        self._calf = _leg_of_geometry(calf_geometry_ids)
         self._friction, self._added_mass = float(friction), float(added_mass)
         self._com_displacement_B = np.zeros(3) if com_displacement_B is None else np.asarray(com_displacement_B, float)
         self._plant_state = self.DeclareVectorInputPort("plant_state", indexing.state_size)
