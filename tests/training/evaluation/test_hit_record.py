@@ -112,6 +112,18 @@ def test_a_student_record_holds_its_estimate_beside_the_teachers_latent_split_by
     assert np.ptp(record["teacher_latent_force"], axis=1).max() > 1.0
 
 
+def test_recording_leaves_the_run_unchanged(tmp_path, capsys):
+    import json
+
+    command = ["--policy", "paloco_teacher", "--lateral-impulse", str(IMPULSE_NS), "--trials", str(TRIALS), "--json"]
+    figures = []
+    for extra in ([], ["--record", str(tmp_path / "r.npz")]):
+        assert evaluate.main([*command, *extra]) == 0
+        figures.append(json.loads(capsys.readouterr().out))
+    assert figures[1].pop("record") == str(tmp_path / "r.npz")
+    assert figures[0] == figures[1]
+
+
 def _observations(teacher, batch: int = 4) -> dict[str, torch.Tensor]:
     generator = torch.Generator().manual_seed(3)
     sizes = {
