@@ -26,7 +26,7 @@ def _evaluation(offsets, times, successes, hit_times=None) -> dict:
 
 def test_differences_are_over_the_trials_both_survived_with_the_paired_t_interval():
     intact = _evaluation([1.0, 1.2, 0.8, 5.0, 1.1], [0.5, 0.6, 0.4, 2.0, 0.5], [True, True, True, False, True])
-    blind = _evaluation([1.5, 1.6, 1.4, 1.0, 1.4], [0.6, 0.7, 0.5, 0.5, 0.6], [True, True, True, True, True])
+    blind = _evaluation([1.5, 1.6, 1.4, 1.0, 1.4], [0.6, 0.75, 0.5, 0.5, 0.65], [True, True, True, True, True])
     result = paired_differences(intact, blind)
     assert result["both_succeeded"] == 4 and result["success_rate"] == [0.8, 1.0]
     offsets = result["lateral_offset"]
@@ -35,7 +35,7 @@ def test_differences_are_over_the_trials_both_survived_with_the_paired_t_interva
     half_width = stats.t.ppf(0.975, 3) * difference.std(ddof=1) / 2
     assert offsets["interval"] == pytest.approx([difference.mean() - half_width, difference.mean() + half_width])
     assert offsets["p"] == pytest.approx(stats.ttest_1samp(difference, 0.0).pvalue)
-    assert result["recovery_time"]["difference"] == pytest.approx(0.1)
+    assert result["recovery_time"]["difference"] == pytest.approx((0.1 + 0.15 + 0.1 + 0.15) / 4)
 
 
 def test_evaluations_of_other_trials_are_refused():
