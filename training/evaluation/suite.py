@@ -40,7 +40,7 @@ CASES: tuple[Case, ...] = (
     Case("impact_16_6", "mujoco", (*IMPACT, "--lateral-impulse", "16.6")),
     Case("impact_25_5", "mujoco", (*IMPACT, "--lateral-impulse", "25.5")),
     Case("impact_35", "mujoco", (*IMPACT, "--lateral-impulse", "35")),
-    # A real Go1's joints (issue 13): published models carry 1-2 N m s/rad and 0.2 N m of friction loss.
+    # A real Go1's joints: published models carry 1-2 N m s/rad and 0.2 N m of friction loss.
     Case("flat_damping_2_friction_0_2", "mujoco", (*FLAT, "--joint-damping", "2", "--joint-friction", "0.2")),
     Case("flat_actuators_low", "mujoco", (*FLAT, "--actuators", "low")),
     Case("flat_actuators_high", "mujoco", (*FLAT, "--actuators", "high")),
