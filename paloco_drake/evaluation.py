@@ -533,6 +533,8 @@ REPLAY_CAMERA_OFFSET = np.array([-1.2, -2.2, 1.0])
 """m; the replay camera relative to the point it follows (behind the robot, to its right, above)."""
 REPLAY_CAMERA_TARGET = np.array([0.0, 0.0, 0.3])
 """m; where it looks, relative to the same point (the trunk's height)."""
+REPLAY_FOLLOWED_PATHS = ("/drake", "/Grid")
+"""The Meshcat paths a replay shifts to keep the trunk over the viewer's origin (ScenarioRun.finish)."""
 
 
 class ScenarioRun:
@@ -622,8 +624,12 @@ class ScenarioRun:
     def finish(self) -> None:
         """Stops a Meshcat recording and publishes it (replay.html is meshcat.StaticHtml() after this).
 
-        The replay's camera follows the robot: the default camera's frame is animated along the trunk's
-        horizontal path (the orbit controls keep working around it), starting behind and to the right.
+        The replay's camera follows the robot, position and look-at target: Meshcat's orbit controls aim the
+        camera at a target fixed in the viewer's world, and a recording cannot animate that target (animating
+        the camera's frame alone moved the camera along the walk while it kept looking at the origin). So the
+        recording moves the scene instead: the Drake geometry and the grid are shifted by minus the trunk's
+        horizontal position at each frame, which keeps the trunk over the viewer's origin, where the camera
+        looks from behind and to the right (REPLAY_CAMERA_OFFSET); the orbit controls keep working around it.
         """
         if self.meshcat is None:
             return
@@ -633,9 +639,9 @@ class ScenarioRun:
         for frame_time in frame_times:
             k = min(int(np.searchsorted(log.time, frame_time)), len(log.time) - 1)
             p_xy = log.p_WB[k, :2]
-            self.meshcat.SetTransform(
-                "/Cameras/default", RigidTransform([p_xy[0], p_xy[1], 0.0]), time_in_recording=float(frame_time)
-            )
+            X_ViewerWorld = RigidTransform([-p_xy[0], -p_xy[1], 0.0])
+            for path in REPLAY_FOLLOWED_PATHS:
+                self.meshcat.SetTransform(path, X_ViewerWorld, time_in_recording=float(frame_time))
         self.meshcat.StopRecording()
         self.meshcat.PublishRecording()
 

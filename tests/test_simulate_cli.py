@@ -200,4 +200,6 @@ def test_the_html_replay_follows_the_robot(tmp_path, capsys):
     commands = [base64.b64decode(chunk) for chunk in re.findall(r"base64,([A-Za-z0-9+/=]+)\"", html)]
     animations = [command for command in commands if b"animation" in command]
     assert len(animations) == 1
-    assert b"/Cameras/default" in animations[0]  # the camera's frame is animated along the path
+    # The scene is shifted along the trunk's path (the grid too), the camera left where it looks at the origin;
+    # tests/test_replay_view.py checks in a browser that this keeps the robot in view.
+    assert b"/Grid" in animations[0] and b"/Cameras/default" not in animations[0]
