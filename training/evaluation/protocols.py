@@ -82,8 +82,9 @@ friction and armature, the lowest gains and motor strength, always delayed."""
 
 def with_actuators(config, mode: str):
     """config with its actuator randomization set by `mode` (ACTUATOR_MODES). A range the preset does not
-    randomize stays at the model's value in every mode."""
-    from training.env.config import ActuatorRandomizationConfig
+    randomize stays at the model's value in every mode, and every mode draws from its ranges at their full width
+    (no range curriculum)."""
+    from training.env.config import ActuatorRandomizationConfig, ScaleCurriculumConfig
 
     if mode not in ACTUATOR_MODES:
         raise ValueError(f"actuators mode must be one of {', '.join(ACTUATOR_MODES)}, got {mode!r}")
@@ -109,6 +110,9 @@ def with_actuators(config, mode: str):
             **{name: end(name) for name in (*losses, *strengths)},
             action_delay_probability=1.0 if delayed else 0.0,
         )
+    # A preset's range curriculum starts a new run at the model's joints and motors (scale 0): inherited here, it
+    # would pull every corner and every --joint-damping back to the model's values.
+    actuators = replace(actuators, range_curriculum=ScaleCurriculumConfig())
     return replace(config, domain_randomization=replace(config.domain_randomization, actuators=actuators))
 
 

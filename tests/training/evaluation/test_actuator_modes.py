@@ -85,3 +85,28 @@ def test_a_policy_is_evaluated_at_the_action_clip_it_was_trained_with():
         assert env_config_for_policy(cpu, mefa).action_clip == clip
     # A module of one's own without a clip runs at the preset's.
     assert env_config_for_policy(cpu, load_policy("default_pose")).action_clip == 10.0
+
+
+def test_an_evaluation_env_gets_the_corner_under_a_preset_whose_range_curriculum_starts_at_the_model():
+    import numpy as np
+
+    from training.env.go1_env import Go1MujocoEnv
+    from training.evaluation.protocols import evaluation_env_config, with_joint_losses
+
+    # The cpu preset's new runs start at the model's joints and motors (range_curriculum start 0).
+    base = load_env_config(
+        "smoke", {"domain_randomization": {"actuators": {**RANGES, "range_curriculum": {"start": 0.0}}}}
+    )
+    weak = Go1MujocoEnv(evaluation_env_config(base, 2, 1.0, (1.0, 0.0, 0.0), 0, actuators="weak"))
+    nominal = weak.nominal_actuators
+    np.testing.assert_allclose(weak.actuator_parameters.kp, 0.8 * 0.85 * np.broadcast_to(nominal.kp, (2, 12)))
+    np.testing.assert_allclose(
+        weak.actuator_parameters.torque_limit, 0.85 * np.broadcast_to(nominal.torque_limit, (2, 12))
+    )
+    assert np.all(weak.actuator_parameters.delay_steps == 1)
+    weak.close()
+    damped_config = evaluation_env_config(base, 2, 1.0, (1.0, 0.0, 0.0), 0, actuators="training")
+    damped = Go1MujocoEnv(with_joint_losses(damped_config, 2.0, 0.2))
+    assert np.all(damped.actuator_parameters.joint_friction == 0.2)
+    assert np.all(damped.actuator_parameters.joint_damping.max(axis=1) == 2.0)
+    damped.close()
