@@ -76,6 +76,18 @@ def test_stale_state_is_judged_on_the_diagram_clock():
     )
 
 
+def test_a_lasting_fault_is_one_transition_not_one_a_tick():
+    # A stale stream's age grows at every tick: still one fault, recorded (and printed by the deploy command) once.
+    lcm_bus = DrakeLcm("memq://")
+    deployment = Deployment(build_deploy_diagram(lcm_bus, "paloco", SafetyConfig(stand_up_duration=0.1)))
+    bridge = ScriptedBridge(lcm_bus)
+    deployment.request(Request.STAND)
+    bridge.run(deployment, 0.3, lambda time: standing_messages())
+    bridge.run(deployment, 1.3, lambda time: {})
+    stale = [reason for _, _, reason in deployment.transitions if reason.startswith("stale state_estimator_data")]
+    assert deployment.mode == Mode.DAMPING and len(stale) == 1, deployment.transitions
+
+
 def test_a_bad_message_keeps_the_robot_in_damping_after_good_ones_resume():
     lcm_bus = DrakeLcm("memq://")
     deployment = Deployment(build_deploy_diagram(lcm_bus, "paloco", SafetyConfig(stand_up_duration=0.1)))

@@ -30,6 +30,7 @@ that leaves the trained behaviour alone (clamped to the bare ranges, paloco walk
 from __future__ import annotations
 
 import enum
+import re
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -143,6 +144,12 @@ class SupervisorState:
     last_remote_request: Request = Request.NONE
     transitions: tuple[tuple[float, Mode, str], ...] = field(default_factory=tuple)
     """(t s, new mode, reason) of every change of mode, and of every refused request (with the current mode)."""
+
+
+def fault_kind(reason: str) -> str:
+    """A fault's message without its numbers: a stale stream's growing age or a lying robot's tilt is one fault,
+    recorded once in the transitions, not at every tick."""
+    return re.sub(r"[-+]?\d+(\.\d+)?", "#", reason)
 
 
 MOTOR_COMMAND_SIZE = 3 * constants.NUM_JOINTS
@@ -360,7 +367,7 @@ class SafetySupervisor(LeafSystem):
             )
 
         if fault is not None:
-            if old.mode != Mode.DAMPING or old.reason != fault:
+            if old.mode != Mode.DAMPING or fault_kind(old.reason) != fault_kind(fault):
                 new = enter(Mode.DAMPING, fault, last_command_q=None)
             if request in (Request.STAND, Request.WALK):
                 new = replace(new, transitions=(*new.transitions, (now, new.mode, f"{request.name} refused: {fault}")))
