@@ -4,11 +4,12 @@ Each trial is a deterministic function of its arguments (a Drake run from a fixe
 result does not depend on which process ran it or in what order: ``jobs=N`` gives ``jobs=1``'s per-trial results
 (tests/test_parallel_trials.py). With ``jobs=1`` the trials run in this process, one after another.
 
-Workers are started with ``spawn`` (Drake and torch start threads of their own; a ``fork`` of a process with
-threads can deadlock in the child) and each runs its BLAS and torch on one thread, as the workers together
-already use the cores. A trial's exception is raised again here as a ``TrialFailed`` naming the trial; a worker
-that dies (a crash, a kill) ends the map with a ``TrialFailed`` naming the earliest trial left unfinished by it
-(the pool cannot tell which of its workers' trials killed it), not a hang.
+Workers are forked by a fork server (``forkserver``: a fresh single-purpose process that has imported torch, Drake
+and the trial's module, never this process with its threads; ``spawn`` where there is no fork server) and each runs
+its BLAS and torch on one thread, as the workers together already use the cores. A trial's exception is raised again
+here as a ``TrialFailed`` naming the trial; a worker that dies (a crash, a kill) ends the map with a ``TrialFailed``
+naming the earliest trial left unfinished by it (the pool cannot tell which of its workers' trials killed it), not a
+hang.
 """
 
 from __future__ import annotations
@@ -44,6 +45,21 @@ def _single_threaded_worker() -> None:
     import torch
 
     torch.set_num_threads(1)
+
+
+PRELOADED_MODULES = ("torch", "pydrake.all", "paloco_drake.evaluation", "paloco_drake.policies")
+"""What the fork server imports once, before it forks the workers (instead of each worker importing them)."""
+
+
+def _worker_context(function: Callable) -> multiprocessing.context.BaseContext:
+    """The fork server where there is one (Linux): a fresh process, not this one, that imports the trial's
+    modules once and forks each worker from there, so a worker starts in a fraction of a second instead of
+    importing torch and Drake itself (about 4 s here); spawn elsewhere."""
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return multiprocessing.get_context("spawn")
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload([*PRELOADED_MODULES, function.__module__])
+    return context
 
 
 def _describe_default(trial: int) -> str:
@@ -88,9 +104,7 @@ class TrialPool:
             return self._map_here(function, arguments, describe, on_result)
         if self._executor is None:
             self._executor = ProcessPoolExecutor(
-                max_workers=self.jobs,
-                mp_context=multiprocessing.get_context("spawn"),
-                initializer=_single_threaded_worker,
+                max_workers=self.jobs, mp_context=_worker_context(function), initializer=_single_threaded_worker
             )
         futures: dict[Future, int] = {
             self._executor.submit(function, *trial_arguments): k for k, trial_arguments in enumerate(arguments)
