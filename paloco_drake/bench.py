@@ -9,6 +9,11 @@ machine inflates them less; compare figures of one run, not across runs):
 - ``full_loop_rtf``: the evaluation Diagram of ``evaluate`` (PA-LOCO as encoder, actor, residual and mixer
   systems; PD, disturbance, observation and history systems; state and signals logged at 50 Hz)
   walking at 1 m/s for --duration s.
+- ``plant_walk_rtf``: the plant alone along a PA-LOCO walk: the walk of ``full_loop_rtf`` recorded (the Go1's
+  state and the PD's joint torque at every 5 ms step), then the plant stepped from each recorded state under its
+  recorded torque, with no other system (``replay_walk``; tests/test_bench_walk.py holds the replay to the
+  recorded states). ``loop_overhead`` = ``full_loop_rtf / plant_walk_rtf`` (1: the loop costs what its physics
+  costs), and ``loop_profile`` says where the loop's time goes (cProfile, per Python callback and the rest).
 - ``composed_script_rtf``: the same walk in a Diagram a script composes itself (README, "Composing a scene"),
   with no thread setting made by anyone but the network calls themselves: within a few per cent of
   ``full_loop_rtf`` when the library's speed does not depend on its caller.
@@ -31,6 +36,7 @@ from __future__ import annotations
 import json
 import sys
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -141,6 +147,122 @@ def composed_script_rtf(duration: float) -> float:
     return log.real_time_factor
 
 
+@dataclass
+class WalkRecording:
+    """A PA-LOCO walk as the plant saw it: the Go1's state at each plant step and the joint torque it stepped under."""
+
+    states: np.ndarray
+    """(N + 1, 37) the Go1's [q, v] at t_1 ... t_{N+1} (instance order, paloco_drake.scene.go1_state_indexing)."""
+    torques: np.ndarray
+    """(N, 12) N m; the PD's torque at t_1 ... t_N: the plant's step from states[k] under torques[k] is states[k+1]."""
+    time_step: float
+
+
+def record_walk(duration: float) -> WalkRecording:
+    """Runs the full loop's walk, stopping at every plant step to read the state and the PD's output (the torque
+    the next step uses). (The plant takes no step at t = 0: its first discrete update is at the first step's end,
+    so the pairs start at t_1.)"""
+    from paloco_drake.evaluation import ScenarioRun, build_evaluation_diagram
+    from paloco_drake.policies import load_policy
+    from paloco_drake.scenarios import make_scenario
+
+    scenario = make_scenario("walk", duration=duration)
+    evaluation = build_evaluation_diagram(scenario, load_policy("paloco"), log_period=0.02)
+    run = ScenarioRun(evaluation, scenario)
+    plant, instance = evaluation.scene.plant, evaluation.scene.model_instance
+    time_step = plant.time_step()
+    torque_port = evaluation.pd_controller.get_joint_torque_output_port()
+    pd_context = evaluation.pd_controller.GetMyContextFromRoot(run.context)
+    steps = int(round(duration / time_step))
+    states, torques = [], []
+    for k in range(1, steps + 1):
+        run.advance_to(k * time_step)
+        states.append(plant.GetPositionsAndVelocities(run.plant_context, instance).copy())
+        torques.append(np.array(torque_port.Eval(pd_context)))
+    if run.log().fell:
+        raise RuntimeError("the recorded walk fell")
+    return WalkRecording(np.array(states), np.array(torques[:-1]), time_step)
+
+
+def replay_walk(recording: WalkRecording) -> tuple[np.ndarray, float]:
+    """Steps the plant alone (no controller, observation or logging systems: the plant with its SceneGraph) from
+    each recorded state under its recorded torque. Returns the next states (N, 37) and the wall time (s)."""
+    from pydrake.systems.framework import DiagramBuilder
+
+    from paloco_drake.scene import PlantConfig, add_go1_scene
+
+    builder = DiagramBuilder()
+    scene = add_go1_scene(builder, PlantConfig(sampled_output_ports=False))
+    diagram = builder.Build()
+    plant, instance = scene.plant, scene.model_instance
+    plant_context = plant.GetMyMutableContextFromRoot(diagram.CreateDefaultContext())
+    next_state = plant.AllocateDiscreteVariables()
+    actuation = plant.get_actuation_input_port(instance)
+    replayed = np.empty((len(recording.torques), recording.states.shape[1]))
+    start = time.perf_counter()
+    for k, torque in enumerate(recording.torques):
+        plant.SetPositionsAndVelocities(plant_context, instance, recording.states[k])
+        actuation.FixValue(plant_context, torque)
+        plant.CalcForcedDiscreteVariableUpdate(plant_context, next_state)
+        replayed[k] = next_state.get_vector(0).value()
+    wall = time.perf_counter() - start
+    return replayed, wall
+
+
+def plant_walk_rtf(recording: WalkRecording) -> float:
+    """Real-time factor of the plant alone along the recorded walk (replay_walk)."""
+    _, wall = replay_walk(recording)
+    return len(recording.torques) * recording.time_step / wall
+
+
+PROFILED_GROUPS = {
+    "paloco_drake/systems/": "systems/",
+    "paloco_drake/controller.py": "controller",
+    "paloco_drake/evaluation.py": "evaluation",
+}
+
+
+def loop_profile(duration: float) -> dict[str, float]:
+    """Where the full loop's wall time goes, from cProfile: per Python system module (the callbacks Drake calls,
+    with what they call), and the rest inside the Simulator (the plant's C++ step and Drake's framework). Fractions
+    of the profiled run (the profiler slows Python callbacks, so the Python share is somewhat overstated)."""
+    import cProfile
+    import pstats
+
+    from paloco_drake.evaluation import ScenarioRun, build_evaluation_diagram
+    from paloco_drake.policies import load_policy
+    from paloco_drake.scenarios import make_scenario
+
+    scenario = make_scenario("walk", duration=duration)
+    evaluation = build_evaluation_diagram(scenario, load_policy("paloco"), log_period=0.02)
+    run = ScenarioRun(evaluation, scenario)
+    run.advance_to(0.0)
+    profiler = cProfile.Profile()
+    profiler.enable()
+    run.advance_to(duration)
+    profiler.disable()
+    stats = pstats.Stats(profiler).stats
+    advance = [key for key in stats if key[2].endswith("AdvanceTo") or "AdvanceTo" in key[2]]
+    total = sum(stats[key][3] for key in advance)
+    shares: dict[str, float] = {}
+    for (file, _, function), (_, _, _, cumulative, callers) in stats.items():
+        if not any(caller in advance for caller in callers):
+            continue  # only the callbacks Drake's C++ calls (their callees are in their cumulative time)
+        path = file.replace("\\", "/")
+        module = next(
+            (
+                path.split(prefix, 1)[1] if prefix.endswith("/") else name
+                for prefix, name in PROFILED_GROUPS.items()
+                if prefix in path
+            ),
+            None,
+        )
+        label = f"{module or path.rsplit('/', 1)[-1]}:{function}"
+        shares[label] = shares.get(label, 0.0) + cumulative / total
+    shares["simulator and plant (C++)"] = 1.0 - sum(shares.values())
+    return dict(sorted(shares.items(), key=lambda item: -item[1]))
+
+
 def inference_ms(repeats: int = 200, before: bool = False) -> float:
     import torch
 
@@ -198,14 +320,18 @@ def main(argv: list[str] | None = None) -> int:
         return max(figure() for _ in range(arguments.repeats))
 
     duration = arguments.duration
+    recording = record_walk(duration)
     figures = {
         "plant_only_rtf": best(lambda: plant_only_rtf(duration)),
+        "plant_walk_rtf": best(lambda: plant_walk_rtf(recording)),
         "full_loop_rtf": best(lambda: full_loop_rtf(duration)),
         "composed_script_rtf": best(lambda: composed_script_rtf(duration)),
         "inference_ms": inference_ms(),
         "plant_pd_plant_only_rtf": best(lambda: plant_only_rtf(duration, joint_pd="plant")),
         "plant_pd_full_loop_rtf": best(lambda: full_loop_rtf(duration, joint_pd="plant")),
     }
+    figures["loop_overhead"] = figures["full_loop_rtf"] / figures["plant_walk_rtf"]
+    figures["loop_profile"] = {name: round(share, 4) for name, share in loop_profile(duration).items() if share > 0.005}
     if arguments.before:
         figures["before_plant_only_rtf"] = best(lambda: plant_only_rtf(duration, sampled_output_ports=True))
         figures["before_full_loop_rtf"] = best(lambda: full_loop_rtf(duration, before=True))
@@ -214,7 +340,12 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps(figures))
     else:
         for name, value in figures.items():
-            print(f"{name:>22}: {value:.3f}" if isinstance(value, float) else f"{name:>22}: {value}")
+            if isinstance(value, dict):
+                print(f"{name:>22}: share of the profiled loop's wall time")
+                for part, share in value.items():
+                    print(f"{'':>24}{100 * share:5.1f} %  {part}")
+            else:
+                print(f"{name:>22}: {value:.3f}" if isinstance(value, float) else f"{name:>22}: {value}")
     return 0
 
 
