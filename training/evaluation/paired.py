@@ -36,6 +36,14 @@ def read_impact_evaluation(path: Path) -> dict:
         raise PairingError(f"{str(path)!r}: not a readable JSON evaluation ({error})") from None
     if not isinstance(figures, dict) or "per_trial" not in figures:
         raise PairingError(f"{str(path)!r}: not an impact evaluation (no per_trial figures)")
+    trials = figures["per_trial"]
+    needed = ("hit_time", "success", *PAIRED_FIGURES)
+    if "success_rate" not in figures or not isinstance(trials, list):
+        raise PairingError(f"{str(path)!r}: not an impact evaluation (no success_rate, or per_trial is not a list)")
+    for k, trial in enumerate(trials):
+        missing = [name for name in needed if not isinstance(trial, dict) or name not in trial]
+        if missing:
+            raise PairingError(f"{str(path)!r}: per_trial[{k}] lacks {', '.join(missing)}")
     return figures
 
 

@@ -55,3 +55,18 @@ def test_the_command_line_prints_one_line_errors(tmp_path, capsys):
     b.write_text(json.dumps(_evaluation([1.2, 1.4, 1.0], [0.6, 0.6, 0.6], [True] * 3)))
     assert main([str(a), str(b), "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["lateral_offset"]["difference"] == pytest.approx(0.2)
+
+
+def test_an_evaluation_whose_trials_are_not_impact_trials_is_a_one_line_error(tmp_path, capsys):
+    a = tmp_path / "a.json"
+    good = _evaluation([1.0, 1.1], [0.5, 0.5], [True, True])
+    broken_trials = (
+        {**good, "per_trial": [{"success": True}, {"success": True}]},
+        {**good, "per_trial": [1, 2]},
+        {key: value for key, value in good.items() if key != "success_rate"},
+    )
+    for broken in broken_trials:
+        a.write_text(json.dumps(broken))
+        assert main([str(a), str(a)]) == 2
+        error = capsys.readouterr().err
+        assert error.startswith(f"error: {str(a)!r}: ") and error.count("\n") == 1, error
