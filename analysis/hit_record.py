@@ -183,7 +183,7 @@ def summary_lines(record: dict, rows: list[dict], after_window: float = AFTER_WI
     teacher = f", teacher {record['teacher']}" if record["teacher"] else ""
     blind = f", --blind {record['blind']}" if record["blind"] else ""
     lines = [
-        f"{record['policy']}{teacher}{blind}: {hit}, {force.shape[0]} trials ({fell} fell), seed {record['seed']:g}",
+        f"{record['policy']}{teacher}{blind}: {hit}, {force.shape[0]} trials ({fell} fell), seed {int(record['seed'])}",
         f"force input |F_t newest| over the hit's first {record['pulse_duration_s']:g} s: mean {np.mean(force):.1f} N "
         f"(applied {record['force_N']:g} N)",
         f"{'group':<8}  {'source':<7}  {'peak change':>11}  {'spread before':>13}  "

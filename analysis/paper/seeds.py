@@ -124,11 +124,10 @@ def read_seed_figures(folder: Path) -> dict[str, dict[int, dict[str, float]]]:
             values: dict[str, float] = {}
             cases_of_seed[seed] = set()
             for case in CASE_FIGURES:
-                files = sorted(seed_folder.glob(f"*_eval_{case}.json"))
-                if not files:
+                # The line's own file only: a teacher's suite beside it (LINE_teacher_eval_...) is another policy.
+                files = [seed_folder / f"{line}_eval_{case}.json"]
+                if not files[0].is_file():
                     continue
-                if len(files) > 1:
-                    raise SeedFiguresError(f"{line} {seed_folder.name}: {len(files)} files of case {case}")
                 try:
                     record = json.loads(files[0].read_text())
                 except (OSError, json.JSONDecodeError) as error:

@@ -304,6 +304,12 @@ class PerturbationConfig:
             "needs a positive max_force_xy_limit (pulses scale with the force curriculum)",
         )
         require(
+            self.pulse_max_impulse_xy == 0.0 or self.kick_interval > 0.0,
+            "pulse_max_impulse_xy",
+            self.pulse_max_impulse_xy,
+            "needs kicks (kick_interval > 0): a pulse starts with each kick",
+        )
+        require(
             self.max_force_xy_limit >= self.max_force_xy_start,
             "max_force_xy_limit",
             self.max_force_xy_limit,

@@ -178,34 +178,24 @@ def randomize_actuators(
     kp = per_world(nominal.kp) * kp_factor * strength
     kd = per_world(nominal.kd) * kd_factor * strength
     torque_limit = per_world(nominal.torque_limit) * strength
+    values = (damping, friction, armature, kp, kd, torque_limit)
+    model_values = (
+        nominal.joint_damping,
+        nominal.joint_friction,
+        nominal.armature,
+        nominal.kp,
+        nominal.kd,
+        nominal.torque_limit,
+    )
     if range_scale < 1.0:
-        damping, friction, armature, kp, kd, torque_limit = (
-            nominal_values + range_scale * (values - nominal_values)
-            for values, nominal_values in (
-                (damping, nominal.joint_damping),
-                (friction, nominal.joint_friction),
-                (armature, nominal.armature),
-                (kp, nominal.kp),
-                (kd, nominal.kd),
-                (torque_limit, nominal.torque_limit),
-            )
-        )
+        values = tuple(model + range_scale * (value - model) for value, model in zip(values, model_values))
     if config.model_joint_probability > 0.0:
         # Worlds that keep the model's joints and motors: the corner of every range that the gait criteria are
         # measured at, which independent draws almost never reach together.
-        model = rng.random(num_worlds) < config.model_joint_probability
-        damping, friction, armature, kp, kd, torque_limit = (
-            xp.where(model[:, None], nominal_values, values)
-            for values, nominal_values in (
-                (damping, nominal.joint_damping),
-                (friction, nominal.joint_friction),
-                (armature, nominal.armature),
-                (kp, nominal.kp),
-                (kd, nominal.kd),
-                (torque_limit, nominal.torque_limit),
-            )
-        )
-        delay = xp.where(model, 0, delay)
+        model_worlds = rng.random(num_worlds) < config.model_joint_probability
+        values = tuple(xp.where(model_worlds[:, None], model, value) for value, model in zip(values, model_values))
+        delay = xp.where(model_worlds, 0, delay)
+    damping, friction, armature, kp, kd, torque_limit = values
     return ActuatorParameters(
         joint_damping=damping,
         joint_friction=friction,

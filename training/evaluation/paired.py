@@ -78,15 +78,15 @@ def paired_differences(first: dict, second: dict) -> dict:
         }
         if a.size >= 2:
             difference = b - a
-            test = stats.ttest_rel(b, a)
-            interval = test.confidence_interval(0.95)
-            entry.update(
-                first_mean=float(a.mean()),
-                second_mean=float(b.mean()),
-                difference=float(difference.mean()),
-                interval=[float(interval.low), float(interval.high)],
-                p=float(test.pvalue) if np.isfinite(test.pvalue) else None,
-            )
+            entry.update(first_mean=float(a.mean()), second_mean=float(b.mean()), difference=float(difference.mean()))
+            if np.ptp(difference) <= 1e-9 * max(1.0, float(np.abs(difference).max())):
+                # Every trial moved by the same amount (to rounding): no spread, so no t interval or p (the t
+                # statistic is not defined); the interval is that one difference.
+                entry.update(interval=[float(difference.mean())] * 2, p=None)
+            else:
+                test = stats.ttest_rel(b, a)
+                interval = test.confidence_interval(0.95)
+                entry.update(interval=[float(interval.low), float(interval.high)], p=float(test.pvalue))
         result[name] = entry
     return result
 

@@ -23,6 +23,7 @@ def evaluation_env_config(
         max_force_xy_increment=0.0,
         force_z=0.0,
         kick_interval=0.0,
+        pulse_max_impulse_xy=0.0,
         window=(force_window[0] / duration, force_window[1] / duration) if force_window else base.perturbation.window,
     )
     base = with_actuators(base, actuators)

@@ -70,14 +70,13 @@ env:
     # sense the forces, tracked at 0.62-0.82 under forces that grew from iteration ~510, never reached the 0.8
     # that ends flat pre-training, and so trained 1000 iterations without the terrain curriculum.
     hold_until_terrain: true
-    # Kicks every 10 s (paper 15 s) that also change the trunk's horizontal velocity by up to +-1.5 m/s per
-    # axis (not in the paper's kicks, which are angular only): the impact protocol's 16.6 and 25.5 N s hits
-    # are lateral velocity jumps of 1.3 and 2 m/s, which constant curriculum forces do not teach.
+    # Kicks every 10 s (paper 15 s).
     kick_interval: 10.0
     # Each kick also starts a horizontal force pulse of 0.1 s through F_t's path, its impulse uniform up to 40 N s
     # scaled by Fmax / 60 N (not in the paper): the evaluation's 16.6-35 N s hits are 166-350 N for 0.1 s in F_t,
-    # where training's constant forces reach 60 N and velocity kicks (the earlier +-1.5 m/s, set here to none) never
-    # reach F_t, so E^F and the student's estimate of l^F had never seen a hit.
+    # where training's constant forces reach 60 N; the velocity kicks this replaces (up to +-1.5 m/s of horizontal trunk
+    # velocity per axis, the hits' 1.3-2 m/s jumps) never reached F_t, so E^F and the student's estimate of l^F had
+    # never seen a hit.
     kick_max_linear_velocity_xy: 0.0
     pulse_max_impulse_xy: 40.0
     pulse_duration: 0.1

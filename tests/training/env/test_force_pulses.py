@@ -92,9 +92,11 @@ def test_pulses_scale_with_the_force_curriculum():
     assert 0.0 < largest * PULSE_S <= MAX_IMPULSE / 10 + 1e-9
 
 
-def test_pulses_need_a_force_curriculum_to_scale_with():
-    with pytest.raises(ConfigError, match="pulse_max_impulse_xy"):
+def test_pulses_need_a_force_curriculum_to_scale_with_and_kicks_to_start_them():
+    with pytest.raises(ConfigError, match="pulse_max_impulse_xy.*max_force_xy_limit"):
         load_env_config(
             "smoke",
             {"perturbation": {"pulse_max_impulse_xy": 10.0, "max_force_xy_start": 0.0, "max_force_xy_limit": 0.0}},
         )
+    with pytest.raises(ConfigError, match="pulse_max_impulse_xy.*kick_interval"):
+        load_env_config("smoke", {"perturbation": {"pulse_max_impulse_xy": 10.0, "kick_interval": 0.0}})

@@ -70,3 +70,11 @@ def test_an_evaluation_whose_trials_are_not_impact_trials_is_a_one_line_error(tm
         assert main([str(a), str(a)]) == 2
         error = capsys.readouterr().err
         assert error.startswith(f"error: {str(a)!r}: ") and error.count("\n") == 1, error
+
+
+def test_a_difference_without_spread_has_no_p_and_a_point_interval():
+    a = _evaluation([1.0, 1.1, 0.9], [0.5, 0.5, 0.6], [True] * 3)
+    b = _evaluation([1.2, 1.3, 1.1], [0.5, 0.5, 0.6], [True] * 3)
+    result = paired_differences(a, b)
+    assert result["lateral_offset"]["interval"] == pytest.approx([0.2, 0.2]) and result["lateral_offset"]["p"] is None
+    assert result["recovery_time"]["interval"] == [0.0, 0.0] and result["recovery_time"]["p"] is None
