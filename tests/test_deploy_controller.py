@@ -7,16 +7,22 @@ import sys
 import lcm
 import numpy as np
 import pytest
+import torch
 from pydrake.lcm import DrakeLcm
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
 
 from paloco_drake.action import pd_torque
+from paloco_drake.controller import add_policy_controller
 from paloco_drake.deploy.bench import (
     SAFETY_TRIGGERS,
     ScriptedBridge,
     damping_latency,
     evaluation_speed_and_fall,
     lcm_speed_and_fall,
+    non_finite_policy_latency,
     operator_stop_latency,
+    policy_overflowing_when_walking,
     run_over_lcm,
     standing_messages,
 )
@@ -32,7 +38,10 @@ from paloco_drake.deploy.messages import MESSAGE_TYPES, STATE_CHANNEL, TARGETS_C
 from paloco_drake.deploy.safety import Mode, Request, SafetyConfig
 from paloco_drake.deploy.sim_robot import SimRobot, bridge_motor_torque, build_sim_robot_diagram
 from paloco_drake.models.go1 import constants
+from paloco_drake.observation import OBSERVATION_SIZE
+from paloco_drake.policies import PolicyLoadError, load_policy, save_policy
 from paloco_drake.scenarios import kick, stand, walk
+from paloco_drake.systems.network import NetworkSystem
 
 
 @pytest.mark.parametrize("trigger", list(SAFETY_TRIGGERS))
@@ -126,6 +135,94 @@ def test_walk_is_refused_until_standing_and_targets_are_clamped():
     np.testing.assert_allclose(q_des[0], crouch, atol=0.1)
     assert np.all(np.abs(np.diff(q_des, axis=0)) <= np.asarray(SafetyConfig().max_target_step) + 1e-9)
     np.testing.assert_allclose(q_des[-1], constants.DEFAULT_JOINT_ANGLES, atol=1e-9)
+
+
+def test_a_policy_with_a_nan_output_keeps_the_robot_in_damping(tmp_path):
+    # One NaN actor bias: q* is NaN from t = 0, in DAMPING already (the policy runs in every mode). A policy file
+    # cannot carry it (save_policy and load_policy refuse NaN weights), so the module goes in as it is.
+    module = load_policy("mefa")
+    with torch.no_grad():
+        module.actor[-1].bias[3] = float("nan")
+    with pytest.raises(PolicyLoadError, match="NaN"):
+        save_policy(module, "student", module.policy_kwargs(), tmp_path / "nan_bias.pt")
+    lcm_bus = DrakeLcm("memq://")
+    deployment = Deployment(build_deploy_diagram(lcm_bus, module, SafetyConfig(stand_up_duration=0.1)))
+    bridge = ScriptedBridge(lcm_bus)
+    deployment.request(Request.STAND)
+    bridge.run(deployment, 0.3, lambda time: standing_messages())
+    reasons = [reason for _, _, reason in deployment.transitions]
+    assert deployment.mode == Mode.DAMPING, deployment.transitions
+    assert "the policy's q* is not finite" in reasons and "STAND refused: the policy's q* is not finite" in reasons
+    # Every period's targets went out, all damping, from the first one on.
+    assert len(bridge.targets) == round(0.3 / CONTROL_PERIOD)
+    assert bridge.first_damping_after(0.0) == pytest.approx(bridge.targets[0][0])
+    assert all(not any(message.kp) for _, message in bridge.targets)
+    assert all(np.allclose(message.kd, SafetyConfig().damping_kd) for _, message in bridge.targets)
+
+
+@pytest.mark.filterwarnings("ignore:(overflow|invalid value) encountered in matmul:RuntimeWarning")
+def test_a_policy_output_turning_non_finite_when_walking_damps_within_one_control_period(tmp_path):
+    # Finite weights (a file save_policy writes and the controller loads) whose output is NaN at 1 m/s only.
+    module = policy_overflowing_when_walking("mefa")
+    save_policy(module, "student", module.policy_kwargs(), tmp_path / "overflowing.pt")
+    latency, output_time, deployment, bridge = non_finite_policy_latency(str(tmp_path / "overflowing.pt"))
+    modes = [mode for _, mode, _ in deployment.transitions]
+    assert Mode.STANDING in modes and Mode.WALKING in modes, deployment.transitions
+    assert deployment.mode == Mode.DAMPING and deployment.transitions[-1][2] == "the policy's q* is not finite"
+    assert 0.0 <= latency <= CONTROL_PERIOD, (output_time, latency)
+    # The policy's targets went out while standing and walking finite; none after the non-finite q*.
+    assert any(any(message.kp) for time, message in bridge.targets if time < output_time)
+    assert all(not any(message.kp) for time, message in bridge.targets if time > output_time)
+    assert all(np.all(np.isfinite(message.q_des)) for _, message in bridge.targets)
+    # The NaN action is not fed back as o_t's last action: the supervisor's tick (an unrestricted update, which
+    # Drake applies before the discrete ones) has left WALKING when the history takes in the next o_t.
+    history = deployment.deploy.controller.history
+    history_context = history.GetMyContextFromRoot(deployment.context)
+    assert np.all(np.isfinite(history.get_history_output_port().Eval(history_context)))
+
+
+class _InfiniteNetwork:
+    """Three outputs, one infinite; `returned` of them come back (fewer: a misshapen output)."""
+
+    input_size, output_size = 2, 3
+
+    def __init__(self, returned: int = 3):
+        self.returned = returned
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        return np.array([1.0, np.inf, 2.0])[: self.returned]
+
+
+def _network_output(system: NetworkSystem) -> np.ndarray:
+    context = system.CreateDefaultContext()
+    system.input_port("x").FixValue(context, np.zeros(2))
+    return system.evaluate(context)
+
+
+def test_a_network_raises_on_a_non_finite_output_unless_told_to_pass_it_on_as_nan():
+    # The evaluation's default (it stops with an error) against the deploy controller's (its supervisor damps).
+    with pytest.raises(RuntimeError, match="non-finite"):
+        _network_output(NetworkSystem(_InfiniteNetwork(), [("x", 2)], "y"))
+    passing = NetworkSystem(_InfiniteNetwork(), [("x", 2)], "y")
+    passing.pass_non_finite_outputs()
+    assert np.all(np.isnan(_network_output(passing)))  # all NaN: an action clip would make a number of an inf
+    misshapen = NetworkSystem(_InfiniteNetwork(returned=2), [("x", 2)], "y")
+    misshapen.pass_non_finite_outputs()
+    with pytest.raises(RuntimeError, match="misshapen"):
+        _network_output(misshapen)
+
+
+def test_the_evaluations_policy_controller_still_raises_on_a_nan_output():
+    module = load_policy("mefa")
+    with torch.no_grad():
+        module.actor[-1].bias[3] = float("nan")
+    builder = DiagramBuilder()
+    source = builder.AddSystem(ConstantVectorSource(np.zeros(OBSERVATION_SIZE)))
+    controller = add_policy_controller(builder, module, source.get_output_port(), offset=0.0)
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    with pytest.raises(RuntimeError, match="student_actor at t = 0.000 s returned a non-finite"):
+        controller.actor.get_action_output_port().Eval(controller.actor.GetMyContextFromRoot(context))
 
 
 def test_a_teacher_policy_is_refused_before_anything_runs():

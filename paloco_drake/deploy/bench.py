@@ -2,7 +2,8 @@
 
 - the walk (10 s, 1 m/s from its second second) and the 16.6 N s kick with the simulated Go1 over LCM, beside the
   in-process Drake evaluation of the same scenarios: mean forward speed over [3 s, 10 s] of the walk, falls;
-- per safety trigger, from a scripted bridge, the time from the broken input to the first damping targets;
+- per safety trigger, from a scripted bridge, the time from the broken input to the first damping targets (and
+  from a policy tick whose q* is not finite, with a policy made to overflow when it walks);
 - the controller's compute per 50 Hz tick (mean, worst), timed around its Simulator alone in the lockstep walk.
 """
 
@@ -15,11 +16,14 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+import torch
 from pydrake.lcm import DrakeLcm
 
 from paloco_drake.deploy.controller import (
     CONTROL_PERIOD,
+    LOCKSTEP_STEP,
     PLANT_STEP,
+    TICK_OFFSET,
     Deployment,
     build_deploy_diagram,
     run_in_lockstep,
@@ -41,6 +45,9 @@ from paloco_drake.deploy.safety import Mode, Request, SafetyConfig
 from paloco_drake.deploy.sim_robot import SimRobot, build_sim_robot_diagram
 from paloco_drake.evaluation import has_fallen
 from paloco_drake.models.go1 import constants
+from paloco_drake.observation import OBSERVATION_SLICES
+from paloco_drake.policies import load_policy
+from paloco_drake.policy.student import ResidualPolicy
 from paloco_drake.rotations import express_in_body
 from paloco_drake.scenarios import Scenario, kick, walk
 
@@ -159,6 +166,43 @@ def damping_latency(
     bridge.run(deployment, trigger_time + 0.1, messages)
     start = last_good[0] + config.state_timeout if trigger == "stale state" else trigger_time
     return bridge.first_damping_after(start) - start, deployment, bridge
+
+
+def policy_overflowing_when_walking(policy: str = "mefa") -> torch.nn.Module:
+    """`policy` (a student or residual) with its actor's first layer reading the command's vx with weight 3e38:
+    its output is the policy's own at a zero command (all that a controller not WALKING gives o_t) and NaN at
+    1 m/s (the first layer overflows float32 to infinity, the next ones make NaN of it): a policy whose output
+    turns non-finite once it walks. Its weights are finite, so save_policy writes it and load_policy reads it."""
+    module = load_policy(policy)
+    student = module.student if isinstance(module, ResidualPolicy) else module
+    with torch.no_grad():
+        student.actor[0].weight[:, OBSERVATION_SLICES["command"].start] = 3e38
+    return module
+
+
+def non_finite_policy_latency(
+    policy: torch.nn.Module | str, walk_time: float = 0.30125
+) -> tuple[float, float, Deployment, ScriptedBridge]:
+    """(s from the policy tick whose q* is first non-finite to the first damping targets after it, that tick's
+    time s, the run, the bridge), for a controller on a scripted bridge standing up, then walking at 1 m/s from
+    `walk_time`; inf for both when its q* stays finite. The tick's time is the 50 Hz event that made the q*."""
+    lcm = DrakeLcm("memq://")
+    deployment = Deployment(build_deploy_diagram(lcm, policy, SafetyConfig(stand_up_duration=0.1)))
+    bridge = ScriptedBridge(lcm)
+    mixer = deployment.deploy.controller.mixer
+    mixer_context = mixer.GetMyContextFromRoot(deployment.context)
+    deployment.request(Request.STAND)
+    bridge.run(deployment, walk_time, lambda time: standing_messages())
+    deployment.request(Request.WALK)
+    deployment.set_command((1.0, 0.0, 0.0))
+    output_time = np.inf
+    for end_time in np.arange(1, int(round(0.2 / LOCKSTEP_STEP)) + 1) * LOCKSTEP_STEP + walk_time:
+        bridge.run(deployment, end_time, lambda time: standing_messages())
+        q_star = mixer.get_joint_target_output_port().Eval(mixer_context)
+        if not np.isfinite(output_time) and not np.all(np.isfinite(q_star)):
+            ticks = np.floor((deployment.time - TICK_OFFSET) / CONTROL_PERIOD + 1e-9)
+            output_time = float(ticks * CONTROL_PERIOD + TICK_OFFSET)
+    return bridge.first_damping_after(output_time) - output_time, output_time, deployment, bridge
 
 
 @dataclass
@@ -285,6 +329,12 @@ def main(argv: list[str] | None = None) -> int:
             "mode": deployment.mode.name,
             "reason": deployment.transitions[-1][2],
         }
+    latency, output_time, deployment, _ = non_finite_policy_latency(policy_overflowing_when_walking())
+    latencies["non-finite policy output (mefa overflowing when walking)"] = {
+        "ms": latency * 1e3,
+        "mode": deployment.mode.name,
+        "reason": next((reason for _, _, reason in deployment.transitions if "q*" in reason), None),
+    }
     figures["damping_latency"] = latencies
     if arguments.json:
         print(json.dumps(figures, indent=2))

@@ -8,8 +8,10 @@
 
 The policy systems are the evaluation's (``paloco_drake.controller.add_policy_controller``), reading o_t built
 with the project's one definition of it (``paloco_drake.observation.proprioceptive_observation``) from the
-messages. The messages come and go through Drake's LCM systems (LcmInterfaceSystem, LcmSubscriberSystem with
-the checked serializer of ``paloco_drake.deploy.messages``, LcmPublisherSystem).
+messages; their networks pass a non-finite output on as NaN instead of raising
+(``NetworkSystem.pass_non_finite_outputs``), so that the supervisor damps on it. The messages come and go
+through Drake's LCM systems (LcmInterfaceSystem, LcmSubscriberSystem with the checked serializer of
+``paloco_drake.deploy.messages``, LcmPublisherSystem).
 
 Timing, per 20 ms period T (h = 5 ms, the plant step the policy was trained with): a wake-up event at T - 3h/4
 makes the Simulator take in the newest messages (it reads LCM only between events); the policy and the safety
@@ -306,6 +308,11 @@ def build_deploy_diagram(
     controller = add_policy_controller(
         builder, module, observation.get_observation_output_port(), TICK_OFFSET, name_prefix=name_prefix
     )
+    # A non-finite network output must reach the supervisor as a NaN q* (it damps), not raise out of the
+    # Simulator and leave the bridge holding the last targets.
+    for network in (controller.encoder, controller.actor, controller.residual):
+        if network is not None:
+            network.pass_non_finite_outputs()
     encoder = add("pd_targets_encoder", PdTargetsEncoder())
     publisher = add(
         f"publish_{TARGETS_CHANNEL}",

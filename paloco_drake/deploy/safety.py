@@ -14,9 +14,10 @@ Modes::
 
 Faults (``SafetySupervisor.fault``): a message that is not its channel's type or size; no state or leg message
 within ``state_timeout`` (and no remote message within ``remote_timeout`` when the remote gives the commands); a
-NaN or infinity in a message or in the policy's q*; a trunk tilted more than ``tilt_limit`` from upright; a
-joint past its range by more than ``joint_limit_tolerance``; the stop input (the operator's, or a remote stop
-switch). The machine latches a fault into DAMPING at its next 50 Hz tick, and the motor command it outputs is
+NaN or infinity in a message or in the policy's q* (in every mode: a policy gone non-finite is not stood up, and
+its networks pass a non-finite output on as NaN rather than raising); a trunk tilted more than ``tilt_limit`` from
+upright; a joint past its range by more than ``joint_limit_tolerance``; the stop input (the operator's, or a remote
+stop switch). The machine latches a fault into DAMPING at its next 50 Hz tick, and the motor command it outputs is
 DAMPING's as soon as the fault is visible on its inputs, so the next targets message already damps.
 
 Every target is clamped to the joint ranges widened by ``target_range_margin`` and to a largest change per 50 Hz
@@ -258,7 +259,7 @@ class SafetySupervisor(LeafSystem):
         value = float(self._operator_request.Eval(context)[0])
         return Request(int(value)) if value in (0.0, 1.0, 2.0, 3.0) else Request.NONE
 
-    def fault(self, context: Context, mode: Mode | None = None) -> str | None:
+    def fault(self, context: Context) -> str | None:
         """The first fault visible on the inputs at the context's time (None: none), in the module's order."""
         config, now = self._config, context.get_time()
         seen = self.supervisor_state(context).refused_seen
@@ -297,8 +298,9 @@ class SafetySupervisor(LeafSystem):
                 f"{constants.JOINT_NAMES[k]} at {q[k]:.3f} rad, past its range [{constants.JOINT_LOWER_LIMITS[k]}, "
                 f"{constants.JOINT_UPPER_LIMITS[k]}] by more than {tolerance} rad"
             )
-        mode = mode if mode is not None else self.supervisor_state(context).mode
-        if mode == Mode.WALKING and not np.all(np.isfinite(self._policy_joint_target.Eval(context))):
+        # In every mode, not only WALKING: the policy runs in all of them, and one whose q* is not finite must
+        # not be stood up and handed the robot (its networks pass a non-finite output on as NaN).
+        if not np.all(np.isfinite(self._policy_joint_target.Eval(context))):
             return "the policy's q* is not finite"
         return None
 
@@ -315,7 +317,7 @@ class SafetySupervisor(LeafSystem):
         state = self.supervisor_state(context)
         n = constants.NUM_JOINTS
         measured_q = np.nan_to_num(decode_measured_state(self._measured_state.Eval(context)).joint_positions)
-        if state.mode == Mode.DAMPING or self.fault(context, state.mode) is not None:
+        if state.mode == Mode.DAMPING or self.fault(context) is not None:
             return measured_q, np.zeros(n), np.full(n, self._config.damping_kd)
         desired = np.clip(self._desired_targets(context, state, measured_q), self._target_low, self._target_high)
         last = state.last_command_q if state.last_command_q is not None else measured_q
@@ -354,7 +356,7 @@ class SafetySupervisor(LeafSystem):
                 request = remote
             new = replace(new, last_remote_request=remote)
         measured_q = decode_measured_state(self._measured_state.Eval(context)).joint_positions
-        fault = self.fault(context, old.mode)
+        fault = self.fault(context)
 
         def enter(mode: Mode, reason: str, **changes) -> SupervisorState:
             return replace(

@@ -198,6 +198,7 @@ class NetworkSystem(LeafSystem):
         self._inputs = {name: self.DeclareVectorInputPort(name, size) for name, size in input_sizes}
         self._output_size = int(network.output_size)
         self._output = self.DeclareVectorOutputPort(output_name, self._output_size, self._calc_output)
+        self._raise_on_non_finite = True
 
     def input_port(self, name: str) -> InputPort:
         return self._inputs[name]
@@ -208,12 +209,24 @@ class NetworkSystem(LeafSystem):
     def evaluate(self, context: Context) -> np.ndarray:
         return self._output.Eval(context)
 
+    def pass_non_finite_outputs(self) -> None:
+        """From now on an output with a NaN or an infinity goes out as NaN in every entry instead of raising (a
+        misshapen one still raises). Call it before a Context is made.
+
+        The default raises, so that an evaluation stops with an error. A controller on a robot must not stop so:
+        the deploy Diagram calls this on its networks, and its safety supervisor damps the robot on a non-finite
+        q* (paloco_drake.deploy.safety). NaN rather than the value itself: an action clip would turn an infinity
+        into a number, while a NaN stays NaN through the clip and through every network downstream.
+        """
+        self._raise_on_non_finite = False
+
     def _calc_output(self, context: Context, output: BasicVector) -> None:
         x = np.concatenate([port.Eval(context) for port in self._inputs.values()])
         y = self._network(x)
-        if y.shape != (self._output_size,) or not np.all(np.isfinite(y)):
+        finite = bool(np.all(np.isfinite(y)))
+        if y.shape != (self._output_size,) or (self._raise_on_non_finite and not finite):
             raise RuntimeError(
                 f"{self.get_name() or type(self).__name__} at t = {context.get_time():.3f} s returned a non-finite "
                 f"or misshapen output {y!r}"
             )
-        output.SetFromVector(y)
+        output.SetFromVector(y if finite else np.full(self._output_size, np.nan))
