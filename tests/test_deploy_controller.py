@@ -6,6 +6,7 @@ import sys
 
 import lcm
 import numpy as np
+import pydrake.lcm
 import pytest
 import torch
 from pydrake.lcm import DrakeLcm
@@ -14,6 +15,7 @@ from pydrake.systems.primitives import ConstantVectorSource
 
 from paloco_drake.action import pd_torque
 from paloco_drake.controller import add_policy_controller
+from paloco_drake.deploy.__main__ import main as deploy_main
 from paloco_drake.deploy.bench import (
     SAFETY_TRIGGERS,
     ScriptedBridge,
@@ -33,8 +35,9 @@ from paloco_drake.deploy.controller import (
     build_deploy_diagram,
     run_in_lockstep,
 )
+from paloco_drake.deploy.lcmtypes import leg_control_data_lcmt, pd_tau_targets_lcmt
 from paloco_drake.deploy.message_log import MessageLog
-from paloco_drake.deploy.messages import MESSAGE_TYPES, STATE_CHANNEL, TARGETS_CHANNEL
+from paloco_drake.deploy.messages import LEG_CHANNEL, MESSAGE_TYPES, STATE_CHANNEL, TARGETS_CHANNEL
 from paloco_drake.deploy.safety import Mode, Request, SafetyConfig
 from paloco_drake.deploy.sim_robot import SimRobot, bridge_motor_torque, build_sim_robot_diagram
 from paloco_drake.models.go1 import constants
@@ -223,6 +226,48 @@ def test_the_evaluations_policy_controller_still_raises_on_a_nan_output():
     context = diagram.CreateDefaultContext()
     with pytest.raises(RuntimeError, match="student_actor at t = 0.000 s returned a non-finite"):
         controller.actor.get_action_output_port().Eval(controller.actor.GetMyContextFromRoot(context))
+
+
+@pytest.mark.parametrize(
+    ("duration", "where"), [(1.0, "the control loop stopped"), (0.4, "stopping into damping failed")]
+)
+def test_a_failure_in_the_deploy_loop_sends_damping_targets_directly(tmp_path, monkeypatch, capsys, duration, where):
+    # Any exception, in the loop or in the stop after it (through the same Simulator): the robot is left damped
+    # by a message sent past the Simulator, and the command ends with one line. The failure is made here (from
+    # 0.4 s on, standing up by then); a non-finite policy output no longer raises.
+    advance_to = Deployment.advance_to
+
+    def failing_advance_to(self, time):
+        advance_to(self, time)
+        if self.time > 0.4:
+            raise RuntimeError("a failure inside the Simulator\nover two lines")
+
+    monkeypatch.setattr(Deployment, "advance_to", failing_advance_to)
+    on_the_bus: list[pd_tau_targets_lcmt] = []
+
+    def listened_lcm(url: str) -> DrakeLcm:
+        bus = DrakeLcm(url)
+        bus.Subscribe(TARGETS_CHANNEL, lambda data: on_the_bus.append(pd_tau_targets_lcmt.decode(data)))
+        buses.append(bus)
+        return bus
+
+    buses: list[DrakeLcm] = []
+    monkeypatch.setattr(pydrake.lcm, "DrakeLcm", listened_lcm)
+    log = tmp_path / "run.lcmlog"
+    arguments = ["--policy", "paloco", "--sim-robot", "--duration", str(duration), "--at", "0", "stand"]
+    assert deploy_main([*arguments, "--log", str(log)]) == 1
+    (bus,) = buses
+    bus.HandleSubscriptions(0)
+    assert not any(on_the_bus[-1].kp) and any(any(message.kp) for message in on_the_bus)  # what went out last
+    error = capsys.readouterr().err
+    assert error.count("\n") == 1 and error.startswith(f"error: {where} at t = 0.40")
+    assert "over two lines; sent damping targets on pd_plustau_targets directly" in error
+    events = [(event.channel, event.data) for event in lcm.EventLog(str(log), "r")]
+    targets = [pd_tau_targets_lcmt.decode(data) for channel, data in events if channel == TARGETS_CHANNEL]
+    assert any(any(message.kp) for message in targets[:-1])  # standing up through the Simulator until then
+    assert not any(targets[-1].kp) and np.allclose(targets[-1].kd, SafetyConfig().damping_kd)
+    legs = [leg_control_data_lcmt.decode(data) for channel, data in events if channel == LEG_CHANNEL]
+    assert any(np.allclose(targets[-1].q_des, leg.q) for leg in legs[-5:])  # a last measured pose
 
 
 def test_a_teacher_policy_is_refused_before_anything_runs():

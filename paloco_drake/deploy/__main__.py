@@ -116,6 +116,7 @@ def main(argv: list[str] | None = None) -> int:
         run_in_lockstep,
     )
     from paloco_drake.deploy.message_log import MessageLog
+    from paloco_drake.deploy.messages import TARGETS_CHANNEL
     from paloco_drake.deploy.safety import Request, SafetyConfig
     from paloco_drake.policies import PolicyLoadError
 
@@ -153,6 +154,7 @@ def main(argv: list[str] | None = None) -> int:
     schedule = list(arguments.schedule)
     reported = 0
     end_time = arguments.duration if arguments.duration is not None else np.inf
+    failure: str | None = None
     try:
         while deployment.time < end_time:
             for line in _keyboard_lines():
@@ -178,17 +180,35 @@ def main(argv: list[str] | None = None) -> int:
             reported = len(deployment.transitions)
     except KeyboardInterrupt:
         print("deploy: interrupted", flush=True)
-    finally:
+    except Exception as error:  # noqa: BLE001 - whatever stopped the loop, the robot must be left damped
+        failure = f"the control loop stopped at t = {deployment.time:.3f} s: {_one_line(error)}"
+    if failure is None:
         # Leave the robot damped: the bridge holds the last targets it received.
-        deployment.request(Request.STOP)
-        stop_time = deployment.time + 2 * CONTROL_PERIOD
-        if arguments.sim_robot:
-            run_in_lockstep(runs, stop_time)
-        else:
-            deployment.advance_to(stop_time)
-        message_log.close()
+        try:
+            deployment.request(Request.STOP)
+            stop_time = deployment.time + 2 * CONTROL_PERIOD
+            if arguments.sim_robot:
+                run_in_lockstep(runs, stop_time)
+            else:
+                deployment.advance_to(stop_time)
+        except (Exception, KeyboardInterrupt) as error:  # noqa: BLE001 - as above
+            failure = f"stopping into damping failed at t = {deployment.time:.3f} s: {_one_line(error)}"
+    if failure is not None:
+        # Past the Simulator, which may be what failed: damping targets straight onto the LCM (and into the log).
+        data = deployment.damping_targets_message().encode()
+        lcm.Publish(TARGETS_CHANNEL, data)
+        message_log.write(TARGETS_CHANNEL, data)
+    message_log.close()
+    if failure is not None:
+        print(f"error: {failure}; sent damping targets on {TARGETS_CHANNEL} directly", file=sys.stderr)
+        return 1
     print(f"deploy: stopped in damping at t = {deployment.time:.2f} s; {message_log.count} messages in {log_path}")
     return 0
+
+
+def _one_line(error: BaseException) -> str:
+    text = " ".join(str(error).split())
+    return f"{type(error).__name__}: {text}" if text else type(error).__name__
 
 
 if __name__ == "__main__":

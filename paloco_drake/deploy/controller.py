@@ -410,6 +410,21 @@ class Deployment:
     def supervisor_context(self) -> Context:
         return self.deploy.supervisor.GetMyContextFromRoot(self.context)
 
+    def damping_targets_message(self) -> pd_tau_targets_lcmt:
+        """DAMPING's targets (Kp 0, the damping Kd, q_des the last measured joint positions), made from the Context
+        without the Simulator: what to send directly on the LCM when the Simulator cannot go on. With Kp 0 q_des
+        adds no torque, so the default pose stands in when the measured pose cannot be read."""
+        n = constants.NUM_JOINTS
+        try:
+            decoder = self.deploy.decoder
+            vector = decoder.get_measured_state_output_port().Eval(decoder.GetMyContextFromRoot(self.context))
+            q = np.nan_to_num(decode_measured_state(vector).joint_positions)
+        except Exception:  # noqa: BLE001 - the Context may be what stopped the Simulator; damping must still go out
+            q = constants.DEFAULT_JOINT_ANGLES.copy()
+        time_us = int(round(self.time * 1e6))
+        kd = np.full(n, self.deploy.supervisor.config.damping_kd)
+        return pd_targets_message(q, np.zeros(n), kd, time_us, time_us // 20000)
+
     @property
     def mode(self) -> Mode:
         return self.deploy.supervisor.supervisor_state(self.supervisor_context()).mode

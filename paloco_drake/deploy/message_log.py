@@ -22,14 +22,21 @@ class MessageLog:
     def __init__(self, drake_lcm: DrakeLcm, path: str | Path, clock: Callable[[], float] | None = None):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._log = lcm.EventLog(str(self.path), "w", overwrite=True)
+        self._log: lcm.EventLog | None = lcm.EventLog(str(self.path), "w", overwrite=True)
         self._clock = clock if clock is not None else time_module.time
         self.count = 0
-        drake_lcm.SubscribeAllChannels(self._write)
+        drake_lcm.SubscribeAllChannels(self.write)
 
-    def _write(self, channel: str, data: bytes) -> None:
+    def write(self, channel: str, data: bytes) -> None:
+        """Logs one message (LCM calls this for each one it hands over; call it for one sent past a Simulator)."""
+        if self._log is None:
+            return
         self._log.write_event(int(round(self._clock() * 1e6)), channel, bytes(data))
         self.count += 1
 
     def close(self) -> None:
-        self._log.close()
+        """Closes the file; messages LCM hands over later are not logged (DrakeLcm has no unsubscribe for all
+        channels, and a closed lcm.EventLog raises)."""
+        if self._log is not None:
+            self._log.close()
+            self._log = None
