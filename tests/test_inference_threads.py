@@ -3,6 +3,9 @@ process's settings, in a Diagram a script composes itself (the README's "Composi
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 import torch
@@ -22,8 +25,24 @@ PROCESS_THREADS = 2
 """The BLAS and torch threads the test gives the process (a 2-core machine's default; pytest may run with 1)."""
 
 
+def numpy_blas_paths() -> set[str]:
+    """The BLAS libraries numpy itself loads (found in a fresh interpreter: this one may have loaded others since,
+    e.g. scipy's own, which the networks do not call)."""
+    script = (
+        "import numpy, threadpoolctl; "
+        "print('\\n'.join(i['filepath'] for i in threadpoolctl.threadpool_info() if i['user_api'] == 'blas'))"
+    )
+    return set(
+        subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True).stdout.split()
+    )
+
+
+NUMPY_BLAS = numpy_blas_paths()
+
+
 def blas_threads() -> list[int]:
-    return [library["num_threads"] for library in threadpool_info() if library["user_api"] == "blas"]
+    """Threads of numpy's BLAS libraries (what MatrixMlp's products run on)."""
+    return [library["num_threads"] for library in threadpool_info() if library["filepath"] in NUMPY_BLAS]
 
 
 @pytest.fixture
