@@ -121,6 +121,40 @@ def test_a_bad_message_keeps_the_robot_in_damping_after_good_ones_resume():
     assert deployment.mode in (Mode.STANDING_UP, Mode.STANDING)
 
 
+def test_the_same_request_again_acts_again():
+    # Requests are events: a second stand after a fault is refused while the fault lasts and stands up once
+    # the messages are good again; a second walk while walking changes nothing and is not refused.
+    lcm_bus = DrakeLcm("memq://")
+    deployment = Deployment(build_deploy_diagram(lcm_bus, "paloco", SafetyConfig(stand_up_duration=0.1)))
+    bridge = ScriptedBridge(lcm_bus)
+    deployment.request(Request.STAND)
+    bridge.run(deployment, 0.3, lambda time: standing_messages())
+    assert deployment.mode == Mode.STANDING
+    bridge.run(deployment, 0.4, lambda time: {})
+    assert deployment.mode == Mode.DAMPING
+    deployment.request(Request.STAND)
+    bridge.run(deployment, 0.45, lambda time: {})
+    assert deployment.mode == Mode.DAMPING
+    assert deployment.transitions[-1][2].startswith("STAND refused: stale state_estimator_data"), deployment.transitions
+    bridge.run(deployment, 0.6, lambda time: standing_messages())
+    assert deployment.mode == Mode.DAMPING  # good messages alone do not stand it up
+    deployment.request(Request.STAND)
+    bridge.run(deployment, 0.8, lambda time: standing_messages())
+    assert [mode for _, mode, _ in deployment.transitions[-2:]] == [Mode.STANDING_UP, Mode.STANDING]
+    deployment.request(Request.WALK)
+    bridge.run(deployment, 0.9, lambda time: standing_messages())
+    deployment.request(Request.WALK)
+    bridge.run(deployment, 1.0, lambda time: standing_messages())
+    assert deployment.mode == Mode.WALKING and deployment.transitions[-1][1:] == (Mode.WALKING, "walk request")
+
+
+def test_the_deploy_commands_same_request_twice_acts_twice(tmp_path, capsys):
+    arguments = ["--policy", "paloco", "--sim-robot", "--duration", "2.1", "--at", "0", "stand", "--at", "1.9", "stand"]
+    assert deploy_main([*arguments, "--log", str(tmp_path / "run.lcmlog")]) == 0
+    printed = capsys.readouterr().out
+    assert printed.count("STANDING_UP  stand request") == 2, printed
+
+
 def test_walk_is_refused_until_standing_and_targets_are_clamped():
     lcm_bus = DrakeLcm("memq://")
     deployment = Deployment(build_deploy_diagram(lcm_bus, "paloco", SafetyConfig(stand_up_duration=0.5)))

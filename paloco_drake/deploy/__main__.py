@@ -8,6 +8,9 @@ with ``--remote``, from the remote's switches (``paloco_drake.deploy.safety``):
     x            stop (damping)
     c VX VY WZ   the command, m/s, m/s, rad/s (without --remote; the sticks give it with --remote)
 
+Each request acts once, the same one again included (``s`` after a fault stands up again, or says why not);
+``x`` damps until the next request.
+
 ``--sim-robot`` runs the simulated Go1 (``paloco_drake.deploy.sim_robot``) in this process on LCM's in-process
 provider, for a dry run on a desk. Every message in and out goes to an LCM log (``--log``).
 """

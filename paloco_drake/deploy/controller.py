@@ -278,7 +278,7 @@ class DeployDiagram:
     subscribers: dict[str, LcmSubscriberSystem]
     publisher: LcmPublisherSystem
     operator_request_port: int
-    """Index of the Diagram's operator_request input (a Request value)."""
+    """Index of the Diagram's operator_request input [a Request value, its sequence number] (Deployment.request)."""
     operator_command_port: int | None
     """Index of the Diagram's operator_command input [vx, vy, wz] (None when the remote's sticks give it)."""
 
@@ -378,15 +378,18 @@ class Deployment:
         self.simulator.set_target_realtime_rate(realtime_rate)
         self.context = self.simulator.get_mutable_context()
         deploy.clock.bind(self.context)
-        self.request(Request.NONE)
+        self._request_count = 0
+        self.deploy.diagram.get_input_port(deploy.operator_request_port).FixValue(self.context, [0.0, 0.0])
         if deploy.operator_command_port is not None:
             self.set_command((0.0, 0.0, 0.0))
         self._initialized = False
 
     def request(self, request: Request) -> None:
-        """Holds `request` on the operator port (it acts once, at the next tick, when it differs from the last)."""
+        """An operator's request, an event: it acts once, at the next tick, even when it is the last one again (of
+        two before a tick, the later); STOP damps until the next request."""
+        self._request_count += 1
         self.deploy.diagram.get_input_port(self.deploy.operator_request_port).FixValue(
-            self.context, np.array([float(request)])
+            self.context, np.array([float(request), float(self._request_count)])
         )
 
     def set_command(self, command: Sequence[float]) -> None:

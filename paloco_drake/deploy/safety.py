@@ -58,13 +58,19 @@ class Mode(enum.IntEnum):
 
 
 class Request(enum.IntEnum):
-    """An operator's or the remote's request; a request acts once, when it changes to it."""
+    """An operator's or the remote's request.
+
+    The operator's are events: each one (a key typed, an ``--at`` entry) comes with a new sequence number on the
+    operator_request port and acts once, at the next tick, the same request again included (a second stand after
+    a fault stands up again, or is refused while the fault lasts). The remote's are its switches' levels: one acts
+    when the switches' request changes to it.
+    """
 
     NONE = 0
     STAND = 1
     WALK = 2
     STOP = 3
-    """Held, not an edge: damping for as long as it is requested."""
+    """Held, not only an edge: damping for as long as it is the operator's latest request or a stop switch is on."""
 
 
 REMOTE_STAND_SWITCH = "left_upper_switch"
@@ -141,7 +147,8 @@ class SupervisorState:
     """rad, joint order; the targets in effect before this tick (None in DAMPING: start from the measured pose)."""
     refused_seen: tuple[int, ...] = (0, 0, 0)
     """Refused messages counted so far on the state, leg and remote channels (a new one is a fault)."""
-    last_operator_request: Request = Request.NONE
+    operator_request_sequence: float = 0.0
+    """The sequence number of the operator's request last taken (a new one on the port is a new request)."""
     last_remote_request: Request = Request.NONE
     transitions: tuple[tuple[float, Mode, str], ...] = field(default_factory=tuple)
     """(t s, new mode, reason) of every change of mode, and of every refused request (with the current mode)."""
@@ -170,7 +177,7 @@ class SafetySupervisor(LeafSystem):
         - policy_joint_target # the policy's q*, rad, joint order (held between its ticks)
         - policy_action       # the policy's action, policy units (held)
         - requested_command   # [vx m/s, vy m/s, wz rad/s] from the operator or the remote
-        - operator_request    # a Request value (a tethered operator's keyboard or script)
+        - operator_request    # [a Request value, its sequence number] (a tethered operator's keyboard or script)
         output_ports:
         - motor_command       # [q_des rad, kp N m/rad, kd N m s/rad] x 12, joint order
         - command             # requested_command while WALKING, else zero
@@ -195,7 +202,7 @@ class SafetySupervisor(LeafSystem):
         self._policy_joint_target = self.DeclareVectorInputPort("policy_joint_target", n)
         self._policy_action = self.DeclareVectorInputPort("policy_action", n)
         self._requested_command = self.DeclareVectorInputPort("requested_command", 3)
-        self._operator_request = self.DeclareVectorInputPort("operator_request", 1)
+        self._operator_request = self.DeclareVectorInputPort("operator_request", 2)
         self._state_index = self.DeclareAbstractState(AbstractValue.Make(SupervisorState()))
         self._motor_command = self.DeclareVectorOutputPort(
             "motor_command", MOTOR_COMMAND_SIZE, self._calc_motor_command
@@ -255,9 +262,10 @@ class SafetySupervisor(LeafSystem):
     def _message_ports(self) -> tuple[InputPort, InputPort, InputPort]:
         return self._state_message, self._leg_message, self._remote_message
 
-    def _operator_request_value(self, context: Context) -> Request:
-        value = float(self._operator_request.Eval(context)[0])
-        return Request(int(value)) if value in (0.0, 1.0, 2.0, 3.0) else Request.NONE
+    def _operator_request_value(self, context: Context) -> tuple[Request, float]:
+        """(the operator's latest request, its sequence number)."""
+        value, sequence = (float(entry) for entry in self._operator_request.Eval(context))
+        return (Request(int(value)) if value in (0.0, 1.0, 2.0, 3.0) else Request.NONE), sequence
 
     def fault(self, context: Context) -> str | None:
         """The first fault visible on the inputs at the context's time (None: none), in the module's order."""
@@ -278,7 +286,7 @@ class SafetySupervisor(LeafSystem):
             age = now - received.receive_time
             if not age <= timeout:
                 return f"stale {channel}: no message for {age * 1e3:.0f} ms (timeout {timeout * 1e3:.0f} ms)"
-        if self._operator_request_value(context) == Request.STOP:
+        if self._operator_request_value(context)[0] == Request.STOP:
             return "stop input (operator)"
         if config.use_remote and remote_request(self._remote_message.Eval(context).message) == Request.STOP:
             return "stop input (remote)"
@@ -345,10 +353,10 @@ class SafetySupervisor(LeafSystem):
         q_des, kp, _ = self.motor_command(context)
         # The command in effect until now: the next targets are clamped to a step from it.
         new = replace(old, last_command_q=q_des if np.any(kp > 0.0) else None)
-        operator = self._operator_request_value(context)
-        request = operator if operator != old.last_operator_request else Request.NONE
+        operator, sequence = self._operator_request_value(context)
+        request = operator if sequence != old.operator_request_sequence else Request.NONE
         refused = tuple(port.Eval(context).refused for port in self._message_ports())
-        new = replace(new, last_operator_request=operator, refused_seen=refused)
+        new = replace(new, operator_request_sequence=sequence, refused_seen=refused)
         if self._config.use_remote:
             received: ReceivedMessage = self._remote_message.Eval(context)
             remote = remote_request(received.message) if received.message is not None else Request.NONE
@@ -378,7 +386,7 @@ class SafetySupervisor(LeafSystem):
             new = enter(Mode.STANDING_UP, "stand request", stand_start_pose=np.array(start, dtype=float))
         elif request == Request.WALK and old.mode == Mode.STANDING:
             new = enter(Mode.WALKING, "walk request")
-        elif request == Request.WALK:
+        elif request == Request.WALK and old.mode != Mode.WALKING:
             new = replace(
                 new, transitions=(*new.transitions, (now, old.mode, f"WALK refused: stand first ({old.mode.name})"))
             )
