@@ -88,6 +88,25 @@ def test_stale_state_is_judged_on_the_diagram_clock():
     )
 
 
+def test_a_stale_remote_alone_is_judged_on_the_diagram_clock():
+    # State and leg messages go on; only rc_command stops at 0.30 s: damping when its last message is older than
+    # remote_timeout (not state_timeout, and not before), for a controller that takes its commands from the remote.
+    lcm_bus = DrakeLcm("memq://")
+    config = SafetyConfig(stand_up_duration=0.1, use_remote=True)
+    deployment = Deployment(build_deploy_diagram(lcm_bus, "paloco", config))
+    bridge = ScriptedBridge(lcm_bus)
+    deployment.request(Request.STAND)
+    bridge.run(deployment, 0.30, lambda time: standing_messages())
+    last_remote_time = max(t for t in np.arange(0, 0.30, 0.005) + 0.00125 if t < 0.30)
+    without_remote = SAFETY_TRIGGERS["stale remote"]
+    bridge.run(deployment, last_remote_time + config.remote_timeout - 0.001, lambda time: without_remote())
+    assert deployment.mode == Mode.STANDING, deployment.transitions
+    bridge.run(deployment, last_remote_time + config.remote_timeout + 0.1, lambda time: without_remote())
+    assert deployment.mode == Mode.DAMPING and deployment.transitions[-1][2].startswith("stale rc_command")
+    timeout_time = last_remote_time + config.remote_timeout
+    assert 0.0 <= bridge.first_damping_after(timeout_time) - timeout_time <= CONTROL_PERIOD
+
+
 def test_a_lasting_fault_is_one_transition_not_one_a_tick():
     # A stale stream's age grows at every tick: still one fault, recorded (and printed by the deploy command) once.
     lcm_bus = DrakeLcm("memq://")

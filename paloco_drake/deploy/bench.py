@@ -128,6 +128,9 @@ def _stop_switch() -> dict[str, bytes]:
 
 SAFETY_TRIGGERS: dict[str, Callable[[], dict[str, bytes]]] = {
     "stale state": lambda: {},
+    "stale remote": lambda: {
+        channel: data for channel, data in standing_messages().items() if channel != REMOTE_CHANNEL
+    },
     "non-finite value": _non_finite,
     "tilt": lambda: standing_messages(quaternion_WB=_tilted(np.radians(70.0))),
     "joint past limit": _past_limit,
@@ -138,7 +141,7 @@ SAFETY_TRIGGERS: dict[str, Callable[[], dict[str, bytes]]] = {
     },
     "bad message (wrong size)": lambda: {**standing_messages(), STATE_CHANNEL: standing_messages()[STATE_CHANNEL][:-4]},
 }
-"""The bridge's messages of each broken input (the stale state publishes nothing)."""
+"""The bridge's messages of each broken input (the stale state publishes nothing, the stale remote no rc_command)."""
 
 
 def damping_latency(
@@ -146,8 +149,8 @@ def damping_latency(
 ) -> tuple[float, Deployment, ScriptedBridge]:
     """s from the broken input to the first damping targets, for a controller standing on a scripted bridge.
 
-    The default trigger time is just after a tick's targets went out, the worst phase. For the stale state the
-    trigger is the last message's time plus the timeout.
+    The default trigger time is just after a tick's targets went out, the worst phase. For a stale stream the
+    trigger is its last message's time plus its timeout.
     """
     lcm = DrakeLcm("memq://")
     config = SafetyConfig(stand_up_duration=0.1, use_remote=use_remote)
@@ -163,8 +166,9 @@ def damping_latency(
             return standing_messages()
         return broken()
 
-    bridge.run(deployment, trigger_time + 0.1, messages)
-    start = last_good[0] + config.state_timeout if trigger == "stale state" else trigger_time
+    timeout = {"stale state": config.state_timeout, "stale remote": config.remote_timeout}.get(trigger)
+    bridge.run(deployment, trigger_time + (timeout or 0.0) + 0.1, messages)
+    start = last_good[0] + timeout if timeout is not None else trigger_time
     return bridge.first_damping_after(start) - start, deployment, bridge
 
 
