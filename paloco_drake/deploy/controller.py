@@ -145,7 +145,7 @@ class BridgeObservation(LeafSystem):
         input_ports:
         - measured_state    # MeasuredStateDecoder's output
         - command           # [vx m/s, vy m/s, wz rad/s]
-        - last_action       # the action the robot carried out last (policy units)
+        - last_action       # the policy's last action while walking, else zero (policy units; before the clamps)
         output_ports:
         - observation       # o_t (45), scaled
     """

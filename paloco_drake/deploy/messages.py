@@ -93,7 +93,8 @@ class ReceivedMessage:
     receive_time: float = -np.inf
     """s, on the receiving Diagram's clock: when the newest one was taken in (-inf: never)."""
     refused: int = 0
-    """How many messages were refused so far (a refused one followed at once by a good one still counts)."""
+    """How many messages were refused so far (a refused one followed by a good one still counts, if the Simulator
+    stepped between them: CheckedMessageSerializer)."""
     last_refusal: str | None = None
     """Why the newest refused one was refused."""
 
@@ -141,7 +142,20 @@ class CheckedMessageSerializer(SerializerInterface):
     buffer as far as it goes); this one gives the subscriber a ReceivedMessage with the reason instead, so the
     safety supervisor sees a bad message as a fault and holds the robot in damping. A message with a NaN or an
     infinity in a field is refused too. Each message is stamped with a sequence number and its time of receipt
-    (``clock``), and the count of refused ones, so that one bad message between good ones is still seen.
+    (``clock``), and the count of refused ones, so that one bad message between good ones is still seen (if Drake
+    deserializes it: below).
+
+    State outside the Context: the sequence number, the refused count and the last refusal are counted in this
+    Python object, and each ReceivedMessage (the subscriber's abstract state, in the Context) carries a copy. Why:
+    Drake calls Deserialize(bytes, value) without a Context, and SerializerInterface says nothing of what `value`
+    holds on entry (Drake's LcmSubscriberSystem passes its current state, the previous ReceivedMessage, but that is
+    its implementation, not the interface), so a count across messages has nowhere else to live. The supervisor
+    compares the copies with the counts it saw last, in its own state (``refused_seen``). So: one serializer per
+    subscriber; a Context made afresh for the same Diagram, or a Simulator reset, keeps the counts (build a new
+    Diagram for a new run); and they count what Drake deserializes, which is not every message: the subscriber
+    keeps only the newest bytes received between two Simulator steps, so a message followed by another on its
+    channel before the next step is never seen here (the bridge sends ten a channel in a 20 ms period, and the
+    controller's Simulator steps at its few events in it).
     """
 
     def __init__(self, channel: str, clock: ReceiptClock | None = None):

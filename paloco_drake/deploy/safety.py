@@ -181,7 +181,7 @@ class SafetySupervisor(LeafSystem):
         output_ports:
         - motor_command       # [q_des rad, kp N m/rad, kd N m s/rad] x 12, joint order
         - command             # requested_command while WALKING, else zero
-        - last_action         # policy_action while WALKING, else zero (the action the robot carried out)
+        - last_action         # policy_action while WALKING, else zero: the last action of the next o_t
         - mode                # the Mode value
         - status              # SupervisorState (abstract)
     """
@@ -248,6 +248,9 @@ class SafetySupervisor(LeafSystem):
         return self._command
 
     def get_last_action_output_port(self) -> OutputPort:
+        """The policy's action (policy units, the mixer's clipped one) while WALKING, else zero: the last action o_t
+        reads, as in training. It is the policy's action before this supervisor's clamps of q* (target range,
+        largest step), not necessarily what the robot was sent."""
         return self._last_action
 
     def get_mode_output_port(self) -> OutputPort:
