@@ -2,12 +2,15 @@
 
 import csv
 import os
+import re
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 import torch
 
+import paloco_drake.evaluation as evaluation_module
 from paloco_drake.policies import load_policy_file, save_policy
 from paloco_drake.policy.student import StudentPolicy
 from paloco_drake.simulate import main
@@ -143,11 +146,41 @@ def test_a_policy_file_with_nan_weights_is_refused_before_the_run(tmp_path, caps
     assert "simulated" not in captured.out
 
 
-def test_the_pendulum_scenario_reports_the_delivered_impulse(tmp_path, capsys):
+def test_the_pendulum_scenario_reports_the_delivered_impulse(tmp_path, capsys, monkeypatch):
+    # The run's log, kept from the real run_scenario that simulate calls, to hold the printed figures against.
+    runs, run_scenario = [], evaluation_module.run_scenario
+
+    def run_scenario_keeping_the_log(evaluation, scenario, *args, **kwargs):
+        runs.append((scenario, run_scenario(evaluation, scenario, *args, **kwargs)))
+        return runs[-1][1]
+
+    monkeypatch.setattr(evaluation_module, "run_scenario", run_scenario_keeping_the_log)
     assert main(["--scenario", "pendulum", "--pendulum-mass", "4.6", "--duration", "4.1", "--out", str(tmp_path)]) == 0
     printed = capsys.readouterr().out
-    assert "pendulum (4.6 kg): contact from t = 3.9" in printed
-    assert "delivered impulse (N s, world x y z) first strike" in printed
+    number = r"([+-]?\d+\.\d+)"
+    vector = rf"\({number}, {number}, {number}\)"
+    line = re.search(
+        rf"pendulum \(4\.6 kg\): contact from t = {number} s; delivered impulse \(N s, world x y z\) "
+        rf"first strike {vector}, in all {vector}",
+        printed,
+    )
+    assert line is not None, printed
+    ((scenario, log),) = runs
+    pendulum, config = log.pendulum, log.pendulum.config
+    contact_time = float(line[1])
+    first_strike_W = np.array([float(line[k]) for k in (2, 3, 4)])
+    # When: the bob's surface meets the trunk's face reach_before_bottom before the bottom of the swing, which it
+    # reaches at the hit time. The plant steps every 5 ms and the bob starts swinging at the first step after the
+    # release, so the first step that sees contact falls within a step and a half of that (as the aim test).
+    expected_contact = scenario.pendulum.hit_time - config.reach_before_bottom / config.bottom_speed
+    assert abs(contact_time - expected_contact) <= 1.5 * pendulum.time_step
+    # What: the printed first-strike impulse is what the bob lost, its mass times its velocity change across the
+    # strike, along its swing (the contact is the only horizontal force on it there: gravity is vertical and the
+    # rod within a degree of the vertical; rod tension makes the vertical components differ).
+    swing_W = np.array([-np.sin(pendulum.swing_yaw), np.cos(pendulum.swing_yaw), 0.0])
+    strike = pendulum.first_strike
+    v_bob_change_W = pendulum.bob_motion[strike.start - 1, 3:6] - pendulum.bob_motion[strike.stop, 3:6]
+    assert first_strike_W @ swing_W == pytest.approx(config.bob_mass * v_bob_change_W @ swing_W, rel=0.02)
 
 
 @pytest.mark.parametrize("teacher", ["paloco_teacher", "sefa_teacher", "robust_teacher"])
