@@ -269,11 +269,15 @@ def hit_figures(log, hit_time: float, pulse: float) -> tuple[dict, np.ndarray]:
 
 def run_trial(policy_module, protocol: Protocol, hit_time: float) -> dict:
     """One trial: the run, its log resampled at SAMPLE_PERIOD, and its figures."""
-    from paloco_drake.evaluation import build_evaluation_diagram, run_scenario
+    from paloco_drake.evaluation import build_evaluation_diagram, needs_sampled_output_ports, run_scenario
     from paloco_drake.scene import PlantConfig
 
     scenario = trial_scenario(protocol, hit_time)
-    plant_config = PlantConfig(go1_model=protocol.go1_model) if protocol.go1_model is not None else None
+    plant_config = None
+    if protocol.go1_model is not None:
+        plant_config = PlantConfig(
+            go1_model=protocol.go1_model, sampled_output_ports=needs_sampled_output_ports(policy_module)
+        )
     evaluation = build_evaluation_diagram(scenario, policy_module, plant_config, log_period=SAMPLE_PERIOD)
     log = run_scenario(evaluation, scenario)
     if not (np.all(np.isfinite(log.p_WB)) and np.all(np.isfinite(log.quaternion_WB))):

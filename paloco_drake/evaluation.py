@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import time as time_module
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 import torch
@@ -127,6 +127,14 @@ def scenario_actuator_observation(scenario: Scenario) -> np.ndarray:
     )
 
 
+def needs_sampled_output_ports(policy_module: torch.nn.Module | str) -> bool:
+    """Whether `policy_module`'s evaluation systems read the contact forces of the last plant step, so that its
+    plant must be built with PlantConfig(sampled_output_ports=True): a teacher's S_t (PrivilegedState) does;
+    a student, PA-LOCO or baseline policy reads none and runs faster on the default live ports."""
+    module = load_policy(policy_module) if isinstance(policy_module, str) else policy_module
+    return isinstance(module, TeacherPolicy)
+
+
 def add_evaluation_systems(
     builder: DiagramBuilder,
     scene: Go1Scene,
@@ -176,7 +184,7 @@ def add_evaluation_systems(
         if not plant.has_sampled_output_ports():
             raise ValueError(
                 "a teacher's S_t reads the contact forces of the last plant step: build its plant with "
-                "PlantConfig(sampled_output_ports=True) (or None, which add_plant takes as sampled)"
+                "PlantConfig(sampled_output_ports=True) (the default, False, gives live output ports)"
             )
         # The teacher reads F_t, T_t and S_t, made from the plant by the privileged-observation systems.
         force_history = add("force_history", ForceHistory(scene.indexing, offset=offset))
@@ -293,9 +301,10 @@ def build_evaluation_diagram(
     """Wires the Go1 scene and the evaluation systems for `scenario`, with loggers on the signals of interest.
 
     With `builder` and `scene` given (a finalized plant the caller composed, e.g. with an extra body),
-    the systems are added to that builder; otherwise a new builder gets add_go1_scene(scenario.terrain).
-    `policy_offset` (s) overrides the offset of the 50 Hz events (default: policy_event_offset),
-    e.g. 0.0 to study the one-plant-step latency that training does not have.
+    the systems are added to that builder; otherwise a new builder gets add_go1_scene(scenario.terrain), with
+    `plant_config` as given, or without one PlantConfig() with sampled output ports where the policy needs them
+    (needs_sampled_output_ports: a teacher). `policy_offset` (s) overrides the offset of the 50 Hz events
+    (default: policy_event_offset), e.g. 0.0 to study the one-plant-step latency that training does not have.
     """
     if (builder is None) != (scene is None):
         raise ValueError("give both builder and scene (a prebuilt scene in that builder), or neither")
@@ -303,11 +312,10 @@ def build_evaluation_diagram(
     pendulum = None
     if builder is None:
         builder = DiagramBuilder()
-        plant_config = plant_config if plant_config is not None else PlantConfig()
-        if plant_config.sampled_output_ports is None:
+        if plant_config is None:
             # Live ports for a student (the foot-contact log's contact results are computed only when logged, and
             # the plant step reuses them); a teacher's S_t reads the last step's contact forces, held by sampled ones.
-            plant_config = replace(plant_config, sampled_output_ports=isinstance(policy_module, TeacherPolicy))
+            plant_config = PlantConfig(sampled_output_ports=needs_sampled_output_ports(policy_module))
         if scenario.pendulum is None:
             scene = add_go1_scene(builder, plant_config, scenario.terrain)
         else:

@@ -137,13 +137,14 @@ class PlantConfig:
     contact: ContactParameters = field(default_factory=ContactParameters)
     joint_pd: str = "system"
     """One of JOINT_PD_LOCATIONS (module docstring): "system" (the default) or "plant"."""
-    sampled_output_ports: bool | None = None
-    """Whether the plant's output ports (contact results, net actuation) are sampled: computed at every step and
-    holding that step's results (Drake's default, and what None means to add_plant), or live (False): computed
-    only when a system reads them, for the step about to be taken from the current state, which that step then
-    reuses. Live ports make the evaluation loop about a tenth faster; a teacher's S_t needs sampled ones (the
-    contact forces of the last step, as the training env's sensors). build_evaluation_diagram turns None into
-    the one its policy needs."""
+    sampled_output_ports: bool = False
+    """Whether the plant's output ports (contact results, net actuation) are sampled (True, Drake's own default):
+    computed at every step and holding that step's results, or live (False, the default here): computed only
+    when a system reads them, for the step about to be taken from the current state, which that step then
+    reuses. Live ports make the loop about a tenth faster. What reads the contact forces of the last step, as
+    the training env's sensors do, asks for sampled ones: a teacher's S_t (PrivilegedState), so
+    build_evaluation_diagram rejects a teacher on a live plant, and makes a sampled one for a teacher when it
+    makes the plant itself (paloco_drake.evaluation.needs_sampled_output_ports)."""
 
     go1_model: Go1ModelFile | None = None
     """The Go1 model file add_go1_scene loads (None: the project's go1.xml; paloco_drake.go1_model)."""
@@ -356,7 +357,7 @@ def add_plant(builder: DiagramBuilder, plant_config: PlantConfig | None = None) 
         MultibodyPlantConfig(
             time_step=plant_config.time_step,
             contact_model="point",
-            use_sampled_output_ports=plant_config.sampled_output_ports is not False,
+            use_sampled_output_ports=plant_config.sampled_output_ports,
             discrete_contact_approximation=plant_config.discrete_contact_approximation,
         ),
         builder,

@@ -129,7 +129,7 @@ def main(argv: list[str] | None = None) -> int:
     except Go1ModelError as error:
         return fail(f"--go1-model: {error}")
 
-    from paloco_drake.evaluation import build_evaluation_diagram, run_scenario
+    from paloco_drake.evaluation import build_evaluation_diagram, needs_sampled_output_ports, run_scenario
     from paloco_drake.plotting import plot_simulation_log
 
     meshcat = None
@@ -142,7 +142,7 @@ def main(argv: list[str] | None = None) -> int:
     if go1_model is not None:
         from paloco_drake.scene import PlantConfig
 
-        plant_config = PlantConfig(go1_model=go1_model)
+        plant_config = PlantConfig(go1_model=go1_model, sampled_output_ports=needs_sampled_output_ports(policy))
     evaluation = build_evaluation_diagram(scenario, policy, plant_config=plant_config, meshcat=meshcat)
     for note in evaluation.scene.go1.notes if go1_model is not None else ():
         print(f"go1 model: {note}")

@@ -146,7 +146,8 @@ def test_the_terrain_scan_is_the_training_height_map_sampling(kind):
 
 def standing_drake_state_observation(duration: float) -> tuple[np.ndarray, Go1State]:
     builder = DiagramBuilder()
-    scene = add_go1_scene(builder)
+    # S_t's foot forces are the last step's, as the env's sensors: sampled contact results.
+    scene = add_go1_scene(builder, PlantConfig(sampled_output_ports=True))
     plant = scene.plant
     pd = builder.AddNamedSystem("pd", PdController(scene.indexing))
     target = builder.AddNamedSystem("target", ConstantVectorSource(constants.DEFAULT_JOINT_ANGLES))
@@ -254,12 +255,23 @@ def test_the_teacher_chain_equals_the_torch_module(name, clipped):
 def test_the_evaluation_plant_samples_its_output_ports_for_a_teacher_only():
     """Live output ports for a student (faster); a teacher's S_t needs the last step's contact forces (sampled)."""
     scenario = make_scenario("stand", duration=0.1)
+    assert not add_go1_scene(DiagramBuilder(), PlantConfig()).plant.has_sampled_output_ports()  # the default: live
     assert not build_evaluation_diagram(scenario, load_policy("paloco")).scene.plant.has_sampled_output_ports()
     assert build_evaluation_diagram(scenario, load_policy("paloco_teacher")).scene.plant.has_sampled_output_ports()
-    with pytest.raises(ValueError, match="sampled_output_ports=True"):
-        build_evaluation_diagram(
-            scenario, load_policy("paloco_teacher"), plant_config=PlantConfig(sampled_output_ports=False)
-        )
+    # A plant config the caller gives is taken as it is: the default's live ports are refused for a teacher, in a
+    # message that says what to set, and so is a composed scene (README, "Composing a scene") on them.
+    tells_what_to_set = r"build its plant with PlantConfig\(sampled_output_ports=True\)"
+    with pytest.raises(ValueError, match=tells_what_to_set):
+        build_evaluation_diagram(scenario, load_policy("paloco_teacher"), plant_config=PlantConfig())
+    for sampled_output_ports in (False, True):
+        builder = DiagramBuilder()
+        scene = add_go1_scene(builder, PlantConfig(sampled_output_ports=sampled_output_ports))
+        if sampled_output_ports:
+            evaluation = build_evaluation_diagram(scenario, load_policy("paloco_teacher"), builder=builder, scene=scene)
+            assert set(evaluation.privileged) == {"force", "terrain", "state"}
+        else:
+            with pytest.raises(ValueError, match=tells_what_to_set):
+                build_evaluation_diagram(scenario, load_policy("paloco_teacher"), builder=builder, scene=scene)
 
 
 def _teacher_of_a_t() -> TeacherPolicy:

@@ -11,6 +11,7 @@ import pytest
 import torch
 
 import paloco_drake.evaluation as evaluation_module
+from paloco_drake.models.go1 import constants
 from paloco_drake.policies import load_policy_file, save_policy
 from paloco_drake.policy.student import StudentPolicy
 from paloco_drake.simulate import main
@@ -186,6 +187,14 @@ def test_the_pendulum_scenario_reports_the_delivered_impulse(tmp_path, capsys, m
 @pytest.mark.parametrize("teacher", ["paloco_teacher", "sefa_teacher", "robust_teacher"])
 def test_the_teachers_run_in_drake(teacher, tmp_path, capsys):
     assert main(["--policy", teacher, "--scenario", "walk", "--duration", "2.0", "--out", str(tmp_path)]) == 0
+    assert "stayed up" in capsys.readouterr().out
+
+
+def test_a_teacher_runs_on_a_go1_model_file(tmp_path, capsys):
+    # A plant config of the entry point's own (the model file) asks for the sampled contact results S_t reads.
+    model = str(constants.go1_mjcf_path())
+    arguments = ["--policy", "paloco_teacher", "--go1-model", model, "--duration", "0.5", "--out", str(tmp_path)]
+    assert main(arguments) == 0
     assert "stayed up" in capsys.readouterr().out
 
 

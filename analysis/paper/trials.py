@@ -55,9 +55,10 @@ def run_trial(
         ScenarioRun,
         add_evaluation_systems,
         build_evaluation_diagram,
+        needs_sampled_output_ports,
         policy_event_offset,
     )
-    from paloco_drake.scene import add_go1_scene
+    from paloco_drake.scene import PlantConfig, add_go1_scene
     from paloco_drake.systems.network import MatrixMlp, NetworkSystem
     from paloco_drake.systems.privileged_observation import ForceHistory
 
@@ -67,6 +68,9 @@ def run_trial(
         if scenario.pendulum is not None:
             raise ValueError("latents are logged on scenarios without a pendulum")
         builder = DiagramBuilder()
+        if plant_config is None:
+            # A teacher's latents (the t-SNE's l^T, l^S) come from its S_t: the last step's contact forces.
+            plant_config = PlantConfig(sampled_output_ports=needs_sampled_output_ports(policy_module))
         scene = add_go1_scene(builder, plant_config, scenario.terrain)
         systems = add_evaluation_systems(builder, scene, scenario, policy_module, log_period=SAMPLE_PERIOD)
         if log_latent:
