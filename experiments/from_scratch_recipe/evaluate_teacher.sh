@@ -8,8 +8,10 @@ set -euo pipefail
 run=${1:?usage: evaluate_teacher.sh RUN_FOLDER OUT_FOLDER [CHECKPOINT]}
 out=${2:?usage: evaluate_teacher.sh RUN_FOLDER OUT_FOLDER [CHECKPOINT]}
 mkdir -p "$out"
-if [ -n "${3:-}" ]; then
-  python -m training.export --run "$run" --checkpoint "$3" --out "$out/teacher.pt"
+run=$(realpath "$run"); out=$(realpath "$out"); checkpoint=${3:+$(realpath "$3")}
+cd "$(dirname "$0")/../.."  # training/ runs from the repository root
+if [ -n "$checkpoint" ]; then
+  python -m training.export --run "$run" --checkpoint "$checkpoint" --out "$out/teacher.pt"
 else
   python -m training.export --run "$run" --out "$out/teacher.pt"
 fi
