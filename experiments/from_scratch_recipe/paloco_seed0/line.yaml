@@ -1,0 +1,3 @@
+variant: paloco
+seed: 0
+preset: cpu
