@@ -5,7 +5,8 @@ ICRA 2024); this module supplies the mirror of the env's observation groups, fro
 policy trained so walks the same on both sides of its body: without it the cpu teachers turned under a zero
 yaw-rate command (-0.03 rad/s) and loaded their front feet unequally (duty factors 0.35 right, 0.48 left).
 Augmentation alone hardly moves a policy that is far from symmetric (a mirrored sample's PPO ratio is then near 0);
-rsl_rl's mirror loss (PpoConfig.mirror_loss_coefficient) does (experiments/shipped_policies_fine_tune_chain/generation5.md).
+rsl_rl's mirror loss (PpoConfig.mirror_loss_coefficient) does
+(experiments/shipped_policies_fine_tune_chain/generation5.md).
 """
 
 from __future__ import annotations
