@@ -9,7 +9,8 @@ the mirror of the teacher's actions and the teacher's latent of the mirrored pri
 (training.algorithms.symmetry), so the student learns the same gait on both sides of its body. Without it a student
 of a near-symmetric teacher stepped sideways: generation 6's, +0.029 m/s on flat ground under a zero vy command and
 +0.066 on stairs in MuJoCo, against the teacher's +0.002 and +0.005
-(experiments/shipped_policies_fine_tune_chain/generation6.md). The update also logs ``mirror``, MSE(pi(mirror o), mirror pi(o)) of the student's actions, with or without the augmentation.
+(experiments/shipped_policies_fine_tune_chain/generation6.md). The update also logs ``mirror``, MSE(pi(mirror o),
+mirror pi(o)) of the student's actions, with or without the augmentation.
 """
 
 from __future__ import annotations
