@@ -55,6 +55,7 @@ from pydrake.multibody.tree import (
 )
 from pydrake.systems.framework import BasicVector, Context, InputPort, LeafSystem, OutputPort
 
+from paloco_drake.models.go1 import constants
 from paloco_drake.rotations import yaw_from_quaternion
 from paloco_drake.scene import ContactParameters, Go1Model, TerrainModel, contact_properties
 
@@ -63,7 +64,7 @@ R_WF = RotationMatrix(np.array([[0.0, -1.0, 0.0], [0.0, 0.0, 1.0], [-1.0, 0.0, 0
 +y (PendulumModel.hold turns it about world z by the swing's yaw)."""
 PARKED_PIVOT_W = np.array([0.0, 20.0, 3.0])
 """m; where the pendulum hangs, locked, before it is aimed (far from the robot)."""
-GRAVITY = 9.81
+GRAVITY = constants.STANDARD_GRAVITY
 """m/s^2; Drake's default gravity magnitude."""
 PENDULUM_MASSES = (2.2, 4.6)
 """kg; the two bobs of the protocol."""

@@ -201,11 +201,6 @@ def actuator_observation(
 BLINDABLE_CHANNELS = ("force", "terrain", "state")
 """The privileged groups a teacher evaluation can blind, one at a time."""
 
-NOMINAL_FRICTION = 1.0
-"""The model's ground friction coefficient (models/go1/mujoco_spec.add_ground_plane's)."""
-STANDARD_GRAVITY = 9.81
-"""m/s^2."""
-
 
 def nil_force_observation(like):
     """F_t of a zero force history: no external force in the last 10 steps (zeros of like's shape and kind)."""
@@ -227,8 +222,8 @@ def nominal_state_observation(command, like):
     nominal = like * 0.0
     velocity = STATE_SLICES["base_lin_vel"]
     nominal[..., velocity.start : velocity.start + 2] = command[..., :2] * STATE_SCALES[velocity.start]
-    nominal[..., STATE_SLICES["friction"]] = NOMINAL_FRICTION * STATE_SCALES[STATE_SLICES["friction"].start]
+    nominal[..., STATE_SLICES["friction"]] = constants.GROUND_FRICTION * STATE_SCALES[STATE_SLICES["friction"].start]
     forces = STATE_SLICES["foot_contact_forces"]
-    weight_per_foot = constants.TOTAL_MASS * STANDARD_GRAVITY / constants.NUM_LEGS
+    weight_per_foot = constants.TOTAL_MASS * constants.STANDARD_GRAVITY / constants.NUM_LEGS
     nominal[..., forces.start + 2 : forces.stop : 3] = weight_per_foot * STATE_SCALES[forces.start + 2]
     return nominal

@@ -54,7 +54,7 @@ from paloco_drake.scenarios import Scenario
 from paloco_drake.scene import Go1Scene, PlantConfig, add_go1_scene, encode_state, set_joint_damping
 from paloco_drake.systems import FootContactSensor, ForceDisturbance
 
-GRAVITY_W = np.array([0.0, 0.0, -9.81])
+GRAVITY_W = np.array([0.0, 0.0, -constants.STANDARD_GRAVITY])
 """m/s^2; what an accelerometer at rest reads the opposite of."""
 STATE_PUBLISH_OFFSET = 0.25 * constants.SIMULATION_TIME_STEP
 """s; a step's state goes out a quarter step after the step (module docstring)."""

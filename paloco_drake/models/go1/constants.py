@@ -50,6 +50,10 @@ HIP_LATERAL_OFFSET = 0.08
 
 TOTAL_MASS = 12.743448
 """kg; trunk 5.204 + 4 x (hip 0.68 + thigh 1.009 + calf 0.195862)."""
+STANDARD_GRAVITY = 9.81
+"""m/s^2; the gravity both simulators and the models use."""
+GROUND_FRICTION = 1.0
+"""The nominal ground friction coefficient (MuJoCo's ground plane; S_t's nominal friction)."""
 
 # The paper's default standing pose (hip -0.1 right / +0.1 left, thigh 0.8 front / 1.0 rear, calf -1.5).
 _DEFAULT_BY_LEG = {

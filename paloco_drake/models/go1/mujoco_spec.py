@@ -33,7 +33,7 @@ def go1_spec(time_step: float = constants.SIMULATION_TIME_STEP) -> mujoco.MjSpec
     return spec
 
 
-def add_ground_plane(spec: mujoco.MjSpec, friction: float = 1.0) -> mujoco.MjsGeom:
+def add_ground_plane(spec: mujoco.MjSpec, friction: float = constants.GROUND_FRICTION) -> mujoco.MjsGeom:
     """A flat ground plane at z = 0 whose friction coefficient governs every robot contact."""
     ground = spec.worldbody.add_geom()
     ground.name = GROUND_GEOM_NAME
@@ -47,7 +47,9 @@ def add_ground_plane(spec: mujoco.MjSpec, friction: float = 1.0) -> mujoco.MjsGe
     return ground
 
 
-def go1_on_flat_ground(friction: float = 1.0, time_step: float = constants.SIMULATION_TIME_STEP) -> mujoco.MjModel:
+def go1_on_flat_ground(
+    friction: float = constants.GROUND_FRICTION, time_step: float = constants.SIMULATION_TIME_STEP
+) -> mujoco.MjModel:
     """A compiled MuJoCo model of the Go1 on flat ground."""
     spec = go1_spec(time_step)
     add_ground_plane(spec, friction)
