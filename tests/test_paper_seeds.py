@@ -1,5 +1,6 @@
 """analysis.paper's seeds experiment on hand-made per-seed figures whose answers are known."""
 
+import csv
 import json
 import math
 
@@ -110,6 +111,10 @@ def test_the_quick_section_writes_its_files_and_says_the_figures_are_examples(tm
         assert (run.out / name).stat().st_size > 0
     assert (run.out / "seeds.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "| MuJoCo 16.6 N s | LO PA-LOCO < MEFA |" in section.body
+    assert "teachers' channels: 14 help, 6 hurt, 30 not resolved" in section.verdict
+    assert "seeds_teachers.csv" in section.files
+    assert "| SEFA | force | MuJoCo 40 N side force | abs(vy) (m/s) | 0.12 / 0.31 |" in section.body
+    assert len(list(csv.DictReader((run.out / "seeds_teachers.csv").open()))) == 50
 
 
 def set_figure(folder, line, seed, case, name, value):
@@ -161,3 +166,182 @@ def test_the_command_refuses_a_bad_seed_folder_in_one_line_before_any_work(tmp_p
         in (error[-1])
     )
     assert not out.exists()
+
+
+# The teachers' blind ablations.
+
+
+def write_teacher(folder, line, seed, case, condition="intact", hit_times=(3.0, 3.5), **figures):
+    """One teacher evaluation file as evaluate_line.sh names it, with the given figures over defaults."""
+    seed_folder = folder / line / f"seed_{seed}"
+    seed_folder.mkdir(parents=True, exist_ok=True)
+    if case == "side_force_40":
+        record = {"survival_rate": 1.0, "mean_lateral_velocity": 0.1, "mean_yaw_rate": 0.05}
+    else:
+        record = {"success_rate": 1.0, "lateral_offset": 1.0, "recovery_time": 0.5, "height_offset": -0.01}
+        record["per_trial"] = [{"hit_time": t, "success": True} for t in hit_times]
+    if condition != "intact":
+        record["blind"] = condition.removeprefix("blind_")
+    record.update(figures)
+    suffix = "" if condition == "intact" else f"_{condition}"
+    (seed_folder / f"{line}_teacher_eval_{case}{suffix}.json").write_text(json.dumps(record))
+
+
+def the_ablation(found, line, channel, case, figure):
+    (match,) = [a for a in found if (a.line, a.channel, a.case, a.figure) == (line, channel, case, figure)]
+    return match
+
+
+def paloco_teacher_folder(tmp_path):
+    """Three seeds of the PA-LOCO line's teacher at 16.6 N s: blinding force lengthens LO by 0.2, 0.3 and 0.25 m
+    and lowers SR by 10, 12 and 11 points, blinding terrain shortens LO by 0.1, 0.15 and 0.12 m; RT never moves."""
+    folder = tmp_path / "evaluations"
+    intact_lo, intact_sr = (1.0, 1.4, 0.8), (1.0, 0.98, 0.96)
+    for seed, (lo, sr, force, sr_drop, terrain) in enumerate(
+        zip(intact_lo, intact_sr, (0.2, 0.3, 0.25), (0.10, 0.12, 0.11), (0.1, 0.15, 0.12))
+    ):
+        write_teacher(folder, "paloco", seed, "impact_16_6", lateral_offset=lo, success_rate=sr)
+        write_teacher(
+            folder, "paloco", seed, "impact_16_6", "blind_force", lateral_offset=lo + force, success_rate=sr - sr_drop
+        )
+        write_teacher(folder, "paloco", seed, "impact_16_6", "blind_terrain", lateral_offset=lo - terrain)
+    return folder
+
+
+def test_blinding_a_channel_that_lengthens_the_offset_on_every_seed_is_the_channel_helping(tmp_path):
+    found = seeds_module.ablations(read_seed_figures(paloco_teacher_folder(tmp_path)))
+    assert {(a.channel, a.figure) for a in found} == {
+        (channel, figure) for channel in ("force", "terrain") for figure in ("success_rate", "lateral_offset")
+    } | {(channel, "recovery_time") for channel in ("force", "terrain")}
+    force = the_ablation(found, "paloco", "force", "impact_16_6", "lateral_offset")
+    assert force.effects == pytest.approx({0: 0.2, 1: 0.3, 2: 0.25})
+    # Effects 0.2, 0.3, 0.25: mean 0.25, sd 0.05, t = 0.25 / (0.05 / sqrt 3) = 8.66 on 2 degrees of freedom.
+    assert (force.effect.n, force.effect.mean, force.effect.sd) == (3, pytest.approx(0.25), pytest.approx(0.05))
+    half_width = 4.303 * 0.05 / math.sqrt(3)
+    assert (force.effect.low, force.effect.high) == pytest.approx((0.25 - half_width, 0.25 + half_width), abs=1e-3)
+    assert force.comparison.p_value == pytest.approx(2.0 * stats.t.sf(0.25 / (0.05 / math.sqrt(3)), 2), rel=1e-6)
+    assert force.comparison.paired and force.verdict == "the channel helps"
+    assert (force.comparison.better_mean, force.comparison.worse_mean) == pytest.approx((3.2 / 3, 3.95 / 3))
+    # Reversed: blinding terrain shortens LO on every seed (mean -0.123 m), the channel hurts.
+    terrain = the_ablation(found, "paloco", "terrain", "impact_16_6", "lateral_offset")
+    assert terrain.effect.mean == pytest.approx(-0.37 / 3) and terrain.verdict == "the channel hurts"
+    # SR is higher the better: blinding force costs 10-12 points, the channel helps.
+    success = the_ablation(found, "paloco", "force", "impact_16_6", "success_rate")
+    assert success.effect.mean == pytest.approx(-0.11) and success.verdict == "the channel helps"
+    # RT the same intact and blinded on every seed: nothing to test.
+    still = the_ablation(found, "paloco", "force", "impact_16_6", "recovery_time")
+    assert still.effect.mean == 0.0 and math.isnan(still.comparison.p_value) and still.verdict == "not resolved"
+
+
+def test_the_section_reports_the_ablations_per_seed_with_their_verdicts(tmp_path, monkeypatch):
+    monkeypatch.setattr(seeds_module, "SEED_EVALUATIONS", paloco_teacher_folder(tmp_path))
+    run = Run(out=tmp_path / "results", sizes=QUICK, quick=False, progress=False, use_cache=False, version="test")
+    section = seeds(run)
+    assert "**The teachers' privileged channels**" in section.body
+    row = "| MEFA / PA-LOCO | force | MuJoCo 16.6 N s | LO (m) | 1.07 / 1.32 | +0.2, +0.3, +0.25 | +0.25 ["
+    assert row in section.body
+    assert "| MEFA / PA-LOCO | terrain | MuJoCo 16.6 N s | LO (m) |" in section.body
+    assert "teachers' channels: 2 help, 1 hurt, 3 not resolved" in section.verdict
+    table = list(csv.DictReader((run.out / "seeds_teachers.csv").open()))
+    assert "seeds_teachers.csv" in section.files and len(table) == 6
+    (force,) = [r for r in table if (r["channel"], r["figure"]) == ("force", "lateral_offset")]
+    assert (force["verdict"], float(force["effect_mean"]), float(force["effect_seed_1"])) == (
+        "the channel helps",
+        pytest.approx(0.25),
+        pytest.approx(0.3),
+    )
+    assert (force["n"], force["test"], force["teacher"]) == ("3", "paired t", "MEFA / PA-LOCO")
+
+
+def test_the_side_forces_drift_is_judged_by_its_magnitude(tmp_path):
+    # Blinded, the teacher drifts the other way and three times as fast: a signed "lower is better" would call that
+    # the channel hurting.
+    folder = tmp_path / "evaluations"
+    for seed, (intact, blinded) in enumerate(((0.10, -0.30), (0.12, -0.33), (0.11, -0.29))):
+        write_teacher(folder, "sefa", seed, "side_force_40", mean_lateral_velocity=intact)
+        write_teacher(folder, "sefa", seed, "side_force_40", "blind_force", mean_lateral_velocity=blinded)
+    (drift,) = seeds_module.ablations(read_seed_figures(folder))
+    assert (drift.line, drift.channel, drift.case, drift.figure) == (
+        "sefa",
+        "force",
+        "side_force_40",
+        "mean_lateral_velocity",
+    )
+    assert drift.effects == pytest.approx({0: 0.20, 1: 0.21, 2: 0.18})
+    assert drift.verdict == "the channel helps"
+
+
+def test_one_seed_is_reported_with_n_1_and_not_resolved(tmp_path, monkeypatch):
+    folder = tmp_path / "evaluations"
+    write_teacher(folder, "robust", 4, "impact_25_5", lateral_offset=1.0)
+    write_teacher(folder, "robust", 4, "impact_25_5", "blind_state", lateral_offset=1.25)
+    found = seeds_module.ablations(read_seed_figures(folder))
+    lo = the_ablation(found, "robust", "state", "impact_25_5", "lateral_offset")
+    assert (lo.effect.n, lo.effect.mean, lo.effects) == (1, pytest.approx(0.25), {4: pytest.approx(0.25)})
+    assert math.isnan(lo.effect.low) and math.isnan(lo.comparison.p_value) and lo.verdict == "not resolved"
+    monkeypatch.setattr(seeds_module, "SEED_EVALUATIONS", folder)
+    run = Run(out=tmp_path / "results", sizes=QUICK, quick=False, progress=False, use_cache=False, version="test")
+    body = seeds(run).body
+    row = (
+        "| Robust | state | MuJoCo 25.5 N s | LO (m) | 1 / 1.25 | +0.25 | +0.25 (n=1) | - | not resolved | unknown (one"
+    )
+    assert row in body
+
+
+def test_a_missing_or_bad_teacher_file_is_refused_naming_it(tmp_path):
+    folder = paloco_teacher_folder(tmp_path)
+    (folder / "paloco" / "seed_1" / "paloco_teacher_eval_impact_16_6_blind_force.json").unlink()
+    message = r"^paloco seed_1: no paloco_teacher_eval_impact_16_6_blind_force.json \(other seeds of paloco have it\)$"
+    with pytest.raises(SeedFiguresError, match=message):
+        read_seed_figures(folder)
+    folder = paloco_teacher_folder(tmp_path / "nan")
+    write_teacher(folder, "paloco", 2, "impact_16_6", "blind_terrain", recovery_time=None)
+    with pytest.raises(
+        SeedFiguresError,
+        match=r"^paloco seed_2: teacher impact_16_6 blind_terrain recovery_time is not a number \(None in "
+        r"paloco_teacher_eval_impact_16_6_blind_terrain.json\)$",
+    ):
+        read_seed_figures(folder)
+    folder = paloco_teacher_folder(tmp_path / "unpaired")
+    write_teacher(folder, "paloco", 0, "impact_16_6", "blind_force", hit_times=(3.0, 3.7))
+    with pytest.raises(SeedFiguresError, match=r"^paloco seed_0: teacher impact_16_6 blind_force: .* other trials"):
+        read_seed_figures(folder)
+    folder = paloco_teacher_folder(tmp_path / "misnamed")
+    write_teacher(folder, "paloco", 0, "impact_16_6", "blind_force", blind="state")
+    with pytest.raises(SeedFiguresError, match=r"says blind 'state', its name 'force'"):
+        read_seed_figures(folder)
+    folder = tmp_path / "no_intact"
+    write_teacher(folder, "sefa", 0, "impact_25_5", "blind_force")
+    with pytest.raises(SeedFiguresError, match=r"^sefa seed_0: teacher impact_25_5 blind_force: .* has no intact"):
+        read_seed_figures(folder)
+
+
+def test_the_command_refuses_a_missing_teacher_file_in_one_line(tmp_path, monkeypatch, capsys):
+    from analysis.paper.__main__ import main
+
+    folder = figures_folder(tmp_path)
+    (folder / "robust" / "seed_0" / "robust_teacher_eval_impact_25_5_blind_terrain.json").unlink()
+    monkeypatch.setattr(seeds_module, "SEED_EVALUATIONS", folder)
+    with pytest.raises(SystemExit) as exit_:
+        main(["seeds", "--out", str(tmp_path / "results"), "--no-progress"])
+    error = capsys.readouterr().err.strip().splitlines()
+    assert exit_.value.code == 2 and len(error) == 1
+    assert "robust seed_0: no robust_teacher_eval_impact_25_5_blind_terrain.json (other seeds of robust" in error[0]
+
+
+def test_the_example_teachers_give_their_documented_answers(tmp_path):
+    found = seeds_module.ablations(read_seed_figures(figures_folder(tmp_path)))
+    assert {a.line for a in found} == {"robust", "sefa", "paloco"}  # the MEFA line has no teacher of its own
+    assert not any(a.line == "robust" and a.channel == "force" for a in found)
+    verdicts = [a.verdict for a in found]
+    counts = [verdicts.count(word) for word in ("the channel helps", "the channel hurts", "not resolved")]
+    assert (len(found), counts) == (50, [14, 6, 30])
+    for line in ("sefa", "paloco"):
+        for case, scale in (("impact_16_6", 1.0), ("impact_25_5", 1.5)):
+            force = the_ablation(found, line, "force", case, "lateral_offset")
+            assert force.effect.mean == pytest.approx(0.25 * scale) and force.verdict == "the channel helps"
+        assert the_ablation(found, line, "force", "side_force_40", "mean_lateral_velocity").effect.mean == (
+            pytest.approx(0.19)
+        )
+    assert the_ablation(found, "robust", "terrain", "impact_16_6", "lateral_offset").verdict == "the channel hurts"
+    assert the_ablation(found, "robust", "state", "impact_25_5", "recovery_time").verdict == "the channel helps"

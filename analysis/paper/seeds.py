@@ -17,6 +17,19 @@ that seed's MEFA with the residual added. A claim holds where the difference is 
 is reversed where it is in the other at p < 0.05, and is not resolved otherwise. The seeds needed are the fewest
 per line at which the same test, given the measured difference and spreads, would reach p < 0.05 with 80 % power
 (the noncentral t).
+
+The teachers' privileged channels: in the seed folders of the lines with a teacher of their own (robust, sefa,
+paloco; the MEFA line's teacher is the paloco folder's), the line's teacher evaluated as
+``experiments/controlled_replication/evaluate_line.sh`` does: ``<line>_teacher_eval_impact_16_6.json`` and
+``_impact_25_5.json`` (``python -m training.evaluate --lateral-impulse I --trials 50 --json``) intact, and beside
+each ``..._blind_<channel>.json`` (``--blind CHANNEL``, force, terrain, state; the robust teacher has no force), on
+the same trials (their ``per_trial`` hit times must agree); for the teachers that sense forces,
+``<line>_teacher_eval_side_force_40.json`` and ``..._side_force_40_blind_force.json`` (``--constant-force 0 40 0``).
+The same rules hold: every seed of a line holds the same files, each figure is a number, and a blinded file needs
+its intact one. Per line, channel, case and figure (SR, LO, RT; the side force's |vy|): the effect of blinding per
+seed, blinded minus intact, its mean over seeds with the t interval, and the paired t-test over seeds of intact
+against blinded: "the channel helps" where intact is better at p < 0.05, "the channel hurts" where blinded is,
+"not resolved" otherwise (always with one seed).
 """
 
 from __future__ import annotations
@@ -82,6 +95,7 @@ CASE_LABELS = {
     "impact_35": "MuJoCo 35 N s",
     "drake_pendulum_2_2": "Drake pendulum 2.2 kg",
     "drake_pendulum_4_6": "Drake pendulum 4.6 kg",
+    "side_force_40": "MuJoCo 40 N side force",
 }
 FIGURE_LABELS = {"success_rate": "SR", "lateral_offset": "LO (m)", "recovery_time": "RT (s)"}
 HIGHER_IS_BETTER = {"success_rate": True, "lateral_offset": False, "recovery_time": False}
@@ -89,6 +103,30 @@ CLAIM_CASES = ("impact_16_6", "impact_25_5", "drake_pendulum_2_2", "drake_pendul
 """Where the paper's claims are checked: the MuJoCo impulses that stand for the bobs, and the Drake pendulum."""
 ORDERINGS = (("paloco", "robust"), ("mefa", "robust"), ("mefa", "sefa"), ("paloco", "mefa"))
 """(better, worse): the paper's Table V orderings; PA-LOCO against MEFA is the residual's effect, paired by seed."""
+
+TEACHER_LINES = ("robust", "sefa", "paloco")
+"""The lines with a teacher of their own; the MEFA line's teacher is the PA-LOCO line's (the paloco folder's)."""
+TEACHER_LABELS = {"robust": "Robust", "sefa": "SEFA", "paloco": "MEFA / PA-LOCO"}
+CHANNELS = ("force", "terrain", "state")
+"""The teachers' privileged channels, as training.evaluate --blind names them (the robust teacher has no force)."""
+INTACT = "intact"
+TEACHER_CASES: dict[str, tuple[str, ...]] = {
+    "impact_16_6": IMPACT_FIGURES,
+    "impact_25_5": IMPACT_FIGURES,
+    "side_force_40": ("survival_rate", "mean_lateral_velocity", "mean_yaw_rate"),
+}
+"""The figures read from each teacher case's file, intact and blinded (every one must be a number)."""
+ABLATION_FIGURES: dict[str, tuple[str, ...]] = {
+    "impact_16_6": ("success_rate", "lateral_offset", "recovery_time"),
+    "impact_25_5": ("success_rate", "lateral_offset", "recovery_time"),
+    "side_force_40": ("mean_lateral_velocity",),
+}
+"""The figures each blinding is judged on; the side force's lateral velocity as its magnitude (less drift is
+better whichever way it goes)."""
+ABLATION_LABELS = {**FIGURE_LABELS, "mean_lateral_velocity": "abs(vy) (m/s)"}  # a "|" would split a table cell
+ABLATION_HIGHER_IS_BETTER = {**HIGHER_IS_BETTER, "mean_lateral_velocity": False}
+ABLATION_VERDICTS = {"holds": "the channel helps", "reversed": "the channel hurts", "not resolved": "not resolved"}
+"""compare(intact, blinded)'s verdict in the words of an ablation: intact better is the channel helping."""
 
 
 class SeedFiguresError(ValueError):
@@ -101,6 +139,75 @@ def case_figures(record: dict, case: str) -> dict[str, object]:
     if "duty_factor" in values and isinstance(values["duty_factor"], list):
         values.update({f"duty_factor_{leg}": v for leg, v in zip(LEG_NAMES, values["duty_factor"])})
     return {name: values.get(name) for name in CASE_FIGURES[case]}
+
+
+def read_record(path: Path) -> dict:
+    try:
+        record = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as error:
+        raise SeedFiguresError(f"{path}: not a JSON evaluation ({error})") from None
+    if not isinstance(record, dict):
+        raise SeedFiguresError(f"{path}: not a JSON evaluation (not an object)")
+    return record
+
+
+def numbers(record: dict, named: dict[str, object], where: str, path: Path) -> dict[str, float]:
+    """{figure: value} of `named`, each a finite number; SeedFiguresError naming `where` (line, seed, case) and the
+    figure otherwise."""
+    values = {}
+    for name, value in named.items():
+        number = value if isinstance(value, (int, float)) and not isinstance(value, bool) else None
+        if number is None or not math.isfinite(number):
+            raise SeedFiguresError(f"{where} {name} is not a number ({value!r} in {path.name})")
+        values[name] = float(number)
+    return values
+
+
+def teacher_file(line: str, case: str, condition: str) -> str:
+    """The name evaluate_line.sh gives the line's teacher's evaluation of `case`, intact or blind_<channel>."""
+    return f"{line}_teacher_eval_{case}{'' if condition == INTACT else '_' + condition}.json"
+
+
+def trial_hit_times(record: dict) -> list | None:
+    trials = record.get("per_trial")
+    if not isinstance(trials, list):
+        return None
+    return [trial.get("hit_time") if isinstance(trial, dict) else None for trial in trials]
+
+
+def read_teacher_figures(seed_folder: Path, line: str, files_present: set[str]) -> dict[str, float]:
+    """{"teacher.<case>.<condition>.<figure>": value} from the line's teacher's files in one seed folder (module
+    docstring), the name of each file read added to `files_present`; SeedFiguresError for a figure that is not a
+    number, a blinded file without its intact one, a file whose `blind` is not the channel its name says, or a
+    blinded impact run on other trials than the intact one (the pairing by trial needs the same hits)."""
+    values: dict[str, float] = {}
+    for case, figures in TEACHER_CASES.items():
+        intact_times = None
+        for condition in (INTACT, *(f"blind_{channel}" for channel in CHANNELS)):
+            path = seed_folder / teacher_file(line, case, condition)
+            if not path.is_file():
+                continue
+            where = f"{line} {seed_folder.name}: teacher {case} {condition}"
+            intact_path = seed_folder / teacher_file(line, case, INTACT)
+            if condition != INTACT and not intact_path.is_file():
+                raise SeedFiguresError(f"{where}: {path.name} has no intact {intact_path.name} beside it")
+            record = read_record(path)
+            channel = None if condition == INTACT else condition.removeprefix("blind_")
+            if record.get("blind") != channel:
+                raise SeedFiguresError(f"{where}: {path.name} says blind {record.get('blind')!r}, its name {channel!r}")
+            files_present.add(path.name)
+            named = {name: record.get(name) for name in figures}
+            for name, value in numbers(record, named, where, path).items():
+                values[f"teacher.{case}.{condition}.{name}"] = value
+            times = trial_hit_times(record)
+            if condition == INTACT:
+                intact_times = times
+            elif times is not None and intact_times is not None and times != intact_times:
+                raise SeedFiguresError(
+                    f"{where}: {path.name} has other trials than {intact_path.name} ({len(times)} against "
+                    f"{len(intact_times)}, or other hit times): blinded and intact trials must pair up by index"
+                )
+    return values
 
 
 def read_seed_figures(folder: Path) -> dict[str, dict[int, dict[str, float]]]:
@@ -125,21 +232,16 @@ def read_seed_figures(folder: Path) -> dict[str, dict[int, dict[str, float]]]:
             cases_of_seed[seed] = set()
             for case in CASE_FIGURES:
                 # The line's own file only: a teacher's suite beside it (LINE_teacher_eval_...) is another policy.
-                files = [seed_folder / f"{line}_eval_{case}.json"]
-                if not files[0].is_file():
+                path = seed_folder / f"{line}_eval_{case}.json"
+                if not path.is_file():
                     continue
-                try:
-                    record = json.loads(files[0].read_text())
-                except (OSError, json.JSONDecodeError) as error:
-                    raise SeedFiguresError(f"{files[0]}: not a JSON evaluation ({error})") from None
                 cases_of_seed[seed].add(case)
-                for name, value in case_figures(record, case).items():
-                    number = value if isinstance(value, (int, float)) and not isinstance(value, bool) else None
-                    if number is None or not math.isfinite(number):
-                        raise SeedFiguresError(
-                            f"{line} {seed_folder.name}: {case} {name} is not a number ({value!r} in {files[0].name})"
-                        )
-                    values[f"{case}.{name}"] = float(number)
+                record = read_record(path)
+                where = f"{line} {seed_folder.name}: {case}"
+                for name, value in numbers(record, case_figures(record, case), where, path).items():
+                    values[f"{case}.{name}"] = value
+            if line in TEACHER_LINES:
+                values.update(read_teacher_figures(seed_folder, line, cases_of_seed[seed]))
             seeds[seed] = values
         if not seeds:
             continue
@@ -289,6 +391,81 @@ def claim_text(judgement: Judgement) -> str:
     return f"{label} {POLICY_LABELS[judgement.better]} {relation} {POLICY_LABELS[judgement.worse]}"
 
 
+@dataclass(frozen=True)
+class Ablation:
+    """One teacher with one privileged channel blinded, against itself intact, on one figure of one case, over the
+    line's seeds."""
+
+    line: str
+    channel: str
+    case: str
+    figure: str
+    effects: dict[int, float]
+    """Per seed: blinded minus intact (the side force's |vy| blinded minus |vy| intact)."""
+    effect: Spread
+    """The effects' mean over seeds with its t interval."""
+    comparison: Comparison
+    """Intact (compare's `better`) against blinded, the paired t-test over seeds."""
+
+    @property
+    def verdict(self) -> str:
+        return ABLATION_VERDICTS[self.comparison.verdict]
+
+
+def ablations(figures: dict[str, dict[int, dict[str, float]]]) -> list[Ablation]:
+    """Per teacher line, case, channel and ABLATION_FIGURES figure that its seeds were evaluated on intact and
+    blinded: the effect of blinding and its paired t-test over seeds (a seed's blinded teacher is that seed's
+    teacher, on the same trials)."""
+    found = []
+    for line in (line for line in TEACHER_LINES if line in figures):
+        for case, judged in ABLATION_FIGURES.items():
+            for channel in CHANNELS:
+                for figure in judged:
+                    intact_key = f"teacher.{case}.{INTACT}.{figure}"
+                    blinded_key = f"teacher.{case}.blind_{channel}.{figure}"
+                    pairs = {
+                        seed: (values[intact_key], values[blinded_key])
+                        for seed, values in sorted(figures[line].items())
+                        if intact_key in values and blinded_key in values
+                    }
+                    if not pairs:
+                        continue
+                    measure = abs if figure == "mean_lateral_velocity" else float
+                    intact = {seed: measure(pair[0]) for seed, pair in pairs.items()}
+                    blinded = {seed: measure(pair[1]) for seed, pair in pairs.items()}
+                    effects = {seed: blinded[seed] - intact[seed] for seed in pairs}
+                    comparison = compare(intact, blinded, ABLATION_HIGHER_IS_BETTER[figure], paired=True)
+                    effect = spread(np.array(list(effects.values())))
+                    found.append(Ablation(line, channel, case, figure, effects, effect, comparison))
+    return found
+
+
+def ablation_rows(found: list[Ablation]) -> list[dict]:
+    """seeds_teachers.csv: per ablation, the means, the effect's spread, the test, and each seed's effect."""
+    return [
+        {
+            "line": a.line,
+            "teacher": TEACHER_LABELS[a.line],
+            "channel": a.channel,
+            "case": a.case,
+            "figure": "abs_mean_lateral_velocity" if a.figure == "mean_lateral_velocity" else a.figure,
+            "n": a.effect.n,
+            "intact_mean": a.comparison.better_mean,
+            "blinded_mean": a.comparison.worse_mean,
+            "effect_mean": a.effect.mean,
+            "effect_sd": a.effect.sd,
+            "effect_low": a.effect.low,
+            "effect_high": a.effect.high,
+            "test": "paired t",
+            "p_value": a.comparison.p_value,
+            "verdict": a.verdict,
+            "seeds_needed": a.comparison.seeds_needed,
+            **{f"effect_seed_{seed}": value for seed, value in a.effects.items()},
+        }
+        for a in found
+    ]
+
+
 EXAMPLE_WOBBLE = {
     "robust": (0.6, -1.0, 0.4),
     "sefa": (-0.5, 0.8, -0.3),
@@ -306,6 +483,12 @@ def write_example_seed_evaluations(folder: Path) -> None:
     hold, paired by seed (a seed's PA-LOCO is its MEFA less 0.1 m and 0.1 s, while the seeds' LO spread over
     +-0.4 m, which hides the 0.1 m from a test across seeds); RT PA-LOCO < Robust, MEFA < Robust and MEFA < SEFA are
     reversed (Robust recovers in 0.4 s, SEFA in 1.0 s, MEFA in 1.2 s); every other claim is not resolved.
+
+    The teachers (write_example_teacher_evaluations): in each impact case, blinding force (SEFA's and PA-LOCO's
+    teachers) and state help (LO longer by 0.25 m and RT by 0.2 s, times 1.5 at 25.5 N s), blinding terrain hurts (LO
+    shorter by 0.1 m, times 1.5), at 25.5 N s blinding force costs 10 % SR, the side force's |vy| is 0.19 m/s more
+    with force blinded (it helps); every other effect is zero on average and not resolved: of the 50 ablations, 14
+    "the channel helps", 6 "the channel hurts", 30 "not resolved".
     """
     seed_level = (-0.4, 0.0, 0.4)  # a seed's own LO level, shared by its MEFA and PA-LOCO
     for line in LINES:
@@ -335,6 +518,67 @@ def write_example_seed_evaluations(folder: Path) -> None:
                     "height_offset": -0.01,
                 }
                 (seed_folder / f"{line}_eval_{case}.json").write_text(json.dumps(impact))
+            if line in TEACHER_LINES:
+                write_example_teacher_evaluations(seed_folder, line, level, wobble)
+
+
+EXAMPLE_BLINDING = {
+    "force": {"lateral_offset": 0.25, "recovery_time": 0.0},
+    "terrain": {"lateral_offset": -0.1, "recovery_time": 0.0},
+    "state": {"lateral_offset": 0.0, "recovery_time": 0.2},
+}
+"""Each channel's effect of blinding in the example teacher files (blinded minus intact, times the impulse's scale;
+each seed departs from it by its wobble times 0.02 m or 0.02 s, so every effect has a spread)."""
+
+
+def write_example_teacher_evaluations(seed_folder: Path, line: str, level: float, wobble: float) -> None:
+    """One seed's example teacher files, intact and blinded (write_example_seed_evaluations' docstring), with a
+    short per_trial list whose hits the blinded files share."""
+
+    def impact(success_rate: float, lateral_offset: float, recovery_time: float, blind: str | None) -> dict:
+        # Two trials around the mean, at the same hit times in every file of the seed, as paired trials are.
+        trials = [
+            {
+                "hit_time": 3.0 + 0.5 * index,
+                "success": True,
+                "lateral_offset": lateral_offset + departure_m,
+                "recovery_time": recovery_time,
+                "height_offset": -0.01,
+            }
+            for index, departure_m in enumerate((-0.05, 0.05))
+        ]
+        record = {
+            "trials": len(trials),
+            "success_rate": success_rate,
+            "lateral_offset": lateral_offset,
+            "recovery_time": recovery_time,
+            "height_offset": -0.01,
+            "per_trial": trials,
+            "example": "made by analysis.paper.seeds.write_example_seed_evaluations, not a result",
+        }
+        return record if blind is None else {**record, "blind": blind}
+
+    channels = CHANNELS if line != "robust" else ("terrain", "state")
+    for case, scale in (("impact_16_6", 1.0), ("impact_25_5", 1.5)):
+        lateral_offset, recovery_time = scale * 1.0 + 0.5 * level + 0.005 * wobble, scale * 0.5 + 0.01 * wobble
+        path = seed_folder / teacher_file(line, case, INTACT)
+        path.write_text(json.dumps(impact(1.0, lateral_offset, recovery_time, None)))
+        for channel in channels:
+            effect = EXAMPLE_BLINDING[channel]
+            success_rate = 0.9 + 0.02 * wobble if (channel, case) == ("force", "impact_25_5") else 1.0
+            blinded = impact(
+                success_rate,
+                lateral_offset + scale * effect["lateral_offset"] + 0.02 * wobble,
+                recovery_time + scale * effect["recovery_time"] + 0.02 * wobble,
+                channel,
+            )
+            (seed_folder / teacher_file(line, case, f"blind_{channel}")).write_text(json.dumps(blinded))
+    if "force" in channels:
+        for condition, vy in ((INTACT, 0.12 + 0.01 * wobble), ("blind_force", 0.31 + 0.02 * wobble)):
+            record = {"survival_rate": 1.0, "mean_lateral_velocity": vy, "mean_yaw_rate": 0.07 + 0.01 * wobble}
+            if condition != INTACT:
+                record["blind"] = "force"
+            (seed_folder / teacher_file(line, "side_force_40", condition)).write_text(json.dumps(record))
 
 
 def seed_table(figures: dict[str, dict[int, dict[str, float]]]) -> tuple[list[dict], str]:
@@ -395,6 +639,80 @@ def seeds_figure(figures: dict[str, dict[int, dict[str, float]]], path: Path) ->
     return True
 
 
+def seeds_needed_cell(comparison: Comparison) -> str:
+    """The "seeds needed" cell: '-' for a resolved test, else the seeds per line that would resolve it."""
+    if comparison.verdict != "not resolved":
+        return "-"
+    if min(comparison.n_better, comparison.n_worse) < 2:
+        return "unknown (one seed: no spread)"  # not "> MAX_SEEDS": seeds_needed has no spread to work from
+    if comparison.seeds_needed is None:
+        return "no difference" if comparison.better_mean == comparison.worse_mean else f"> {MAX_SEEDS}"
+    return str(comparison.seeds_needed)
+
+
+def ablation_counts(found: list[Ablation]) -> str:
+    words = {"help": "the channel helps", "hurt": "the channel hurts", "not resolved": "not resolved"}
+    return ", ".join(f"{sum(a.verdict == verdict for a in found)} {word}" for word, verdict in words.items())
+
+
+def teacher_table(found: list[Ablation]) -> str:
+    """The section's "privileged channels" part: what it tests, and per teacher, channel, case and figure the
+    effect of blinding per seed and over seeds with its verdict."""
+    if not found:
+        return (
+            "No teacher evaluations in the seed folders (`LINE_teacher_eval_<case>.json` and `..._blind_<channel>.json`"
+            ", as `experiments/controlled_replication/evaluate_line.sh` writes them)."
+        )
+
+    def signed(value: float) -> str:
+        # A mean of effects that cancel is 1e-17, not 0, in floating point; the table shows 3 digits anyway.
+        return f"{round(value, 12) + 0.0:+.3g}"
+
+    rows = []
+    for a in found:
+        k, e = (100.0 if a.figure == "success_rate" else 1.0), a.effect
+        interval = f" [{signed(k * e.low)}, {signed(k * e.high)}]" if math.isfinite(e.low) else ""
+        rows.append(
+            [
+                TEACHER_LABELS[a.line],
+                a.channel,
+                CASE_LABELS[a.case],
+                ABLATION_LABELS[a.figure].replace("SR", "SR (%)"),
+                f"{k * a.comparison.better_mean:.3g} / {k * a.comparison.worse_mean:.3g}",
+                ", ".join(signed(k * value) for value in a.effects.values()),
+                f"{signed(k * e.mean)}{interval} (n={e.n})",
+                f"{a.comparison.p_value:.3g}" if math.isfinite(a.comparison.p_value) else "-",
+                a.verdict,
+                seeds_needed_cell(a.comparison),
+            ]
+        )
+    lines = sorted({a.line for a in found}, key=TEACHER_LINES.index)
+    seeds_of = ", ".join(f"{TEACHER_LABELS[line]} {max(a.effect.n for a in found if a.line == line)}" for line in lines)
+    return (
+        "Each line's teacher evaluated intact and with one privileged channel's input blinded (`training.evaluate "
+        "--blind`), on the same trials; the MEFA line's teacher is PA-LOCO's, the Robust teacher has no force "
+        "channel. Per seed the effect of blinding, blinded minus intact (SR in points, the 40 N side force's lateral "
+        "velocity as its magnitude), its mean over seeds with the t 95 % interval, and the paired t-test of intact "
+        "against blinded over seeds: 'the channel helps' / 'the channel hurts' where intact / blinded is better at "
+        f"p < {ALPHA}, 'not resolved' otherwise (one seed: always). Seeds: {seeds_of}.\n\n"
+        + markdown_table(
+            [
+                "teacher",
+                "blinded",
+                "case",
+                "figure",
+                "intact / blinded",
+                "effect per seed",
+                "mean effect [t 95 %]",
+                "p",
+                "verdict",
+                "seeds needed",
+            ],
+            rows,
+        )
+    )
+
+
 def seeds(run: Run) -> Section:
     if run.quick:
         source = run.out / "seeds_example"
@@ -410,7 +728,9 @@ def seeds(run: Run) -> Section:
             body = (
                 f"No per-seed evaluations in `{source}` yet. Each line's seeds go to `{source}/LINE/seed_S/`, written "
                 "by `python -m training.evaluation.suite --policy POLICY --name LINE --out ...` (and the Drake "
-                "pendulum's `python -m paloco_drake.evaluate ... --json` as `LINE_eval_drake_pendulum_2_2.json`)."
+                "pendulum's `python -m paloco_drake.evaluate ... --json` as `LINE_eval_drake_pendulum_2_2.json`; the "
+                "teachers' blind ablations as `LINE_teacher_eval_...json`): "
+                "`experiments/controlled_replication/evaluate_line.sh` writes them all."
             )
             return Section("seeds", "8. The lines over seeds", body, f"not run (no {source} yet)", [])
     figures = read_seed_figures(source)
@@ -430,14 +750,10 @@ def seeds(run: Run) -> Section:
         for j in judgements
     ]
     write_csv(run.out / "seeds_claims.csv", claim_rows)
+    found = ablations(figures)
+    if found:
+        write_csv(run.out / "seeds_teachers.csv", ablation_rows(found))
     has_figure = seeds_figure(figures, run.out / "seeds.png")
-
-    def needed(comparison: Comparison) -> str:
-        if comparison.verdict != "not resolved":
-            return "-"
-        if comparison.seeds_needed is None:
-            return "no difference" if comparison.better_mean == comparison.worse_mean else f"> {MAX_SEEDS}"
-        return str(comparison.seeds_needed)
 
     scale = {"success_rate": 100.0, "lateral_offset": 1.0, "recovery_time": 1.0}
     claim_table = markdown_table(
@@ -451,11 +767,12 @@ def seeds(run: Run) -> Section:
                 "paired t" if c.paired else "Welch t",
                 f"{c.p_value:.3g}" if math.isfinite(c.p_value) else "-",
                 c.verdict,
-                needed(c),
+                seeds_needed_cell(c),
             ]
             for j, c in ((j, j.comparison) for j in judgements)
         ],
     )
+    ablation_table = teacher_table(found)
     counts = {
         word: sum(j.comparison.verdict == word for j in judgements) for word in ("holds", "reversed", "not resolved")
     }
@@ -469,6 +786,7 @@ def seeds(run: Run) -> Section:
     word += (
         f" ({counts['holds']} of {len(judgements)} orderings hold at p < {ALPHA}, {counts['reversed']} reversed, "
         f"{counts['not resolved']} not resolved; seeds: {seeds_per_line}"
+        + (f"; teachers' channels: {ablation_counts(found)}" if found else "")
         + ("; example figures, not results)" if run.quick else ")")
     )
     body = (
@@ -480,8 +798,11 @@ def seeds(run: Run) -> Section:
         + ("![seeds](seeds.png)\n\n" if has_figure else "")
         + "**The paper's claims over seeds**\n\n"
         + claim_table
+        + "\n\n**The teachers' privileged channels**\n\n"
+        + ablation_table
         + "\n\n**Per line: mean [t 95 % interval] sd (seeds)**\n\n"
         + table
     )
-    files = ["seeds.csv", "seeds_claims.csv"] + (["seeds.png"] if has_figure else [])
+    files = ["seeds.csv", "seeds_claims.csv"] + (["seeds_teachers.csv"] if found else [])
+    files += ["seeds.png"] if has_figure else []
     return Section("seeds", "8. The lines over seeds: the paper's claims with intervals", body, word, files)
