@@ -10,11 +10,17 @@ from pydrake.systems.framework import DiagramBuilder
 from paloco_drake.action import pd_torque
 from paloco_drake.go1_state import Go1State
 from paloco_drake.models.go1 import constants
-from paloco_drake.observation import HISTORY_LENGTH, OBSERVATION_SIZE
-from paloco_drake.rotations import express_in_world
+from paloco_drake.observation import (
+    GRAVITY_DIRECTION_W,
+    HISTORY_LENGTH,
+    OBSERVATION_SIZE,
+    proprioceptive_observation,
+)
+from paloco_drake.rotations import express_in_body, express_in_world, rotation_matrix_from_quaternion
 from paloco_drake.scenarios import ForceWindow, RandomPushes
 from paloco_drake.scene import add_go1_scene, encode_state
 from paloco_drake.systems import (
+    FootContactSensor,
     ForceDisturbance,
     HeadingHold,
     ObservationHistory,
@@ -24,6 +30,7 @@ from paloco_drake.systems import (
     TorchPolicy,
     VelocityCommandSource,
 )
+from paloco_drake.systems.proprioceptive_observation import rotation_matrix_WB
 
 
 @pytest.fixture(scope="module")
@@ -212,6 +219,71 @@ def test_proprioceptive_observation_system_layout(scene):
     np.testing.assert_allclose(o[9:21], np.linspace(-0.1, 0.1, 12), atol=1e-12)
     np.testing.assert_allclose(o[21:33], 0.05 * joint_velocities)
     np.testing.assert_allclose(o[33:45], np.arange(12.0))
+
+
+def test_the_observation_system_is_the_shared_observation_bit_for_bit(scene):
+    """The system's own arithmetic (no array-namespace dispatch) gives paloco_drake.observation's o_t exactly."""
+    system = ProprioceptiveObservation(scene.indexing)
+    context = system.CreateDefaultContext()
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        # Unnormalized quaternions too: both normalize first.
+        quaternion = rng.normal(size=4) * rng.uniform(0.5, 1.5)
+        w_WB_W = rng.normal(size=3) * 3.0
+        joint_positions = constants.DEFAULT_JOINT_ANGLES + rng.normal(size=12) * 0.3
+        joint_velocities = rng.normal(size=12) * 5.0
+        command, last_action = rng.uniform(-1.0, 1.0, size=3), rng.normal(size=12)
+        np.testing.assert_array_equal(rotation_matrix_WB(quaternion), rotation_matrix_from_quaternion(quaternion))
+        system.get_plant_state_input_port().FixValue(
+            context, make_state(scene, quaternion, joint_positions, joint_velocities, w_WB_W=w_WB_W)
+        )
+        system.get_command_input_port().FixValue(context, command)
+        system.get_last_action_input_port().FixValue(context, last_action)
+        w_WB_B, gravity_B = express_in_body(quaternion, np.stack([w_WB_W, GRAVITY_DIRECTION_W]))
+        expected = proprioceptive_observation(
+            w_WB_B=w_WB_B,
+            quaternion_WB_wxyz=quaternion,
+            projected_gravity_B=gravity_B,
+            command=command,
+            joint_positions=joint_positions,
+            joint_velocities=joint_velocities,
+            last_action=last_action,
+        )
+        np.testing.assert_array_equal(system.get_observation_output_port().Eval(context), expected)
+
+
+def test_foot_contact_sensor_walks_the_contacts_once_for_both_ports():
+    """Pressed into the ground, feet carry force; both ports read one evaluation of the contacts, and a new plant
+    state gives a new one."""
+    from paloco_drake.evaluation import initial_go1_state
+    from paloco_drake.scenarios import make_scenario
+
+    builder = DiagramBuilder()
+    scene = add_go1_scene(builder)
+    sensor = builder.AddSystem(FootContactSensor(scene.foot_geometry_ids))
+    builder.Connect(scene.plant.get_contact_results_output_port(), sensor.get_contact_results_input_port())
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    plant_context = scene.plant.GetMyMutableContextFromRoot(context)
+    sensor_context = sensor.GetMyContextFromRoot(context)
+    stand = encode_state(initial_go1_state(make_scenario("stand")), scene.indexing)
+    stand[scene.indexing.position[2]] -= 0.005  # 5 mm into the ground: the rear feet push back
+    scene.plant.SetPositionsAndVelocities(plant_context, scene.model_instance, stand)
+    calls = []
+    original = sensor._sum_foot_forces
+    sensor._sum_foot_forces = lambda context: calls.append(None) or original(context)
+    forces = sensor.get_foot_force_output_port().Eval(sensor_context)
+    contact = sensor.get_foot_contact_output_port().Eval(sensor_context)
+    assert len(calls) == 1
+    assert np.count_nonzero(forces > 1.0) >= 2
+    np.testing.assert_array_equal(contact, (forces > 1.0).astype(float))
+    np.testing.assert_array_equal(sensor.foot_forces(sensor_context), forces)
+    lifted = stand.copy()
+    lifted[scene.indexing.position[2]] += 0.5  # in the air
+    scene.plant.SetPositionsAndVelocities(plant_context, scene.model_instance, lifted)
+    np.testing.assert_array_equal(sensor.get_foot_contact_output_port().Eval(sensor_context), 0.0)
+    np.testing.assert_array_equal(sensor.get_foot_force_output_port().Eval(sensor_context), 0.0)
+    assert len(calls) == 2
 
 
 def test_observation_history_shift_and_initial_fill():

@@ -86,32 +86,33 @@ def limit_blas_threads() -> bool:
     return True
 
 
-def _elu_in_place(y: np.ndarray) -> None:
-    """y <- ELU(y) = max(y, exp(min(y, 0)) - 1) (alpha 1).
+def _elu_in_place(y: np.ndarray, scratch: np.ndarray) -> None:
+    """y <- ELU(y) = max(y, exp(min(y, 0)) - 1) (alpha 1); `scratch`, of y's shape and dtype, is overwritten.
 
     exp - 1 rather than expm1: numpy's float32 exp is vectorized and about 3x faster than its expm1 here, and
     the difference, below 1e-7 in absolute terms, stays far inside the float32 agreement with torch.
     """
-    negative_part = np.minimum(y, 0.0)
+    negative_part = np.minimum(y, 0.0, out=scratch)
     np.exp(negative_part, out=negative_part)
     negative_part -= 1.0
     np.maximum(y, negative_part, out=y)
 
 
-def _relu_in_place(y: np.ndarray) -> None:
+def _relu_in_place(y: np.ndarray, scratch: np.ndarray) -> None:
     np.maximum(y, 0.0, out=y)
 
 
-def _tanh_in_place(y: np.ndarray) -> None:
+def _tanh_in_place(y: np.ndarray, scratch: np.ndarray) -> None:
     np.tanh(y, out=y)
 
 
-_NUMPY_ACTIVATIONS: dict[type[torch.nn.Module], Callable[[np.ndarray], None]] = {
+_NUMPY_ACTIVATIONS: dict[type[torch.nn.Module], Callable[[np.ndarray, np.ndarray], None]] = {
     torch.nn.ELU: _elu_in_place,
     torch.nn.ReLU: _relu_in_place,
     torch.nn.Tanh: _tanh_in_place,
 }
-"""In-place numpy versions of the activation layers MatrixMlp runs."""
+"""In-place numpy versions of the activation layers MatrixMlp runs: activation(y, scratch), where scratch is a
+buffer of y's shape that an activation may overwrite (so that none allocates at each call)."""
 
 
 class MatrixMlp:
@@ -122,7 +123,7 @@ class MatrixMlp:
     """
 
     def __init__(self, sequential: torch.nn.Sequential):
-        self.layers: list[tuple[np.ndarray, np.ndarray, list[Callable[[np.ndarray], None]]]] = []
+        self.layers: list[tuple[np.ndarray, np.ndarray, list[Callable[[np.ndarray, np.ndarray], None]]]] = []
         """(W, b, activations applied after it), one entry per Linear layer."""
         for module in sequential:
             if isinstance(module, torch.nn.Linear):
@@ -143,6 +144,7 @@ class MatrixMlp:
         if not self.layers:
             raise TypeError("MatrixMlp needs at least one Linear layer")
         self._buffers = [np.empty(weight.shape[0], dtype=np.float32) for weight, _, _ in self.layers]
+        self._scratch = [np.empty_like(buffer) for buffer in self._buffers]
         self.input_size = self.layers[0][0].shape[1]
         self.output_size = self.layers[-1][0].shape[0]
 
@@ -153,11 +155,11 @@ class MatrixMlp:
     def evaluate(self, x: np.ndarray) -> np.ndarray:
         """The network's output under whatever thread settings are in force (__call__ sets one BLAS thread)."""
         y = np.asarray(x, dtype=np.float32)
-        for (weight, bias, activations), buffer in zip(self.layers, self._buffers):
+        for (weight, bias, activations), buffer, scratch in zip(self.layers, self._buffers, self._scratch):
             y = np.matmul(weight, y, out=buffer)
             y += bias
             for activation in activations:
-                activation(y)
+                activation(y, scratch)
         # A new float64 array: the buffers are reused by the next call.
         return y.astype(np.float64)
 
@@ -196,6 +198,7 @@ class NetworkSystem(LeafSystem):
         if getattr(network, "input_size", total) != total:
             raise ValueError(f"the network takes {network.input_size} inputs, the ports give {total}")
         self._inputs = {name: self.DeclareVectorInputPort(name, size) for name, size in input_sizes}
+        self._ports = tuple(self._inputs.values())
         self._output_size = int(network.output_size)
         self._output = self.DeclareVectorOutputPort(output_name, self._output_size, self._calc_output)
         self._raise_on_non_finite = True
@@ -221,9 +224,11 @@ class NetworkSystem(LeafSystem):
         self._raise_on_non_finite = False
 
     def _calc_output(self, context: Context, output: BasicVector) -> None:
-        x = np.concatenate([port.Eval(context) for port in self._inputs.values()])
+        x = np.concatenate([port.Eval(context) for port in self._ports])
         y = self._network(x)
-        finite = bool(np.all(np.isfinite(y)))
+        # A finite sum means every entry is finite (a NaN or an infinity carries into the sum); only a non-finite
+        # sum, which an overflow of finite entries can also give, needs the entrywise test.
+        finite = bool(np.isfinite(y.sum())) or bool(np.isfinite(y).all())
         if y.shape != (self._output_size,) or (self._raise_on_non_finite and not finite):
             raise RuntimeError(
                 f"{self.get_name() or type(self).__name__} at t = {context.get_time():.3f} s returned a non-finite "

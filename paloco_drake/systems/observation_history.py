@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import numpy as np
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, InputPort, LeafSystem, OutputPort
 
 from paloco_drake.models.go1 import constants
-from paloco_drake.observation import HISTORY_LENGTH, OBSERVATION_SIZE, initial_history, push_history
+from paloco_drake.observation import HISTORY_LENGTH, OBSERVATION_SIZE
 
 
 class ObservationHistory(LeafSystem):
@@ -50,17 +49,17 @@ class ObservationHistory(LeafSystem):
     def get_history_output_port(self) -> OutputPort:
         return self._history
 
-    def _current_history(self, context: Context) -> np.ndarray:
-        observation = self._observation.Eval(context)
-        if context.get_discrete_state(self._filled_state).GetAtIndex(0) == 0.0:
-            history = initial_history(observation)[: self._length]
-        else:
-            stored = context.get_discrete_state(self._history_state).get_value()
-            history = push_history(stored.reshape(self._length, self._observation_size), observation)
-        return history.reshape(-1)
-
     def _calc_history(self, context: Context, output: BasicVector) -> None:
-        output.SetFromVector(self._current_history(context))
+        # H_t written straight into the output: the copies push_history / initial_history make (the same values),
+        # without their intermediate arrays (H_t is 2250 numbers, evaluated once per policy step).
+        observation = self._observation.Eval(context)
+        history = output.get_mutable_value()
+        size = self._observation_size
+        if context.get_discrete_state(self._filled_state).GetAtIndex(0) == 0.0:
+            history.reshape(self._length, size)[:] = observation
+        else:
+            history[:-size] = context.get_discrete_state(self._history_state).get_value()[size:]
+            history[-size:] = observation
 
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
         # The output port's cached H_t (the policy's event at this instant has usually evaluated it already).

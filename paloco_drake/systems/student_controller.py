@@ -24,7 +24,7 @@ from paloco_drake.action import (
 )
 from paloco_drake.models.go1 import constants
 from paloco_drake.observation import HISTORY_LENGTH, OBSERVATION_SIZE
-from paloco_drake.systems.network import NetworkFunction, NetworkSystem
+from paloco_drake.systems.network import NetworkFunction, NetworkSystem, inference_threads
 
 
 class HistoryEncoder(NetworkSystem):
@@ -150,8 +150,11 @@ class ActionMixer(LeafSystem):
         return self._action
 
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
-        student = self._student_action.Eval(context)
-        residual = self._residual_action.Eval(context) if self._residual_action is not None else None
+        # The networks upstream are evaluated here: one thread setting for all of them (inference_threads is
+        # re-entrant, so each MatrixMlp call inside costs no threadpoolctl call of its own).
+        with inference_threads:
+            student = self._student_action.Eval(context)
+            residual = self._residual_action.Eval(context) if self._residual_action is not None else None
         action = clip_action(combined_action(student, residual), self._action_clip)
         discrete_state.get_mutable_vector(self._action_state).SetFromVector(action)
         discrete_state.get_mutable_vector(self._joint_target_state).SetFromVector(joint_targets_from_action(action))

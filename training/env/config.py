@@ -126,10 +126,16 @@ class CommandConfig:
     most common command a user gives, and a policy that only ever sees a continuum of yaw rates learns no
     special care for 0, so it keeps a small turning bias there."""
 
+    turn_in_place_probability: float = 0.0
+    """Chance that a drawn command's velocities are exactly 0 (its yaw rate still drawn): with both velocities
+    uniform in +-1 m/s, |v*_xy| < 0.1 (a turn in place) is 0.8 % of the commands, and policies trained so turned in
+    place at 0.30 rad/s under a 0.5 rad/s command, shuffling with their feet down 70-87 % of the time
+    (experiments/yaw_tracking/)."""
+
     def __post_init__(self) -> None:
         require_ordered(self, "lin_vel_x", "lin_vel_y", "ang_vel_z")
         require_positive(self, "resampling_time")
-        require_fraction(self, "zero_yaw_rate_probability")
+        require_fraction(self, "zero_yaw_rate_probability", "turn_in_place_probability")
 
 
 JOINT_LOSS_DRAWS = ("leg", "world")
@@ -441,6 +447,9 @@ class RewardConfig:
     """m; trunk height above the terrain below it (the authors' code; the paper's plots show 0.29-0.30 m)."""
     feet_air_time_target: float = 0.5
     """s; the air-time term rewards (t_air - target) at touch-down."""
+    air_time_while_turning: bool = False
+    """The air-time term also pays under a turn in place (|wz*| > 0.1 with |v*_xy| < 0.1). The paper's term, as
+    legged_gym's, is zero whenever |v*_xy| < 0.1, so a turn in place is scored as a command to stand."""
     foot_end_sigma: float = 0.02
     """m^2; the foot end position term is exp(-|p_foot_xy - p_hip_xy - offset|^2 / sigma) per foot."""
     soft_dof_pos_limit: float = 0.95

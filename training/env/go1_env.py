@@ -172,6 +172,7 @@ class Go1MujocoEnv(VecEnv):
             soft_dof_pos_limit=config.rewards.soft_dof_pos_limit,
             duty_factor_floor=config.rewards.duty_factor_floor,
             foot_clearance_target=config.rewards.foot_clearance_target,
+            air_time_while_turning=config.rewards.air_time_while_turning,
         )
         self._terrain_map: TerrainMap | None = None
         if config.terrain.mode != "flat":
@@ -578,13 +579,17 @@ class Go1MujocoEnv(VecEnv):
     # Resets
 
     def _draw_commands(self, n: int):
-        """(n, 3) fresh commands: vx, vy, wz uniform in their ranges, wz 0 with zero_yaw_rate_probability."""
+        """(n, 3) fresh commands: vx, vy, wz uniform in their ranges, wz 0 with zero_yaw_rate_probability, vx and vy
+        0 with turn_in_place_probability."""
         commands, xp = self.cfg.commands, self.xp
         vx = self._rng.uniform(*commands.lin_vel_x, size=n)
         vy = self._rng.uniform(*commands.lin_vel_y, size=n)
         wz = self._rng.uniform(*commands.ang_vel_z, size=n)
         if commands.zero_yaw_rate_probability > 0:
             wz = xp.where(self._rng.random(n) < commands.zero_yaw_rate_probability, 0.0, wz)
+        if commands.turn_in_place_probability > 0:
+            in_place = self._rng.random(n) < commands.turn_in_place_probability
+            vx, vy = xp.where(in_place, 0.0, vx), xp.where(in_place, 0.0, vy)
         return xp.stack([vx, vy, wz], axis=-1)
 
     def _sample_commands(self, ids: np.ndarray) -> None:

@@ -82,12 +82,20 @@ def collision(thigh_contact: np.ndarray, calf_contact: np.ndarray) -> np.ndarray
 
 
 def feet_air_time(
-    air_time_at_touchdown: np.ndarray, first_contact: np.ndarray, command_xy: np.ndarray, target: float
+    air_time_at_touchdown: np.ndarray,
+    first_contact: np.ndarray,
+    command_xy: np.ndarray,
+    target: float,
+    command_wz: np.ndarray | None = None,
 ) -> np.ndarray:
-    """sum over feet touching down this step of (t_air - target); zero for a standing command (|v*_xy| < 0.1)."""
+    """sum over feet touching down this step of (t_air - target); zero for a standing command (|v*_xy| < 0.1, and
+    with `command_wz` (rad/s) also |wz*| < 0.1: then a turn in place is a command to step, not to stand)."""
     xp = namespace(air_time_at_touchdown, first_contact, command_xy)
     reward = xp.sum((air_time_at_touchdown - target) * first_contact, axis=-1)
-    return reward * (xp.linalg.vector_norm(command_xy, axis=-1) > 0.1)
+    moving = xp.linalg.vector_norm(command_xy, axis=-1) > 0.1
+    if command_wz is not None:
+        moving = moving | (xp.abs(command_wz) > 0.1)
+    return reward * moving
 
 
 def foot_end_position(p_HipFoot_H_xy: np.ndarray, offsets_H: np.ndarray, sigma: float) -> np.ndarray:
@@ -209,6 +217,7 @@ class RewardParameters:
     soft_dof_pos_limit: float
     duty_factor_floor: float
     foot_clearance_target: float
+    air_time_while_turning: bool = False
 
 
 RewardFunction = Callable[[RewardInputs, RewardParameters], np.ndarray]
@@ -225,7 +234,11 @@ REWARD_TERMS: dict[str, RewardFunction] = {
     "action_rate": lambda x, p: action_rate(x.actions, x.last_actions),
     "collision": lambda x, p: collision(x.thigh_contact, x.calf_contact),
     "feet_air_time": lambda x, p: feet_air_time(
-        x.air_time_at_touchdown, x.first_contact, x.command[:, :2], p.feet_air_time_target
+        x.air_time_at_touchdown,
+        x.first_contact,
+        x.command[:, :2],
+        p.feet_air_time_target,
+        x.command[:, 2] if p.air_time_while_turning else None,
     ),
     "foot_end_position": lambda x, p: foot_end_position(x.p_HipFoot_H_xy, FOOT_END_OFFSETS_H, p.foot_end_sigma),
     "dof_pos_limits": lambda x, p: dof_pos_limits(

@@ -54,6 +54,15 @@ def test_feet_air_time_rewards_touchdowns_and_not_standing_commands():
     np.testing.assert_allclose(rewards.feet_air_time(air, first, command, 0.5), [-0.2, 0.0])
 
 
+def test_feet_air_time_pays_a_turn_in_place_only_when_asked_to():
+    air = np.array([[0.6, 0.0, 0.2, 0.0]] * 3)
+    first = np.array([[1.0, 0.0, 1.0, 0.0]] * 3)
+    command_xy = np.zeros((3, 2))
+    command_wz = np.array([0.5, -0.5, 0.05])  # two turns in place, one standing command
+    np.testing.assert_allclose(rewards.feet_air_time(air, first, command_xy, 0.5), [0.0, 0.0, 0.0])
+    np.testing.assert_allclose(rewards.feet_air_time(air, first, command_xy, 0.5, command_wz), [-0.2, -0.2, 0.0])
+
+
 def test_foot_end_position_is_one_per_foot_at_the_offsets():
     at_offsets = rewards.FOOT_END_OFFSETS_H[None]
     np.testing.assert_allclose(rewards.foot_end_position(at_offsets, rewards.FOOT_END_OFFSETS_H, 0.02), [4.0])

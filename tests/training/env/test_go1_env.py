@@ -537,6 +537,16 @@ def test_a_share_of_commands_walks_straight_and_none_does_by_default():
         _smoke(commands={"zero_yaw_rate_probability": 1.5})
 
 
+def test_a_share_of_commands_turns_in_place_and_none_does_by_default():
+    env = _smoke(num_envs=400, commands={"turn_in_place_probability": 0.3})
+    in_place = (env.commands[:, 0] == 0.0) & (env.commands[:, 1] == 0.0)
+    assert 0.2 < in_place.mean() < 0.4
+    assert np.count_nonzero(env.commands[in_place, 2]) == np.count_nonzero(in_place)  # yaw rates still drawn
+    assert np.count_nonzero(_smoke(num_envs=400).commands[:, 0] == 0.0) == 0
+    with pytest.raises(ConfigError, match="turn_in_place_probability"):
+        _smoke(commands={"turn_in_place_probability": -0.1})
+
+
 @pytest.mark.parametrize("curriculum_sigma", [None, 0.25])
 def test_the_curricula_score_tracking_with_their_own_kernel(curriculum_sigma):
     env = _smoke(
