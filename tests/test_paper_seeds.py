@@ -124,12 +124,37 @@ def set_figure(folder, line, seed, case, name, value):
     path.write_text(json.dumps(record))
 
 
-@pytest.mark.parametrize("value", [None, math.nan, "0.5"])
-def test_a_figure_that_is_not_a_number_is_refused_naming_the_seed_and_figure(tmp_path, value):
+@pytest.mark.parametrize(
+    ("name", "value"), [("lateral_offset", math.nan), ("lateral_offset", "0.5"), ("success_rate", None)]
+)
+def test_a_figure_that_is_not_a_number_is_refused_naming_the_seed_and_figure(tmp_path, name, value):
     folder = figures_folder(tmp_path)
-    set_figure(folder, "paloco", 1, "impact_16_6", "lateral_offset", value)
-    with pytest.raises(SeedFiguresError, match=r"^paloco seed_1: impact_16_6 lateral_offset is not a number"):
+    set_figure(folder, "paloco", 1, "impact_16_6", name, value)
+    with pytest.raises(SeedFiguresError, match=rf"^paloco seed_1: impact_16_6 {name} is not a number"):
         read_seed_figures(folder)
+
+
+def test_a_mean_over_no_successful_trial_is_undefined_for_that_seed_and_left_out(tmp_path, monkeypatch):
+    folder = figures_folder(tmp_path)
+    set_figure(folder, "robust", 2, "impact_25_5", "recovery_time", None)  # no trial recovered: the JSON's null
+    undefined: list[str] = []
+    figures = read_seed_figures(folder, undefined)
+    assert undefined == ["robust seed_2: impact_25_5 recovery_time"]
+    assert "impact_25_5.recovery_time" not in figures["robust"][2]
+    assert "impact_25_5.lateral_offset" in figures["robust"][2]
+    kept = [figures["robust"][seed]["impact_25_5.recovery_time"] for seed in (0, 1)]
+    (judgement,) = [
+        j
+        for j in claims(figures)
+        if (j.case, j.figure, j.better, j.worse) == ("impact_25_5", "recovery_time", "paloco", "robust")
+    ]
+    assert judgement.comparison.n_worse == 2
+    assert judgement.comparison.worse_mean == pytest.approx(np.mean(kept))
+    monkeypatch.setattr(seeds_module, "SEED_EVALUATIONS", folder)
+    run = Run(out=tmp_path / "results", sizes=QUICK, quick=False, progress=False, use_cache=False, version="test")
+    run.out.mkdir()
+    body = seeds_module.seeds(run).body
+    assert "**Undefined for a seed**" in body and "robust seed_2: impact_25_5 recovery_time" in body
 
 
 def test_uneven_seeds_and_stray_folders_are_refused(tmp_path):
@@ -153,7 +178,7 @@ def test_the_command_refuses_a_bad_seed_folder_in_one_line_before_any_work(tmp_p
     from analysis.paper.__main__ import main
 
     folder = figures_folder(tmp_path)
-    set_figure(folder, "robust", 2, "impact_25_5", "recovery_time", None)
+    set_figure(folder, "robust", 2, "impact_25_5", "success_rate", None)
     monkeypatch.setattr(seeds_module, "SEED_EVALUATIONS", folder)
     out = tmp_path / "results"
     with pytest.raises(SystemExit) as exit_:
@@ -162,7 +187,7 @@ def test_the_command_refuses_a_bad_seed_folder_in_one_line_before_any_work(tmp_p
     error = capsys.readouterr().err.strip().splitlines()
     assert len(error) == 1
     assert (
-        "error: robust seed_2: impact_25_5 recovery_time is not a number (None in robust_eval_impact_25_5.json)"
+        "error: robust seed_2: impact_25_5 success_rate is not a number (None in robust_eval_impact_25_5.json)"
         in (error[-1])
     )
     assert not out.exists()
@@ -295,10 +320,10 @@ def test_a_missing_or_bad_teacher_file_is_refused_naming_it(tmp_path):
     with pytest.raises(SeedFiguresError, match=message):
         read_seed_figures(folder)
     folder = paloco_teacher_folder(tmp_path / "nan")
-    write_teacher(folder, "paloco", 2, "impact_16_6", "blind_terrain", recovery_time=None)
+    write_teacher(folder, "paloco", 2, "impact_16_6", "blind_terrain", success_rate=None)
     with pytest.raises(
         SeedFiguresError,
-        match=r"^paloco seed_2: teacher impact_16_6 blind_terrain recovery_time is not a number \(None in "
+        match=r"^paloco seed_2: teacher impact_16_6 blind_terrain success_rate is not a number \(None in "
         r"paloco_teacher_eval_impact_16_6_blind_terrain.json\)$",
     ):
         read_seed_figures(folder)

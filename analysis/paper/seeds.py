@@ -8,7 +8,9 @@ and in it one folder per seed, ``seed_<S>``, holding that seed's evaluation file
 (``<name>_eval_<case>.json``), and where the Drake pendulum was run, the JSON line of ``python -m
 paloco_drake.evaluate --protocol pendulum --pendulum-mass 2.2 --trials 50 --json`` saved beside them as
 ``<name>_eval_drake_pendulum_2_2.json`` (``_4_6`` for 4.6 kg). Every seed of a line must hold the same cases, and
-every figure used must be a number: a NaN or null is refused with a one-line error naming the seed and figure.
+every figure used must be a number: a NaN or null is refused with a one-line error naming the seed and figure, except
+an impact mean over successful or recovered trials (LO, RT, HO) that is null because there were none: that figure is
+undefined for that seed, left out of its means and tests, and named in the report (UNDEFINED_WITHOUT_TRIALS).
 
 Statistics (scipy.stats), with the seed as the unit: per line, the mean over seeds with its Student t 95 %
 interval; a claim "A better than B" is Welch's t-test across the two lines' seeds (no equal variances assumed), and
@@ -151,11 +153,24 @@ def read_record(path: Path) -> dict:
     return record
 
 
-def numbers(record: dict, named: dict[str, object], where: str, path: Path) -> dict[str, float]:
-    """{figure: value} of `named`, each a finite number; SeedFiguresError naming `where` (line, seed, case) and the
-    figure otherwise."""
+UNDEFINED_WITHOUT_TRIALS = ("lateral_offset", "recovery_time", "height_offset")
+"""Impact figures that are means over the successful trials (RT: the recovered ones): an evaluation with none writes
+null for them. Such a figure is undefined for that seed, not an error: it is left out of that figure's means and
+tests (which use the line's other seeds) and the report names it. Any other non-number is an error."""
+
+
+def numbers(
+    record: dict, named: dict[str, object], where: str, path: Path, undefined: list[str] | None = None
+) -> dict[str, float]:
+    """{figure: value} of `named`, each a finite number; a null UNDEFINED_WITHOUT_TRIALS figure is left out (and
+    named in `undefined` as "<where> <figure>"); SeedFiguresError naming `where` (line, seed, case) and the figure
+    for anything else that is not a finite number."""
     values = {}
     for name, value in named.items():
+        if value is None and name in UNDEFINED_WITHOUT_TRIALS:
+            if undefined is not None:
+                undefined.append(f"{where} {name}")
+            continue
         number = value if isinstance(value, (int, float)) and not isinstance(value, bool) else None
         if number is None or not math.isfinite(number):
             raise SeedFiguresError(f"{where} {name} is not a number ({value!r} in {path.name})")
@@ -175,7 +190,9 @@ def trial_hit_times(record: dict) -> list | None:
     return [trial.get("hit_time") if isinstance(trial, dict) else None for trial in trials]
 
 
-def read_teacher_figures(seed_folder: Path, line: str, files_present: set[str]) -> dict[str, float]:
+def read_teacher_figures(
+    seed_folder: Path, line: str, files_present: set[str], undefined: list[str] | None = None
+) -> dict[str, float]:
     """{"teacher.<case>.<condition>.<figure>": value} from the line's teacher's files in one seed folder (module
     docstring), the name of each file read added to `files_present`; SeedFiguresError for a figure that is not a
     number, a blinded file without its intact one, a file whose `blind` is not the channel its name says, or a
@@ -197,7 +214,7 @@ def read_teacher_figures(seed_folder: Path, line: str, files_present: set[str]) 
                 raise SeedFiguresError(f"{where}: {path.name} says blind {record.get('blind')!r}, its name {channel!r}")
             files_present.add(path.name)
             named = {name: record.get(name) for name in figures}
-            for name, value in numbers(record, named, where, path).items():
+            for name, value in numbers(record, named, where, path, undefined).items():
                 values[f"teacher.{case}.{condition}.{name}"] = value
             times = trial_hit_times(record)
             if condition == INTACT:
@@ -210,9 +227,10 @@ def read_teacher_figures(seed_folder: Path, line: str, files_present: set[str]) 
     return values
 
 
-def read_seed_figures(folder: Path) -> dict[str, dict[int, dict[str, float]]]:
+def read_seed_figures(folder: Path, undefined: list[str] | None = None) -> dict[str, dict[int, dict[str, float]]]:
     """{line: {seed: {"<case>.<figure>": value}}} from `folder` (module docstring); SeedFiguresError if anything
-    is not as it should be, before any statistic is computed."""
+    is not as it should be, before any statistic is computed. A figure undefined for a seed (UNDEFINED_WITHOUT_TRIALS)
+    is absent from that seed's values and named in `undefined`."""
     folder = Path(folder)
     if not folder.is_dir():
         raise SeedFiguresError(f"{folder}: no such folder of per-seed evaluations")
@@ -238,10 +256,10 @@ def read_seed_figures(folder: Path) -> dict[str, dict[int, dict[str, float]]]:
                 cases_of_seed[seed].add(case)
                 record = read_record(path)
                 where = f"{line} {seed_folder.name}: {case}"
-                for name, value in numbers(record, case_figures(record, case), where, path).items():
+                for name, value in numbers(record, case_figures(record, case), where, path, undefined).items():
                     values[f"{case}.{name}"] = value
             if line in TEACHER_LINES:
-                values.update(read_teacher_figures(seed_folder, line, cases_of_seed[seed]))
+                values.update(read_teacher_figures(seed_folder, line, cases_of_seed[seed], undefined))
             seeds[seed] = values
         if not seeds:
             continue
@@ -733,7 +751,8 @@ def seeds(run: Run) -> Section:
                 "`experiments/controlled_replication/evaluate_line.sh` writes them all."
             )
             return Section("seeds", "8. The lines over seeds", body, f"not run (no {source} yet)", [])
-    figures = read_seed_figures(source)
+    undefined: list[str] = []
+    figures = read_seed_figures(source, undefined)
     rows, table = seed_table(figures)
     write_csv(run.out / "seeds.csv", rows)
     judgements = claims(figures)
@@ -802,6 +821,13 @@ def seeds(run: Run) -> Section:
         + ablation_table
         + "\n\n**Per line: mean [t 95 % interval] sd (seeds)**\n\n"
         + table
+        + (
+            "\n\n**Undefined for a seed** (no successful trial, or for RT none recovered: the evaluation wrote "
+            "null; each is left out of that figure's mean and tests, which use the line's other seeds): "
+            + "; ".join(undefined)
+            if undefined
+            else ""
+        )
     )
     files = ["seeds.csv", "seeds_claims.csv"] + (["seeds_teachers.csv"] if found else [])
     files += ["seeds.png"] if has_figure else []
