@@ -16,7 +16,7 @@ from paloco_drake.observation import (
     OBSERVATION_SIZE,
     proprioceptive_observation,
 )
-from paloco_drake.rotations import express_in_body, express_in_world, rotation_matrix_from_quaternion
+from paloco_drake.rotations import express_in_body, express_in_world
 from paloco_drake.scenarios import ForceWindow, RandomPushes
 from paloco_drake.scene import add_go1_scene, encode_state
 from paloco_drake.systems import (
@@ -30,7 +30,6 @@ from paloco_drake.systems import (
     TorchPolicy,
     VelocityCommandSource,
 )
-from paloco_drake.systems.proprioceptive_observation import rotation_matrix_WB
 
 
 @pytest.fixture(scope="module")
@@ -222,7 +221,7 @@ def test_proprioceptive_observation_system_layout(scene):
 
 
 def test_the_observation_system_is_the_shared_observation_bit_for_bit(scene):
-    """The system's own arithmetic (no array-namespace dispatch) gives paloco_drake.observation's o_t exactly."""
+    """The system gives paloco_drake.observation's o_t exactly, on random states (unnormalized quaternions too)."""
     system = ProprioceptiveObservation(scene.indexing)
     context = system.CreateDefaultContext()
     rng = np.random.default_rng(3)
@@ -233,7 +232,6 @@ def test_the_observation_system_is_the_shared_observation_bit_for_bit(scene):
         joint_positions = constants.DEFAULT_JOINT_ANGLES + rng.normal(size=12) * 0.3
         joint_velocities = rng.normal(size=12) * 5.0
         command, last_action = rng.uniform(-1.0, 1.0, size=3), rng.normal(size=12)
-        np.testing.assert_array_equal(rotation_matrix_WB(quaternion), rotation_matrix_from_quaternion(quaternion))
         system.get_plant_state_input_port().FixValue(
             context, make_state(scene, quaternion, joint_positions, joint_velocities, w_WB_W=w_WB_W)
         )
