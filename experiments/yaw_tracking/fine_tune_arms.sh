@@ -22,6 +22,9 @@ preset() {  # arm -> its preset file (the cpu preset with one change)
         -e 's/^    feet_air_time_target: 0.25$/    feet_air_time_target: 0.25\n    air_time_while_turning: true/' \
         training/presets/cpu.yaml > "$work/$1.yaml"
       grep -q "turn_in_place_probability: 0.1" "$work/$1.yaml"; grep -q "air_time_while_turning: true" "$work/$1.yaml" ;;
+    # A fifth of the entropy bonus: the teacher's action noise grew from 0.75 to 0.93 (std) over its last 900 iterations.
+    entropy_0_002) sed '0,/^  ppo:$/s//  ppo:\n    entropy_coef: 0.002/' training/presets/cpu.yaml > "$work/$1.yaml"
+      grep -q "entropy_coef: 0.002" "$work/$1.yaml" ;;
     *) echo "fine_tune_arms.sh: unknown arm '$1'" >&2; exit 2 ;;
   esac
 }
