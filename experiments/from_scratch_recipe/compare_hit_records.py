@@ -1,7 +1,7 @@
 """What differs between two hit records of the same trials (``training.evaluate --record``), e.g. a teacher intact
 and with ``--blind force``: per time bin after the hit, the trials' mean lateral velocity along the push (trunk y,
-signed so that the push is +), forward velocity, yaw rate, heading change, velocity along the push in the world, and the share of trials outside
-RT's lateral band.
+signed so that the push is +), forward velocity, yaw rate, heading change, velocity along the push in the world,
+and the share of trials outside RT's lateral band.
 
     python experiments/from_scratch_recipe/compare_hit_records.py INTACT.npz BLINDED.npz [--bin 0.1] [--until 1.5]
 """
@@ -57,29 +57,20 @@ def main() -> None:
     arguments = parser.parse_args()
     a, b = traces(arguments.first), traces(arguments.second)
     time = a["time"]
-    print(
-        "bin (s)   | trunk v_y along push (m/s) | v_x (m/s)     | yaw rate (rad/s) | heading change (rad) | "
-        "world v along push (m/s) | outside RT band"
-    )
-    print(
-        "          | first   second             | first  second | first   second   | first   second       | "
-        "first   second           | first  second"
-    )
-    start = 0.0
-    while start < arguments.until - 1e-9:
+    columns = {
+        "lateral": "trunk v_y along push (m/s)",
+        "forward": "v_x (m/s)",
+        "yaw_rate": "yaw rate (rad/s)",
+        "heading_change": "heading change (rad)",
+        "along_push_W": "world v along push (m/s)",
+        "outside_band": "outside RT band",
+    }
+    print("bin (s) | " + " | ".join(f"{label}: first, second" for label in columns.values()))
+    bins = np.arange(0.0, arguments.until - 1e-9, arguments.bin)
+    for start in bins:
         rows = (time >= start) & (time < start + arguments.bin)
-
-        def mean(trace: dict, name: str) -> float:
-            return float(np.nanmean(trace[name][:, rows]))
-
-        print(
-            f"{start:3.1f}-{start + arguments.bin:3.1f}   | {mean(a, 'lateral'):+.3f}  {mean(b, 'lateral'):+.3f}"
-            f"             | {mean(a, 'forward'):.3f}  {mean(b, 'forward'):.3f}  | {mean(a, 'yaw_rate'):+.3f}  "
-            f"{mean(b, 'yaw_rate'):+.3f}   | {mean(a, 'heading_change'):+.3f}  {mean(b, 'heading_change'):+.3f}       | "
-            f"{mean(a, 'along_push_W'):+.3f}  {mean(b, 'along_push_W'):+.3f}           | "
-            f"{mean(a, 'outside_band'):.2f}   {mean(b, 'outside_band'):.2f}"
-        )
-        start += arguments.bin
+        cells = [f"{np.nanmean(a[name][:, rows]):+.3f}, {np.nanmean(b[name][:, rows]):+.3f}" for name in columns]
+        print(f"{start:3.1f}-{start + arguments.bin:3.1f} | " + " | ".join(cells))
 
 
 if __name__ == "__main__":
