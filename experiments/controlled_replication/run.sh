@@ -11,6 +11,8 @@ for seed in ${SEEDS:-0 1 2}; do
   for variant in paloco sefa robust; do
     python -m training.pipeline --variant "$variant" --seed "$seed" --preset cpu \
       --out "experiments/controlled_replication/lines/${variant}_seed${seed}" --no-progress
-    bash experiments/controlled_replication/evaluate_line.sh "$variant" "$seed"
+    # An evaluation that fails is logged and the queue trains on (the same command later evaluates what is missing).
+    bash experiments/controlled_replication/evaluate_line.sh "$variant" "$seed" \
+      || echo "run.sh: the evaluations of ${variant} seed ${seed} stopped with an error (above); training goes on" >&2
   done
 done
