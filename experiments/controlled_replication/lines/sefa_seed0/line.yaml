@@ -1,0 +1,3 @@
+variant: sefa
+seed: 0
+preset: cpu
