@@ -327,17 +327,10 @@ def run_trial_of_policy(policy: str, protocol: Protocol, hit_time: float) -> dic
 
 
 def evaluate(
-    policy: str,
-    protocol: Protocol,
-    trials: int,
-    seed: int,
-    show_progress: bool = False,
-    jobs: int | None = 1,
-    pool=None,
+    policy: str, protocol: Protocol, trials: int, seed: int, show_progress: bool = False, jobs: int | None = 1
 ) -> dict:
     """The protocol's figures over `trials` trials (module docstring), run in `jobs` processes (None: one per
-    core), or in `pool`, a paloco_drake.parallel.TrialPool the caller has started and closes (then jobs is not
-    used); the per-trial figures do not depend on either."""
+    core); the per-trial figures do not depend on `jobs`."""
     from paloco_drake.metrics import impact_summary
     from paloco_drake.parallel import TrialPool, available_cores
 
@@ -363,12 +356,8 @@ def evaluate(
     def describe(k: int) -> str:
         return f"trial {k + 1} of {trials} ({protocol.name}, {time_name} {times[k]:.3f} s)"
 
-    trial_arguments = [(policy, protocol, t) for t in times]
-    if pool is not None:
-        per_trial = pool.map(run_trial_of_policy, trial_arguments, describe, report)
-    else:
-        with TrialPool(min(jobs if jobs is not None else available_cores(), trials)) as own_pool:
-            per_trial = own_pool.map(run_trial_of_policy, trial_arguments, describe, report)
+    with TrialPool(min(jobs if jobs is not None else available_cores(), trials)) as pool:
+        per_trial = pool.map(run_trial_of_policy, [(policy, protocol, t) for t in times], describe, report)
     success = np.array([trial["success"] for trial in per_trial])
     if protocol.name == "walk":
         summary = {"success_rate": float(success.mean())}
@@ -479,44 +468,16 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
         type=int,
         default=None,
         metavar="N",
-        help="trials run in N processes, this one and N - 1 workers (default: the cores this process may use); the "
-        "figures do not depend on N",
+        help="trials run in N worker processes (default: the cores this process may use); the figures do not "
+        "depend on N",
     )
     parser.add_argument("--json", action="store_true", help="print one JSON line instead of a table")
     add_go1_model_arguments(parser)
     return parser.parse_args(argv)
 
 
-def _started_pool(arguments: argparse.Namespace):
-    """The TrialPool of a run with more than one process, its workers starting (None for one process): started
-    before the inputs are checked and the policy loaded, so that the workers' start (the fork server's imports of
-    torch and Drake, then the policy's load) overlaps that of this process instead of following it."""
-    from paloco_drake.parallel import TrialPool, available_cores
-
-    jobs = arguments.jobs if arguments.jobs is not None else available_cores()
-    if not (1 <= arguments.trials <= MAX_TRIALS and 1 <= jobs <= MAX_JOBS) or min(jobs, arguments.trials) == 1:
-        return None
-    return TrialPool(min(jobs, arguments.trials)).start(
-        run_trial_of_policy, warm_up=(cached_policy, (arguments.policy,))
-    )
-
-
 def main(argv: list[str] | None = None) -> int:
     arguments = _arguments(argv)
-    pool = _started_pool(arguments)
-    try:
-        status = _checked_run(arguments, pool)
-    except BaseException:
-        if pool is not None:
-            pool.close(wait=False)
-        raise
-    if pool is not None:
-        pool.close(wait=status == 0)  # a refused input does not wait for the workers still starting
-    return status
-
-
-def _checked_run(arguments: argparse.Namespace, pool) -> int:
-    """main's work after the arguments are parsed: the inputs checked, then the trials run in `pool` (or here)."""
 
     def fail(message: str) -> int:
         print(f"error: {message}", file=sys.stderr)
@@ -552,24 +513,17 @@ def _checked_run(arguments: argparse.Namespace, pool) -> int:
         protocol = replace(protocol, go1_model=go1_model_from_arguments(arguments))
     except Go1ModelError as error:
         return fail(f"--go1-model: {error}")
-    from paloco_drake.policies import PolicyLoadError
+    from paloco_drake.policies import PolicyLoadError, load_policy
 
     try:
-        # cached: this process runs trials too (the pool's or all of them) and they reuse this load
-        problem = policy_problem(cached_policy(arguments.policy))
+        problem = policy_problem(load_policy(arguments.policy))
     except PolicyLoadError as error:
         return fail(str(error))
     if problem is not None:
         return fail(f"policy {arguments.policy!r}: {problem}")
     try:
         figures = evaluate(
-            arguments.policy,
-            protocol,
-            arguments.trials,
-            arguments.seed,
-            show_progress=True,
-            jobs=arguments.jobs,
-            pool=pool,
+            arguments.policy, protocol, arguments.trials, arguments.seed, show_progress=True, jobs=arguments.jobs
         )
     except RuntimeError as error:
         return fail(str(error).splitlines()[0])
