@@ -14,8 +14,9 @@ import numpy as np
 def evaluation_env_config(
     base, num_envs: int, duration: float, command, seed: int, force_window=None, actuators: str = "nominal"
 ):
-    """The training env config turned into an evaluation: flat, fixed command, no kicks or curricula, the joints
-    and motors as `actuators` says (ACTUATOR_MODES; by default the model's, whatever the preset randomizes)."""
+    """The training env config turned into an evaluation: flat, one fixed command for every world, no kicks or
+    curricula, the joints and motors as `actuators` says (ACTUATOR_MODES; by default the model's, whatever the preset
+    randomizes)."""
     vx, vy, wz = (float(c) for c in command)
     perturbation = replace(
         base.perturbation,
@@ -33,8 +34,16 @@ def evaluation_env_config(
         seed=seed,
         episode_length=duration,
         spawn_random_yaw=False,
+        # Every world walks the evaluated command: the preset's command mixing (zero yaw rates, turns in place) is
+        # training's, and left on it sent a quarter of the worlds of a cpu-preset yaw evaluation at wz = 0.
         commands=replace(
-            base.commands, lin_vel_x=(vx, vx), lin_vel_y=(vy, vy), ang_vel_z=(wz, wz), resampling_time=2 * duration
+            base.commands,
+            lin_vel_x=(vx, vx),
+            lin_vel_y=(vy, vy),
+            ang_vel_z=(wz, wz),
+            resampling_time=2 * duration,
+            zero_yaw_rate_probability=0.0,
+            turn_in_place_probability=0.0,
         ),
         perturbation=perturbation,
         terrain=replace(base.terrain, mode="flat"),
