@@ -206,6 +206,7 @@ class Go1MujocoEnv(VecEnv):
         """q* of the last policy step, which a world with an action delay still applies for one physics step."""
 
         self.commands = self._zeros((N, 3))
+        self._held_commands = None
         self.actions = self._zeros((N, constants.NUM_JOINTS))
         self.last_joint_velocities = self._zeros((N, constants.NUM_JOINTS))
         self.episode_forces_W = self._zeros((N, 3))
@@ -593,7 +594,21 @@ class Go1MujocoEnv(VecEnv):
         return xp.stack([vx, vy, wz], axis=-1)
 
     def _sample_commands(self, ids: np.ndarray) -> None:
+        if self._held_commands is not None:
+            self.commands[ids] = self._held_commands[ids]
+            return
         self.commands[ids] = self._draw_commands(ids.shape[0])
+
+    def hold_commands(self, commands: np.ndarray) -> None:
+        """Gives world i the command commands[i] ((N, 3): vx m/s, vy m/s in the trunk frame, wz rad/s) from now on,
+        through resets and instead of the resampling, and rebuilds the observation with it: an evaluation of many
+        commands in one batch (training.evaluation.command_range)."""
+        commands = self.xp.asarray(commands, dtype=self.commands.dtype, device=self.commands.device)
+        if tuple(commands.shape) != tuple(self.commands.shape):
+            raise ValueError(f"hold_commands needs {tuple(self.commands.shape)} commands, got {tuple(commands.shape)}")
+        self._held_commands = commands
+        self.commands[...] = commands
+        self._observations = self._compute_observations(self._all_worlds)
 
     def _reset_worlds(self, ids: np.ndarray) -> None:
         """Spawns worlds ids in the air at the default pose, on their terrain tile, with fresh episode draws."""
@@ -958,6 +973,8 @@ class Go1MujocoEnv(VecEnv):
     def _resample_commands(self, done: np.ndarray) -> None:
         """Commands are redrawn every resampling period within an episode."""
         # Fresh commands for every world and a select, as for the kicks.
+        if self._held_commands is not None:
+            return
         resample = (self._episode_steps % self._command_resampling_steps == 0) & ~done
         self.commands[...] = self.xp.where(resample[:, None], self._draw_commands(self.num_envs), self.commands)
 

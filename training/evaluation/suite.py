@@ -10,6 +10,7 @@ stopped; ``--force`` runs it again. Drake cases need a deployable (history) poli
 from __future__ import annotations
 
 import contextlib
+import importlib
 import io
 import os
 import sys
@@ -33,6 +34,9 @@ class Case:
     simulator: str
     """'mujoco' (training.evaluate) or 'drake' (paloco_drake.evaluate)."""
     arguments: tuple[str, ...]
+    program: str | None = None
+    """The module whose ``main`` runs the case; None: the simulator's evaluation (training.evaluate or
+    paloco_drake.evaluate)."""
 
 
 CASES: tuple[Case, ...] = (
@@ -60,16 +64,16 @@ CASES: tuple[Case, ...] = (
     Case("drake_stairs_8cm_heading", "drake", (*STAIRS, "--step-height", "0.08", "--hold-heading")),
     Case("drake_slope_up_20", "drake", (*SLOPE, "--slope-degrees", "20")),
     Case("drake_slope_down_20", "drake", (*SLOPE, "--slope-degrees", "-20")),
+    # The joystick's range: 16 commands over vx, vy and wz in [-1, 1], each held in 4 worlds for 10 s.
+    Case("command_range", "mujoco", (), program="training.evaluation.command_range"),
 )
 CASE_NAMES = tuple(case.name for case in CASES)
 
 
 def run_case(case: Case, policy: str) -> str:
     """The case's one JSON line (raises RuntimeError with the evaluation's own one-line error)."""
-    if case.simulator == "mujoco":
-        from training.evaluate import main
-    else:
-        from paloco_drake.evaluate import main
+    program = case.program or {"mujoco": "training.evaluate", "drake": "paloco_drake.evaluate"}[case.simulator]
+    main = importlib.import_module(program).main
     stdout, stderr = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
         try:
