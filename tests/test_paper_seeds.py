@@ -86,6 +86,7 @@ def test_the_example_figures_give_their_documented_answers(tmp_path):
     assert set(figures) == {"robust", "sefa", "mefa", "paloco"} and all(len(s) == 3 for s in figures.values())
     assert figures["paloco"][1]["impact_16_6.lateral_offset"] == pytest.approx(1.1 + 0.005 * 0.1)
     assert figures["robust"][0]["flat.duty_factor_RL"] == 0.5
+    assert [figures["sefa"][seed]["command_range.commands_followed"] for seed in range(3)] == [16, 15, 14]
     verdicts = {(j.case, j.figure, j.better, j.worse): j.comparison.verdict for j in claims(figures)}
     assert len(verdicts) == 24  # 2 cases x 3 figures x 4 orderings
     expected_holds = {("success_rate", "mefa", "sefa"), ("lateral_offset", "paloco", "mefa")}
@@ -111,6 +112,7 @@ def test_the_quick_section_writes_its_files_and_says_the_figures_are_examples(tm
         assert (run.out / name).stat().st_size > 0
     assert (run.out / "seeds.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "| MuJoCo 16.6 N s | LO PA-LOCO < MEFA |" in section.body
+    assert "| joystick range (of 16 commands, each within 15 %) | commands_followed | 15 [" in section.body
     assert "teachers' channels: 14 help, 6 hurt, 30 not resolved" in section.verdict
     assert "seeds_teachers.csv" in section.files
     assert "| SEFA | force | MuJoCo 40 N side force | abs(vy) (m/s) | 0.12 / 0.31 |" in section.body

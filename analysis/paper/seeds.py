@@ -87,6 +87,7 @@ CASE_FIGURES: dict[str, tuple[str, ...]] = {
     "impact_35": IMPACT_FIGURES,
     "drake_pendulum_2_2": IMPACT_FIGURES,
     "drake_pendulum_4_6": IMPACT_FIGURES,
+    "command_range": ("commands_followed", "lowest_ratio"),
 }
 """The figures read from each case's file (a case absent from every seed of a line is left out)."""
 CASE_LABELS = {
@@ -98,6 +99,7 @@ CASE_LABELS = {
     "drake_pendulum_2_2": "Drake pendulum 2.2 kg",
     "drake_pendulum_4_6": "Drake pendulum 4.6 kg",
     "side_force_40": "MuJoCo 40 N side force",
+    "command_range": "joystick range (of 16 commands, each within 15 %)",
 }
 FIGURE_LABELS = {"success_rate": "SR", "lateral_offset": "LO (m)", "recovery_time": "RT (s)"}
 HIGHER_IS_BETTER = {"success_rate": True, "lateral_offset": False, "recovery_time": False}
@@ -525,6 +527,8 @@ def write_example_seed_evaluations(folder: Path) -> None:
             damped = {"survival_rate": 1.0, "mean_forward_velocity": 0.9 + 0.02 * wobble}
             (seed_folder / f"{line}_eval_flat.json").write_text(json.dumps(flat))
             (seed_folder / f"{line}_eval_flat_damping_2_friction_0_2.json").write_text(json.dumps(damped))
+            joystick = {"commands_followed": 16 - seed, "lowest_ratio": 0.85 + 0.01 * wobble}
+            (seed_folder / f"{line}_eval_command_range.json").write_text(json.dumps(joystick))
             lateral_offset = {"robust": 1.5, "sefa": 1.8, "mefa": 1.2 + level, "paloco": 1.1 + level}[line]
             recovery_time = {"robust": 0.4, "sefa": 1.0, "mefa": 1.2, "paloco": 1.1}[line]
             success_rate = 0.6 + 0.04 * wobble if line == "sefa" else 1.0
