@@ -17,7 +17,7 @@ import sys
 
 import numpy as np
 
-from paloco_drake.cli import OneLineErrorParser
+from paloco_drake.cli import OneLineErrorParser, finite_float
 
 COMMAND_GRID: tuple[tuple[float, float, float], ...] = (
     # each axis alone, at half and full range, both signs
@@ -134,19 +134,17 @@ def _arguments(argv):
     parser.add_argument("--policy", required=True, help="a shipped policy name or a policy .pt file")
     parser.add_argument("--preset", default="cpu", help="env preset (its observation noise and model)")
     parser.add_argument("--worlds-per-command", type=int, default=4)
-    parser.add_argument("--duration", type=float, default=10.0, help="s; episode length")
-    parser.add_argument("--settle", type=float, default=2.0, help="s after spawn before figures are taken")
-    parser.add_argument("--tolerance", type=float, default=DEFAULT_TOLERANCE, help="fraction of each command")
+    parser.add_argument("--duration", type=finite_float, default=10.0, help="s; episode length")
+    parser.add_argument("--settle", type=finite_float, default=2.0, help="s after spawn before figures are taken")
+    parser.add_argument("--tolerance", type=finite_float, default=DEFAULT_TOLERANCE, help="fraction of each command")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--json", action="store_true", help="print one JSON line instead of a table")
     arguments = parser.parse_args(argv)
     if arguments.worlds_per_command < 1:
         parser.error(f"--worlds-per-command must be at least 1, got {arguments.worlds_per_command}")
-    if not (np.isfinite(arguments.duration) and np.isfinite(arguments.settle)) or not (
-        arguments.duration > arguments.settle >= 0
-    ):
+    if not arguments.duration > arguments.settle >= 0:
         parser.error(f"--duration must exceed --settle >= 0, got {arguments.duration} and {arguments.settle}")
-    if not (np.isfinite(arguments.tolerance) and 0 < arguments.tolerance < 1):
+    if not 0 < arguments.tolerance < 1:
         parser.error(f"--tolerance must be a fraction in (0, 1), got {arguments.tolerance}")
     return arguments
 

@@ -82,7 +82,7 @@ def test_the_grid_spans_the_joystick_range_on_every_axis_and_both_signs():
     [
         (["--worlds-per-command", "0"], "--worlds-per-command must be at least 1"),
         (["--duration", "1", "--settle", "2"], "--duration must exceed --settle"),
-        (["--tolerance", "nan"], "--tolerance must be a fraction"),
+        (["--tolerance", "nan"], "expected a finite number"),
         (["--tolerance", "1.5"], "--tolerance must be a fraction"),
     ],
 )
