@@ -372,3 +372,33 @@ def test_the_example_teachers_give_their_documented_answers(tmp_path):
         )
     assert the_ablation(found, "robust", "terrain", "impact_16_6", "lateral_offset").verdict == "the channel hurts"
     assert the_ablation(found, "robust", "state", "impact_25_5", "recovery_time").verdict == "the channel helps"
+
+
+def test_the_ship_rule_ranks_the_example_seeds_by_their_impact_score(tmp_path):
+    from analysis.paper.seeds import ship_ranking
+
+    ranking = ship_ranking(read_seed_figures(figures_folder(tmp_path)))
+    assert [seeds[0][0] for seeds in (ranking["robust"], ranking["sefa"], ranking["paloco"])] == [1, 1, 0]
+    # Robust seed 1 by hand: SR 1, LO 1.5 s - 0.005, RT 0.4 s - 0.01 at the scales s = 1, 1.5, 2.
+    assert ranking["robust"][0][1] == pytest.approx(
+        np.mean([1 - (1.5 * s - 0.005) / 2 - (0.4 * s - 0.01) / 2 for s in (1, 1.5, 2)])
+    )
+    assert "mefa" not in ranking  # the paloco line is scored by PA-LOCO and ships MEFA from the same seed
+
+
+def test_the_ship_rule_breaks_a_tie_by_the_flat_speed_and_skips_a_seed_without_every_impact():
+    from analysis.paper.seeds import ship_ranking
+
+    impacts = {
+        f"{case}.{name}": value
+        for case in ("impact_16_6", "impact_25_5", "impact_35")
+        for name, value in (("success_rate", 1.0), ("lateral_offset", 1.0), ("recovery_time", 1.0))
+    }
+    figures = {
+        "sefa": {
+            0: {**impacts, "flat.mean_forward_velocity": 0.90},
+            1: {**impacts, "flat.mean_forward_velocity": 1.02},
+            2: {k: v for k, v in impacts.items() if not k.startswith("impact_35")},
+        }
+    }
+    assert [seed for seed, _, _ in ship_ranking(figures)["sefa"]] == [1, 0]

@@ -495,11 +495,58 @@ EXAMPLE_WOBBLE = {
 """Each line's small per-seed departures (times a scale) in the example figures, so that no spread is zero."""
 
 
+SHIP_SCORE_CASES = ("impact_16_6", "impact_25_5", "impact_35")
+"""The MuJoCo impacts the ship rule scores (experiments/controlled_replication/README.md)."""
+SHIP_LINES = {"robust": "robust", "sefa": "sefa", "paloco": "paloco"}
+"""Per pipeline line, the policy whose score picks its seed: the paloco line ships its residual (PA-LOCO) and, from
+the same seed, its student (MEFA), since the shipped PA-LOCO's student is the shipped MEFA."""
+
+
+def ship_score(values: dict[str, float]) -> float | None:
+    """One seed's score under the ship rule: the mean over SHIP_SCORE_CASES of SR - LO / 2 m - RT / 2 s; None where
+    a figure is missing or undefined (the seed cannot be ranked)."""
+    terms = []
+    for case in SHIP_SCORE_CASES:
+        figures = [values.get(f"{case}.{name}") for name in ("success_rate", "lateral_offset", "recovery_time")]
+        if any(value is None or not math.isfinite(value) for value in figures):
+            return None
+        success_rate, lateral_offset, recovery_time = figures
+        terms.append(success_rate - lateral_offset / 2.0 - recovery_time / 2.0)
+    return float(np.mean(terms))
+
+
+def ship_ranking(figures: dict[str, dict[int, dict[str, float]]]) -> dict[str, list[tuple[int, float, float]]]:
+    """Per pipeline line (SHIP_LINES), its rankable seeds as (seed, score, |vx - 1| on flat ground), best first:
+    the higher score, ties to the smaller |vx - 1|. The regressions the rule also asks for are run on the pick."""
+    ranking = {}
+    for line, policy in SHIP_LINES.items():
+        rows = []
+        for seed, values in figures.get(policy, {}).items():
+            score = ship_score(values)
+            if score is not None:
+                rows.append((seed, score, abs(values.get("flat.mean_forward_velocity", math.nan) - 1.0)))
+        if rows:
+            ranking[line] = sorted(rows, key=lambda row: (-row[1], row[2]))
+    return ranking
+
+
+def ship_table(ranking: dict[str, list[tuple[int, float, float]]]) -> str:
+    rows = [
+        [POLICY_LABELS[SHIP_LINES[line]], str(rank + 1), f"seed {seed}", f"{score:.3f}", f"{speed_error:.3f}"]
+        for line, seeds in ranking.items()
+        for rank, (seed, score, speed_error) in enumerate(seeds)
+    ]
+    return markdown_table(["line (scored policy)", "rank", "seed", "score", "abs(vx - 1) flat"], rows)
+
+
 def write_example_seed_evaluations(folder: Path) -> None:
     """Example per-seed evaluation files (not results), three seeds a line, whose claims' answers are known; for
     the --quick run.
 
-    In both MuJoCo impact cases: SR MEFA > SEFA holds (SEFA 60 +- 4 %, the others 100 %); LO and RT PA-LOCO < MEFA
+    The 35 N s impact (no claim case) repeats 16.6 N s's figures at twice the scale, so that the ship rule ranks
+    (ship_ranking): Robust seed 1 first (score -0.4175), SEFA seed 1, PA-LOCO seed 0.
+
+    In both MuJoCo impact claim cases: SR MEFA > SEFA holds (SEFA 60 +- 4 %, the others 100 %); LO and RT PA-LOCO < MEFA
     hold, paired by seed (a seed's PA-LOCO is its MEFA less 0.1 m and 0.1 s, while the seeds' LO spread over
     +-0.4 m, which hides the 0.1 m from a test across seeds); RT PA-LOCO < Robust, MEFA < Robust and MEFA < SEFA are
     reversed (Robust recovers in 0.4 s, SEFA in 1.0 s, MEFA in 1.2 s); every other claim is not resolved.
@@ -532,7 +579,7 @@ def write_example_seed_evaluations(folder: Path) -> None:
             lateral_offset = {"robust": 1.5, "sefa": 1.8, "mefa": 1.2 + level, "paloco": 1.1 + level}[line]
             recovery_time = {"robust": 0.4, "sefa": 1.0, "mefa": 1.2, "paloco": 1.1}[line]
             success_rate = 0.6 + 0.04 * wobble if line == "sefa" else 1.0
-            for case, scale in (("impact_16_6", 1.0), ("impact_25_5", 1.5)):
+            for case, scale in (("impact_16_6", 1.0), ("impact_25_5", 1.5), ("impact_35", 2.0)):
                 impact = {
                     "success_rate": success_rate,
                     "lateral_offset": scale * lateral_offset + 0.005 * wobble,
@@ -777,6 +824,7 @@ def seeds(run: Run) -> Section:
     if found:
         write_csv(run.out / "seeds_teachers.csv", ablation_rows(found))
     has_figure = seeds_figure(figures, run.out / "seeds.png")
+    ranking = ship_ranking(figures)
 
     scale = {"success_rate": 100.0, "lateral_offset": 1.0, "recovery_time": 1.0}
     claim_table = markdown_table(
@@ -823,6 +871,11 @@ def seeds(run: Run) -> Section:
         + claim_table
         + "\n\n**The teachers' privileged channels**\n\n"
         + ablation_table
+        + "\n\n**The ship rule's ranking** (`experiments/controlled_replication/README.md`: per line the seeds by the "
+        "mean over 16.6 / 25.5 / 35 N s of SR - LO / 2 m - RT / 2 s, ties to the smaller abs(vx - 1) on flat ground; "
+        "the first that passes every regression ships; the paloco line is scored by PA-LOCO and ships MEFA from the "
+        "same seed)\n\n"
+        + (ship_table(ranking) if ranking else "No seed has all three impacts yet.")
         + "\n\n**Per line: mean [t 95 % interval] sd (seeds)**\n\n"
         + table
         + (
