@@ -1,0 +1,3 @@
+variant: robust
+seed: 0
+preset: cpu
