@@ -17,7 +17,7 @@ import sys
 
 import numpy as np
 
-from paloco_drake.cli import OneLineErrorParser, finite_float
+from paloco_drake.cli import OneLineErrorParser, check_seed, finite_float
 
 COMMAND_GRID: tuple[tuple[float, float, float], ...] = (
     # each axis alone, at half and full range, both signs
@@ -140,6 +140,7 @@ def _arguments(argv):
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--json", action="store_true", help="print one JSON line instead of a table")
     arguments = parser.parse_args(argv)
+    check_seed(parser, "--seed", arguments.seed)
     if arguments.worlds_per_command < 1:
         parser.error(f"--worlds-per-command must be at least 1, got {arguments.worlds_per_command}")
     if not arguments.duration > arguments.settle >= 0:

@@ -84,6 +84,7 @@ def test_the_grid_spans_the_joystick_range_on_every_axis_and_both_signs():
         (["--duration", "1", "--settle", "2"], "--duration must exceed --settle"),
         (["--tolerance", "nan"], "expected a finite number"),
         (["--tolerance", "1.5"], "--tolerance must be a fraction"),
+        (["--seed", "-1"], "--seed must be in [0, 2^32)"),
     ],
 )
 def test_bad_arguments_are_one_line_errors_before_any_work(arguments, message, capsys):
