@@ -402,3 +402,39 @@ def test_the_ship_rule_breaks_a_tie_by_the_flat_speed_and_skips_a_seed_without_e
         }
     }
     assert [seed for seed, _, _ in ship_ranking(figures)["sefa"]] == [1, 0]
+
+
+def test_the_example_seeds_ship_the_first_ranked_seed_whose_policies_all_pass_their_ship_check(tmp_path):
+    from analysis.paper.seeds import read_ship_checks, ship_pick, ship_ranking
+
+    folder = figures_folder(tmp_path)
+    ranking = ship_ranking(read_seed_figures(folder))
+    picks = ship_pick(ranking, read_ship_checks(folder))
+    assert picks["robust"] == (1, "seed 1 ships")
+    # PA-LOCO seed 0 ranks first and passed, but its MEFA (which ships with it) failed: the next seed ships.
+    second = ranking["paloco"][1][0]
+    assert picks["paloco"] == (second, f"seed {second} ships")
+    assert picks["sefa"] == (None, "seed 1 is not ship-checked yet")
+
+
+def test_the_pick_stops_at_an_unchecked_seed_and_keeps_the_shipped_policy_when_none_passes():
+    from analysis.paper.seeds import ship_pick
+
+    ranking = {"sefa": [(2, 0.5, 0.0), (0, 0.4, 0.0), (1, 0.3, 0.0)]}
+    assert ship_pick(ranking, {"sefa": {2: False, 0: True, 1: True}})["sefa"] == (0, "seed 0 ships")
+    # Seed 1 passed, but seed 0 above it is not checked: nothing is picked past it.
+    assert ship_pick(ranking, {"sefa": {2: False, 1: True}})["sefa"] == (None, "seed 0 is not ship-checked yet")
+    none = ship_pick(ranking, {"sefa": {2: False, 0: False, 1: False}})["sefa"]
+    assert none == (None, "no seed passes its ship check: the line's shipped policies stay")
+
+
+def test_a_ship_check_file_of_another_policy_is_refused(tmp_path):
+    from analysis.paper.seeds import SeedFiguresError, read_ship_checks
+
+    seed_folder = tmp_path / "robust" / "seed_0"
+    seed_folder.mkdir(parents=True)
+    (seed_folder / "robust_ship_check.json").write_text(json.dumps({"name": "sefa", "passed": True}))
+    with pytest.raises(SeedFiguresError, match="not a ship check of robust"):
+        read_ship_checks(tmp_path)
+    (seed_folder / "robust_ship_check.json").write_text(json.dumps({"name": "robust", "passed": True}))
+    assert read_ship_checks(tmp_path) == {"robust": {0: True}}

@@ -530,13 +530,79 @@ def ship_ranking(figures: dict[str, dict[int, dict[str, float]]]) -> dict[str, l
     return ranking
 
 
-def ship_table(ranking: dict[str, list[tuple[int, float, float]]]) -> str:
+SHIPPED_FROM_LINE = {"robust": ("robust",), "sefa": ("sefa",), "paloco": ("paloco", "mefa")}
+"""Per pipeline line, the policies that ship from its picked seed."""
+SHIP_CHECK_FILE = "{policy}_ship_check.json"
+"""In a policy's seed folder: the JSON line of ``python -m training.evaluation.ship_check --name POLICY --json``."""
+
+
+def read_ship_checks(folder: Path) -> dict[str, dict[int, bool]]:
+    """{policy: {seed: passed}} from the ship-check files in `folder`'s seed folders (SHIP_CHECK_FILE); a seed without
+    one is absent. SeedFiguresError for a file that is not a ship check of that policy."""
+    checks: dict[str, dict[int, bool]] = {}
+    for line_folder in sorted(path for path in Path(folder).iterdir() if path.is_dir() and path.name in LINES):
+        for seed_folder in sorted(line_folder.iterdir()):
+            match = SEED_FOLDER.fullmatch(seed_folder.name)
+            path = seed_folder / SHIP_CHECK_FILE.format(policy=line_folder.name)
+            if match is None or not path.is_file():
+                continue
+            record = read_record(path)
+            if record.get("name") != line_folder.name or not isinstance(record.get("passed"), bool):
+                raise SeedFiguresError(
+                    f"{path}: not a ship check of {line_folder.name} (its 'name' must be {line_folder.name!r} and "
+                    "'passed' true or false)"
+                )
+            checks.setdefault(line_folder.name, {})[int(match.group(1))] = record["passed"]
+    return checks
+
+
+def ship_pick(
+    ranking: dict[str, list[tuple[int, float, float]]], checks: dict[str, dict[int, bool]]
+) -> dict[str, tuple[int | None, str]]:
+    """Per line of `ranking`, the seed that ships and why: down the ranking, the first seed at which every policy of
+    SHIPPED_FROM_LINE passed its ship check. A seed not yet checked stops the walk (nothing is picked past it), and
+    a line none of whose seeds passes keeps its shipped policies."""
+    picks = {}
+    for line, seeds in ranking.items():
+        picks[line] = (None, "no seed passes its ship check: the line's shipped policies stay")
+        for seed, _, _ in seeds:
+            results = [checks.get(policy, {}).get(seed) for policy in SHIPPED_FROM_LINE[line]]
+            if any(result is None for result in results):
+                picks[line] = (None, f"seed {seed} is not ship-checked yet")
+                break
+            if all(results):
+                picks[line] = (seed, f"seed {seed} ships")
+                break
+    return picks
+
+
+def ship_check_cell(line: str, seed: int, checks: dict[str, dict[int, bool]]) -> str:
+    words = {True: "passed", False: "failed", None: "not run"}
+    return ", ".join(
+        f"{POLICY_LABELS[policy]} {words[checks.get(policy, {}).get(seed)]}" for policy in SHIPPED_FROM_LINE[line]
+    )
+
+
+def ship_table(ranking: dict[str, list[tuple[int, float, float]]], checks: dict[str, dict[int, bool]]) -> str:
     rows = [
-        [POLICY_LABELS[SHIP_LINES[line]], str(rank + 1), f"seed {seed}", f"{score:.3f}", f"{speed_error:.3f}"]
+        [
+            POLICY_LABELS[SHIP_LINES[line]],
+            str(rank + 1),
+            f"seed {seed}",
+            f"{score:.3f}",
+            f"{speed_error:.3f}",
+            ship_check_cell(line, seed, checks),
+        ]
         for line, seeds in ranking.items()
         for rank, (seed, score, speed_error) in enumerate(seeds)
     ]
-    return markdown_table(["line (scored policy)", "rank", "seed", "score", "abs(vx - 1) flat"], rows)
+    table = markdown_table(["line (scored policy)", "rank", "seed", "score", "abs(vx - 1) flat", "ship check"], rows)
+    picks = ship_pick(ranking, checks)
+    picked = (
+        f"{POLICY_LABELS[SHIP_LINES[line]]} (of the {len(ranking[line])} seed(s) ranked so far): {why}"
+        for line, (_, why) in picks.items()
+    )
+    return table + "\n\n" + "; ".join(picked)
 
 
 def write_example_seed_evaluations(folder: Path) -> None:
@@ -544,7 +610,9 @@ def write_example_seed_evaluations(folder: Path) -> None:
     the --quick run.
 
     The 35 N s impact (no claim case) repeats 16.6 N s's figures at twice the scale, so that the ship rule ranks
-    (ship_ranking): Robust seed 1 first (score -0.4175), SEFA seed 1, PA-LOCO seed 0.
+    (ship_ranking): Robust seed 1 first (score -0.4175), SEFA seed 1, PA-LOCO seed 0. Every Robust, MEFA and PA-LOCO
+    seed has a ship check that passed but MEFA seed 0's, which failed, and no SEFA seed has one, so that ship_pick
+    picks Robust seed 1, PA-LOCO's second-ranked seed, and for SEFA nothing yet.
 
     In both MuJoCo impact claim cases: SR MEFA > SEFA holds (SEFA 60 +- 4 %, the others 100 %); LO and RT PA-LOCO < MEFA
     hold, paired by seed (a seed's PA-LOCO is its MEFA less 0.1 m and 0.1 s, while the seeds' LO spread over
@@ -589,6 +657,9 @@ def write_example_seed_evaluations(folder: Path) -> None:
                 (seed_folder / f"{line}_eval_{case}.json").write_text(json.dumps(impact))
             if line in TEACHER_LINES:
                 write_example_teacher_evaluations(seed_folder, line, level, wobble)
+            if line != "sefa":
+                check = {"name": line, "passed": not (line == "mefa" and seed == 0), "example": flat["example"]}
+                (seed_folder / SHIP_CHECK_FILE.format(policy=line)).write_text(json.dumps(check))
 
 
 EXAMPLE_BLINDING = {
@@ -825,6 +896,7 @@ def seeds(run: Run) -> Section:
         write_csv(run.out / "seeds_teachers.csv", ablation_rows(found))
     has_figure = seeds_figure(figures, run.out / "seeds.png")
     ranking = ship_ranking(figures)
+    checks = read_ship_checks(source)
 
     scale = {"success_rate": 100.0, "lateral_offset": 1.0, "recovery_time": 1.0}
     claim_table = markdown_table(
@@ -873,9 +945,9 @@ def seeds(run: Run) -> Section:
         + ablation_table
         + "\n\n**The ship rule's ranking** (`experiments/controlled_replication/README.md`: per line the seeds by the "
         "mean over 16.6 / 25.5 / 35 N s of SR - LO / 2 m - RT / 2 s, ties to the smaller abs(vx - 1) on flat ground; "
-        "the first that passes every regression ships; the paloco line is scored by PA-LOCO and ships MEFA from the "
-        "same seed)\n\n"
-        + (ship_table(ranking) if ranking else "No seed has all three impacts yet.")
+        "the first whose policies pass `python -m training.evaluation.ship_check` ships; the paloco line is "
+        "scored by PA-LOCO and ships MEFA from the same seed)\n\n"
+        + (ship_table(ranking, checks) if ranking else "No seed has all three impacts yet.")
         + "\n\n**Per line: mean [t 95 % interval] sd (seeds)**\n\n"
         + table
         + (

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # One finished line's evaluations, into evaluations/LINE/seed_S/ as analysis.paper's `seeds` experiment reads them:
 # - each deployable policy of the line (sefa and robust: the student; paloco: the student as mefa and the residual as
-#   paloco): training.evaluation.suite's cases, and the Drake pendulum at 2.2 and 4.6 kg (50 trials each);
+#   paloco): training.evaluation.suite's cases, its ship check (training.evaluation.ship_check: the shipped policies'
+#   regressions, NAME_ship_check.json), and the Drake pendulum at 2.2 and 4.6 kg (50 trials each);
 # - the line's teacher: the impact protocol at 16.6 and 25.5 N s intact and with each of its privileged channels
 #   blinded (training.evaluate --blind), the same 50 trials, so that `python -m training.evaluation.paired` compares
 #   them trial by trial; and a 40 N side force intact and force-blinded for the teachers that sense forces.
@@ -28,12 +29,20 @@ save() {  # file, command...: the command's JSON line into file, unless the file
   "$@" > "$file.partial" && mv "$file.partial" "$file"
   echo "$file: $(head -c 200 "$file")"
 }
+ship_check() {  # name, folder, policy: the ship check's JSON line (it may fail: exit status 1 is its verdict)
+  local file="$2/${1}_ship_check.json" status=0
+  [ -s "$file" ] && return 0
+  python -m training.evaluation.ship_check --policy "$3" --name "$1" --suite "$2" --json > "$file.partial" || status=$?
+  [ "$status" -le 1 ] || { rm -f "$file.partial"; return "$status"; }
+  mv "$file.partial" "$file"; echo "$file: $(head -c 200 "$file")"
+}
 deployable() {  # name, stage
   local name=$1 folder="$here/evaluations/$1/seed_${seed}"
   mkdir -p "$folder/policies"
   local policy="$folder/policies/$name.pt"
   export_policy "$2" "$policy"
   python -m training.evaluation.suite --policy "$policy" --name "$name" --out "$folder"
+  ship_check "$name" "$folder" "$policy"
   for mass in 2.2 4.6; do
     save "$folder/${name}_eval_drake_pendulum_${mass/./_}.json" python -m paloco_drake.evaluate --policy "$policy" \
       --protocol pendulum --pendulum-mass "$mass" --trials 50 --json
