@@ -2,6 +2,8 @@
 
 import csv
 
+import numpy as np
+import pytest
 import yaml
 from torch.utils.tensorboard import SummaryWriter
 
@@ -61,7 +63,9 @@ def test_the_history_stops_where_a_source_is_gone_or_is_a_policy_file(tmp_path):
 def test_a_folder_without_scalars_is_a_one_line_error(tmp_path, capsys):
     (tmp_path / "empty").mkdir()
     assert training_curves.main([str(tmp_path / "empty")]) == 2
-    assert capsys.readouterr().err.strip() == f"error: {str(tmp_path / 'empty')!r} holds no TensorBoard scalars"
+    assert capsys.readouterr().err.strip() == (
+        f"error: {str(tmp_path / 'empty')!r} holds no TensorBoard scalars and no rsl_rl report in a train.log"
+    )
 
 
 def test_a_broken_config_or_a_missing_folder_is_a_one_line_error_before_any_figure(tmp_path, capsys):
@@ -77,3 +81,47 @@ def test_a_broken_config_or_a_missing_folder_is_a_one_line_error_before_any_figu
     assert training_curves.main([str(tmp_path / "good"), str(tmp_path / "nowhere")]) == 2
     assert capsys.readouterr().err.strip() == f"error: not a run folder: {tmp_path / 'nowhere'}"
     assert not (tmp_path / "good" / "good_curves.png").exists()
+
+
+REPORT = """\x1b[1m                           Learning iteration {iteration}/300                            \x1b[0m
+
+                            Mean reward: {reward}
+                     Mean behavior loss: 0.2755
+                    Mean episode length: 716.24
+               curriculum/terrain_level: 1.3923
+                         Iteration time: 3.33s
+"""
+
+
+def test_a_run_without_event_files_is_read_from_the_report_in_its_train_log(tmp_path):
+    run = tmp_path / "teacher"
+    run.mkdir()
+    # Iteration 11 printed twice: the run was resumed from a checkpoint at 11; the later report is the run's.
+    log = "".join(REPORT.format(iteration=k, reward=r) for k, r in ((10, 7.5), (11, 7.0), (11, 8.25), (12, "nan?")))
+    (run / "train.log").write_text("resuming\n" + log)
+    scalars = training_curves.read_scalars(run)
+    assert scalars[TAG] == [(10, 7.5), (11, 8.25)]
+    assert scalars["Loss/behavior"] == [(10, 0.2755), (11, 0.2755), (12, 0.2755)]
+    assert scalars["Train/mean_episode_length"][0] == (10, 716.24)
+    assert "Iteration time" not in scalars and "Loss/latent" not in scalars
+    assert training_curves.main([str(run), "--out", str(tmp_path / "out"), "--name-with-parent"]) == 0
+    assert points(tmp_path / "out" / f"{tmp_path.name}_teacher_curves.csv") == [(10, 7.5), (11, 8.25)]
+
+
+@pytest.mark.slow
+def test_the_train_log_gives_the_event_files_curves_to_their_printed_precision(tmp_path):
+    from training.pipeline import main as pipeline
+
+    out = tmp_path / "line"
+    arguments = ["--variant", "paloco", "--seed", "3", "--preset", "smoke", "--out", str(out), "--no-progress"]
+    assert pipeline(arguments) == 0
+    for stage in ("teacher", "student"):
+        events = training_curves.read_scalars(out / stage)
+        logged = training_curves.read_scalars(out / stage, from_log=True)
+        assert logged, stage
+        for tag, points_logged in logged.items():
+            steps, values = zip(*points_logged)
+            event_steps, event_values = zip(*events[tag])
+            assert steps == event_steps, (stage, tag)
+            # rsl_rl prints 2 decimals for the reward and episode length and 4 for the rest.
+            assert np.allclose(values, event_values, rtol=0, atol=0.006), (stage, tag)
