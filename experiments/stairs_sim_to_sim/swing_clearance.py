@@ -1,0 +1,104 @@
+"""How high each policy lifts its feet: per swing (a foot's run of steps without contact), the peak height of the
+foot's lowest point above the ground under it, on flat ground at 1 m/s in MuJoCo (the evaluation env: the model's
+joints, the preset's observation noise; figures after 2 s).
+
+    python experiments/stairs_sim_to_sim/swing_clearance.py POLICY [POLICY ...] [--worlds 32] [--duration 8]
+
+POLICY is a shipped name or a policy file. One JSON line per policy: the swings counted, the peak's median and
+10th / 90th percentiles (m), the share of swings whose peak is under 5 cm, and the swing's mean duration (s). A
+run without contact shorter than MIN_SWING_S is not a swing (counted as ``shorter_lift_offs``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+import numpy as np
+
+MIN_SWING_S = 0.08
+"""s: four policy steps; shorter runs without contact are counted apart."""
+
+
+def swing_peaks(clearance: np.ndarray, contact: np.ndarray, valid: np.ndarray, dt: float) -> tuple[list, list]:
+    """Per complete swing (contact -> no contact -> contact, every step valid), its peak clearance and duration.
+    clearance, contact, valid: (T, N, 4) (valid broadcast over feet)."""
+    peaks, durations = [], []
+    steps, worlds, feet = clearance.shape
+    for world in range(worlds):
+        for foot in range(feet):
+            start = None
+            for step in range(1, steps):
+                if not valid[step, world]:
+                    start = None
+                    continue
+                if contact[step - 1, world, foot] and not contact[step, world, foot]:
+                    start = step
+                elif start is not None and not contact[step - 1, world, foot] and contact[step, world, foot]:
+                    peaks.append(float(clearance[start:step, world, foot].max()))
+                    durations.append((step - start) * dt)
+                    start = None
+    return peaks, durations
+
+
+def measure(policy_name: str, worlds: int, duration: float, settle: float = 2.0) -> dict:
+    from paloco_drake.policies import load_policy
+    from training.env.config import load_env_config
+    from training.env.go1_env import Go1MujocoEnv
+    from training.evaluation.protocols import env_config_for_policy, evaluation_env_config, policy_runner
+
+    policy = load_policy(policy_name)
+    config = evaluation_env_config(
+        load_env_config("cpu"), num_envs=worlds, duration=duration, command=(1, 0, 0), seed=3
+    )
+    groups, act = policy_runner(policy, None)
+    env = Go1MujocoEnv(env_config_for_policy(config, policy), observation_groups=groups)
+    threshold = config.rewards.contact_force_threshold
+    obs = env.get_observations()
+    alive = np.ones(env.num_envs, dtype=bool)
+    clearance, contact, valid = [], [], []
+    settle_steps = int(round(settle / env.dt))
+    for step in range(env.max_episode_length - 1):  # the last step resets every world
+        obs, _, dones, extras = env.step(act(obs))
+        alive &= ~(dones.numpy() & ~extras["time_outs"].numpy())
+        q = env.robot_quantities()
+        clearance.append(np.asarray(env.foot_clearance_above_ground(q)))
+        contact.append(np.linalg.norm(np.asarray(q.foot_force_W), axis=-1) > threshold)
+        valid.append(alive & (step >= settle_steps))
+    dt = env.dt
+    env.close()
+    peaks, durations = (np.asarray(x) for x in swing_peaks(np.stack(clearance), np.stack(contact), np.stack(valid), dt))
+    # A lift-off of one to three steps is a foot bouncing or skimming at touch-down, not a step.
+    real = durations >= MIN_SWING_S
+    flickers = int((~real).sum())
+    peaks, durations = peaks[real], durations[real]
+    return {
+        "policy": policy_name,
+        "swings": int(peaks.size),
+        "shorter_lift_offs": flickers,
+        "peak_median_m": float(np.median(peaks)),
+        "peak_p10_m": float(np.percentile(peaks, 10)),
+        "peak_p90_m": float(np.percentile(peaks, 90)),
+        "share_under_5cm": float((peaks < 0.05).mean()),
+        "mean_swing_s": float(np.mean(durations)),
+        "survival_rate": float(alive.mean()),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("policies", nargs="+")
+    parser.add_argument("--worlds", type=int, default=32)
+    parser.add_argument("--duration", type=float, default=8.0)
+    arguments = parser.parse_args(argv)
+    import torch
+
+    torch.set_num_threads(1)
+    for name in arguments.policies:
+        print(json.dumps(measure(name, arguments.worlds, arguments.duration)), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
