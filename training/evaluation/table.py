@@ -44,6 +44,23 @@ def _mujoco_stairs(figures: dict) -> str:
     return f"{_percent(figures['reached_top_rate'])} top, {_percent(figures['survival_rate'])} upright"
 
 
+def _command_range(figures: dict) -> str:
+    return (
+        f"{figures['commands_followed']} of {figures['commands']} within {_percent(figures['tolerance'])} "
+        f"(ratios {figures['lowest_ratio']:.2f}-{figures['highest_ratio']:.2f})"
+    )
+
+
+def _outside(figures: dict) -> str:
+    """The commands some component of which is not followed: the command and what was achieved of it."""
+
+    def triple(values, form: str) -> str:
+        return "(" + ", ".join(format(value, form) for value in values) + ")"
+
+    missed = [row for row in figures["per_command"] if row["survival_rate"] < 1.0 or not all(row["within"].values())]
+    return "; ".join(f"{triple(row['command'], 'g')} -> {triple(row['achieved'], '.2f')}" for row in missed) or "none"
+
+
 def _drake_walk(figures: dict) -> str:
     text = f"{_drake_upright(figures)} upright, {figures['mean_forward_velocity']:.2f} m/s"
     if "reached_top_rate" in figures:
@@ -92,6 +109,13 @@ _MUJOCO_STAIRS_ROWS = (
     ("reached the top", lambda figures: _percent(figures["reached_top_rate"])),
     ("upright", lambda figures: _percent(figures["survival_rate"])),
 )
+_COMMAND_RANGE_ROWS = (
+    ("commands followed", lambda figures: f"{figures['commands_followed']} of {figures['commands']}"),
+    ("tolerance", lambda figures: _percent(figures["tolerance"])),
+    ("lowest ratio", _figure("lowest_ratio", ".2f")),
+    ("highest ratio", _figure("highest_ratio", ".2f")),
+    ("not followed: command -> achieved (vx, vy, wz)", _outside),
+)
 _DRAKE_ROWS = (
     ("reached the top", _drake_at_top),
     ("upright", _drake_upright),
@@ -100,7 +124,7 @@ _DRAKE_ROWS = (
 
 
 def _case_kind(case: str) -> str:
-    for kind in ("impact", "mujoco_stairs", "drake"):
+    for kind in ("impact", "mujoco_stairs", "drake", "command_range"):
         if case.startswith(kind):
             return kind
     return "walk"
@@ -110,9 +134,16 @@ _CELLS: dict[str, Callable[[dict], str]] = {
     "impact": _impact,
     "mujoco_stairs": _mujoco_stairs,
     "drake": _drake_walk,
+    "command_range": _command_range,
     "walk": _walk,
 }
-_ROWS = {"impact": _IMPACT_ROWS, "mujoco_stairs": _MUJOCO_STAIRS_ROWS, "drake": _DRAKE_ROWS, "walk": _WALK_ROWS}
+_ROWS = {
+    "impact": _IMPACT_ROWS,
+    "mujoco_stairs": _MUJOCO_STAIRS_ROWS,
+    "drake": _DRAKE_ROWS,
+    "command_range": _COMMAND_RANGE_ROWS,
+    "walk": _WALK_ROWS,
+}
 
 
 def cell_format(case: str) -> Callable[[dict], str]:

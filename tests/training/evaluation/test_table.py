@@ -127,3 +127,27 @@ def test_a_case_file_that_is_not_an_object_is_named_in_one_line(tmp_path, capsys
     assert exit_.value.code == 2
     err = capsys.readouterr().err
     assert "a_eval_flat.json: not a suite case's figures" in err and len(err.strip().splitlines()) == 1
+
+
+def test_the_joystick_case_counts_the_commands_followed_and_names_those_that_are_not(tmp_path, capsys):
+    followed = {"command": [0.0, 0.0, 1.0], "achieved": [0.0, 0.0, 0.9], "within": {"wz": True}, "survival_rate": 1.0}
+    slow = {"command": [0.5, 0.0, 0.0], "achieved": [0.411, -0.02, 0.0], "within": {"vx": False}, "survival_rate": 1.0}
+    fell = {"command": [-1.0, 0.0, 0.0], "achieved": [-1.0, 0.0, 0.0], "within": {"vx": True}, "survival_rate": 0.75}
+    figures = {
+        "tolerance": 0.15,
+        "commands_followed": 1,
+        "commands": 3,
+        "lowest_ratio": 0.822,
+        "highest_ratio": 1.0,
+        "per_command": [followed, slow, fell],
+    }
+    write(tmp_path, "a", "command_range", figures)
+    assert table.main([f"A={tmp_path / 'a'}"]) == 0
+    assert "| command_range | 1 of 3 within 15 % (ratios 0.82-1.00) |" in capsys.readouterr().out
+    assert table.main(["--case", "command_range", f"A={tmp_path / 'a'}"]) == 0
+    rows = {line.split(" | ")[0][2:]: line.split(" | ")[1][:-2] for line in capsys.readouterr().out.splitlines()[2:]}
+    assert rows["commands followed"] == "1 of 3"
+    assert (
+        rows["not followed: command -> achieved (vx, vy, wz)"]
+        == "(0.5, 0, 0) -> (0.41, -0.02, 0.00); (-1, 0, 0) -> (-1.00, 0.00, 0.00)"
+    )
