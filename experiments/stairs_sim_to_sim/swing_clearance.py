@@ -5,8 +5,9 @@ joints, the preset's observation noise; figures after 2 s).
     python experiments/stairs_sim_to_sim/swing_clearance.py POLICY [POLICY ...] [--worlds 32] [--duration 8]
 
 POLICY is a shipped name or a policy file. One JSON line per policy: the swings counted, the peak's median and
-10th / 90th percentiles (m), the share of swings whose peak is under 5 cm, and the swing's mean duration (s). A
-run without contact shorter than MIN_SWING_S is not a swing (counted as ``shorter_lift_offs``).
+10th / 90th percentiles (m), the share of swings whose peak is under 5 cm, the swing's mean duration (s), and the
+median clearance where the foot has covered a quarter, half and three quarters of its forward travel. A run without
+contact shorter than MIN_SWING_S is not a swing (counted as ``shorter_lift_offs``).
 """
 
 from __future__ import annotations
@@ -21,10 +22,17 @@ MIN_SWING_S = 0.08
 """s: four policy steps; shorter runs without contact are counted apart."""
 
 
-def swing_peaks(clearance: np.ndarray, contact: np.ndarray, valid: np.ndarray, dt: float) -> tuple[list, list]:
-    """Per complete swing (contact -> no contact -> contact, every step valid), its peak clearance and duration.
-    clearance, contact, valid: (T, N, 4) (valid broadcast over feet)."""
-    peaks, durations = [], []
+TRAVEL_FRACTIONS = (0.25, 0.5, 0.75)
+"""Points of a swing's forward travel at which its clearance is also taken (where a riser in its path would meet it)."""
+
+
+def swing_peaks(
+    clearance: np.ndarray, contact: np.ndarray, valid: np.ndarray, dt: float, x_foot: np.ndarray
+) -> tuple[list, list, list]:
+    """Per complete swing (contact -> no contact -> contact, every step valid): its peak clearance, its duration, and
+    its clearance where the foot has covered each of TRAVEL_FRACTIONS of its forward travel (NaN for a swing that
+    does not move forward). clearance, contact, x_foot: (T, N, 4); valid: (T, N)."""
+    peaks, durations, at_travel = [], [], []
     steps, worlds, feet = clearance.shape
     for world in range(worlds):
         for foot in range(feet):
@@ -34,12 +42,18 @@ def swing_peaks(clearance: np.ndarray, contact: np.ndarray, valid: np.ndarray, d
                     start = None
                     continue
                 if contact[step - 1, world, foot] and not contact[step, world, foot]:
-                    start = step
+                    start = step - 1  # the last sample in contact: the swing's origin
                 elif start is not None and not contact[step - 1, world, foot] and contact[step, world, foot]:
-                    peaks.append(float(clearance[start:step, world, foot].max()))
-                    durations.append((step - start) * dt)
+                    height = clearance[start : step + 1, world, foot]
+                    travel = x_foot[start : step + 1, world, foot] - x_foot[start, world, foot]
+                    peaks.append(float(height.max()))
+                    durations.append((step - start - 1) * dt)
+                    if travel[-1] > 0.02 and np.all(np.diff(travel) > -1e-3):
+                        at_travel.append([float(np.interp(f * travel[-1], travel, height)) for f in TRAVEL_FRACTIONS])
+                    else:
+                        at_travel.append([float("nan")] * len(TRAVEL_FRACTIONS))
                     start = None
-    return peaks, durations
+    return peaks, durations, at_travel
 
 
 def measure(policy_name: str, worlds: int, duration: float, settle: float = 2.0) -> dict:
@@ -57,7 +71,7 @@ def measure(policy_name: str, worlds: int, duration: float, settle: float = 2.0)
     threshold = config.rewards.contact_force_threshold
     obs = env.get_observations()
     alive = np.ones(env.num_envs, dtype=bool)
-    clearance, contact, valid = [], [], []
+    clearance, contact, valid, x_foot = [], [], [], []
     settle_steps = int(round(settle / env.dt))
     for step in range(env.max_episode_length - 1):  # the last step resets every world
         obs, _, dones, extras = env.step(act(obs))
@@ -66,12 +80,17 @@ def measure(policy_name: str, worlds: int, duration: float, settle: float = 2.0)
         clearance.append(np.asarray(env.foot_clearance_above_ground(q)))
         contact.append(np.linalg.norm(np.asarray(q.foot_force_W), axis=-1) > threshold)
         valid.append(alive & (step >= settle_steps))
+        x_foot.append(np.asarray(q.p_WF)[..., 0])
     dt = env.dt
     env.close()
-    peaks, durations = (np.asarray(x) for x in swing_peaks(np.stack(clearance), np.stack(contact), np.stack(valid), dt))
+    peaks, durations, at_travel = (
+        np.asarray(x)
+        for x in swing_peaks(np.stack(clearance), np.stack(contact), np.stack(valid), dt, np.stack(x_foot))
+    )
     # A lift-off of one to three steps is a foot bouncing or skimming at touch-down, not a step.
     real = durations >= MIN_SWING_S
     flickers = int((~real).sum())
+    at_travel = at_travel[real]
     peaks, durations = peaks[real], durations[real]
     return {
         "policy": policy_name,
@@ -82,6 +101,9 @@ def measure(policy_name: str, worlds: int, duration: float, settle: float = 2.0)
         "peak_p90_m": float(np.percentile(peaks, 90)),
         "share_under_5cm": float((peaks < 0.05).mean()),
         "mean_swing_s": float(np.mean(durations)),
+        # Median clearance where the foot has covered a quarter, half and three quarters of its forward travel.
+        "at_travel_median_m": {str(f): float(np.nanmedian(at_travel[:, k])) for k, f in enumerate(TRAVEL_FRACTIONS)},
+        "swings_moving_forward": int(np.isfinite(at_travel[:, 0]).sum()),
         "survival_rate": float(alive.mean()),
     }
 
