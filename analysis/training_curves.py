@@ -77,6 +77,8 @@ def read_scalars(run_dir: Path, from_log: bool = False) -> dict[str, list[tuple[
     """The run's TensorBoard scalars, or with `from_log` or without event files the curves' tags from its
     train.log."""
     has_events = any(run_dir.glob("events.out.tfevents.*"))
+    if from_log and not (run_dir / "train.log").is_file():
+        raise ValueError(f"{str(run_dir)!r} holds no train.log to read (--from-log)")
     if (from_log or not has_events) and (run_dir / "train.log").is_file():
         return read_log_scalars(run_dir / "train.log")
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator

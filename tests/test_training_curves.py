@@ -125,3 +125,9 @@ def test_the_train_log_gives_the_event_files_curves_to_their_printed_precision(t
             assert steps == event_steps, (stage, tag)
             # rsl_rl prints 2 decimals for the reward and episode length and 4 for the rest.
             assert np.allclose(values, event_values, rtol=0, atol=0.006), (stage, tag)
+
+
+def test_from_log_without_a_train_log_is_a_one_line_error(tmp_path, capsys):
+    make_run(tmp_path / "a", range(0, 3), 1.0)  # event files, no train.log
+    assert training_curves.main([str(tmp_path / "a"), "--from-log"]) == 2
+    assert capsys.readouterr().err.strip() == f"error: {str(tmp_path / 'a')!r} holds no train.log to read (--from-log)"

@@ -497,9 +497,12 @@ EXAMPLE_WOBBLE = {
 
 SHIP_SCORE_CASES = ("impact_16_6", "impact_25_5", "impact_35")
 """The MuJoCo impacts the ship rule scores (experiments/controlled_replication/README.md)."""
-SHIP_LINES = {"robust": "robust", "sefa": "sefa", "paloco": "paloco"}
-"""Per pipeline line, the policy whose score picks its seed: the paloco line ships its residual (PA-LOCO) and, from
-the same seed, its student (MEFA), since the shipped PA-LOCO's student is the shipped MEFA."""
+SHIPPED_FROM_LINE = {"robust": ("robust",), "sefa": ("sefa",), "paloco": ("paloco", "mefa")}
+"""Per pipeline line, the policies that ship from its picked seed, the one whose score picks it first: the paloco line
+ships its residual (PA-LOCO) and, from the same seed, its student (MEFA), since the shipped PA-LOCO's student is the
+shipped MEFA."""
+SHIP_LINES = {line: policies[0] for line, policies in SHIPPED_FROM_LINE.items()}
+"""Per pipeline line, the policy whose score picks its seed."""
 
 
 def ship_score(values: dict[str, float]) -> float | None:
@@ -530,8 +533,6 @@ def ship_ranking(figures: dict[str, dict[int, dict[str, float]]]) -> dict[str, l
     return ranking
 
 
-SHIPPED_FROM_LINE = {"robust": ("robust",), "sefa": ("sefa",), "paloco": ("paloco", "mefa")}
-"""Per pipeline line, the policies that ship from its picked seed."""
 SHIP_CHECK_FILE = "{policy}_ship_check.json"
 """In a policy's seed folder: the JSON line of ``python -m training.evaluation.ship_check --name POLICY --json``."""
 

@@ -29,11 +29,14 @@ save() {  # file, command...: the command's JSON line into file, unless the file
   "$@" > "$file.partial" && mv "$file.partial" "$file"
   echo "$file: $(head -c 200 "$file")"
 }
-ship_check() {  # name, folder, policy: the ship check's JSON line (it may fail: exit status 1 is its verdict)
+ship_check() {  # name, folder, policy: the ship check's JSON line (exit status 1 with that line is its verdict)
   local file="$2/${1}_ship_check.json" status=0
   [ -s "$file" ] && return 0
   python -m training.evaluation.ship_check --policy "$3" --name "$1" --suite "$2" --json > "$file.partial" || status=$?
-  [ "$status" -le 1 ] || { rm -f "$file.partial"; return "$status"; }
+  # A crash exits 1 too, but writes no verdict: only a line with "passed" in it is one.
+  if [ "$status" -gt 1 ] || ! grep -q '"passed": ' "$file.partial"; then
+    rm -f "$file.partial"; echo "evaluate_line.sh: the ship check of $1 stopped (status $status)" >&2; return 1
+  fi
   mv "$file.partial" "$file"; echo "$file: $(head -c 200 "$file")"
 }
 deployable() {  # name, stage

@@ -48,7 +48,7 @@ def swing_peaks(
                     travel = x_foot[start : step + 1, world, foot] - x_foot[start, world, foot]
                     peaks.append(float(height.max()))
                     durations.append((step - start - 1) * dt)
-                    if travel[-1] > 0.02 and np.all(np.diff(travel) > -1e-3):
+                    if travel[-1] > 0.02 and np.all(np.diff(travel) > 0.0):  # np.interp needs it increasing
                         at_travel.append([float(np.interp(f * travel[-1], travel, height)) for f in TRAVEL_FRACTIONS])
                     else:
                         at_travel.append([float("nan")] * len(TRAVEL_FRACTIONS))
@@ -92,6 +92,8 @@ def measure(policy_name: str, worlds: int, duration: float, settle: float = 2.0)
     flickers = int((~real).sum())
     at_travel = at_travel[real]
     peaks, durations = peaks[real], durations[real]
+    if peaks.size == 0:
+        return {"policy": policy_name, "swings": 0, "shorter_lift_offs": flickers, "survival_rate": float(alive.mean())}
     return {
         "policy": policy_name,
         "swings": int(peaks.size),

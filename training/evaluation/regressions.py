@@ -17,6 +17,7 @@ from pathlib import Path
 
 import torch
 
+from paloco_drake.scenarios import KICK_IMPULSE
 from training.env.config import EnvConfig, load_env_config
 from training.evaluation.protocols import (
     evaluate,
@@ -32,7 +33,7 @@ DAMPED_JOINT_DAMPING = 2.0
 """N m s/rad on every thigh and calf joint (abduction: the randomization's factor of it), as published Go1 models."""
 DAMPED_JOINT_FRICTION = 0.2
 """N m of dry friction on every joint."""
-HIT_IMPULSE = 16.6
+HIT_IMPULSE = KICK_IMPULSE
 """N s, the paper's kick."""
 MIN_HIT_SUCCESS_RATE = 0.8
 """Of 16 hits."""
@@ -112,41 +113,87 @@ MIN_STAIRS_TOP_RATE = 0.9
 SUITE_CASES = ("flat", "flat_damping_2_friction_0_2", "drake_stairs_5cm_heading")
 
 
-class SuiteFilesMissing(ValueError):
-    """The suite's files that ``suite_failures`` reads are not all there."""
+SUITE_FIGURES = {
+    "flat": ("mean_forward_velocity",),
+    "flat_damping_2_friction_0_2": ("survival_rate", "mean_forward_velocity"),
+    "drake_stairs_5cm_heading": ("hold_heading", "step_height", "trials", "reached_top_rate"),
+}
+"""The figures ``suite_failures`` reads from each of SUITE_CASES' files."""
 
 
-def read_suite_files(folder: Path, name: str) -> dict[str, dict]:
-    """The suite's figures of ``SUITE_CASES`` for policy ``name`` in ``folder`` (``<name>_eval_<case>.json``)."""
-    missing = [case for case in SUITE_CASES if not (folder / f"{name}_eval_{case}.json").is_file()]
-    if missing:
-        raise SuiteFilesMissing(
-            f"{str(folder)!r} holds no {', '.join(f'{name}_eval_{case}.json' for case in missing)} "
-            f"(python -m training.evaluation.suite --policy POLICY --name {name} --out {folder})"
-        )
-    return {case: json.loads((folder / f"{name}_eval_{case}.json").read_text()) for case in SUITE_CASES}
+class SuiteFilesError(ValueError):
+    """The suite's files that ``suite_failures`` reads are missing, of another policy, or not as the suite writes
+    them; the message names the file."""
+
+
+def same_policy(recorded: str, given: str) -> bool:
+    """Whether a suite file's ``policy`` (a shipped name or the file's path as the suite was given it) is `given`."""
+    if recorded == given:
+        return True
+    recorded_path, given_path = Path(recorded), Path(given)
+    return recorded_path.is_file() and given_path.is_file() and recorded_path.resolve() == given_path.resolve()
+
+
+def read_suite_files(folder: Path, name: str, policy: str) -> dict[str, dict]:
+    """The suite's figures of ``SUITE_CASES`` for `policy` (a name or file), written as ``name`` into `folder`
+    (``<name>_eval_<case>.json``); SuiteFilesError before any figure is judged if a file is missing, is of another
+    policy, or lacks a figure SUITE_FIGURES names."""
+    suite = {}
+    for case in SUITE_CASES:
+        path = folder / f"{name}_eval_{case}.json"
+        if not path.is_file():
+            raise SuiteFilesError(
+                f"{str(path)!r} does not exist (python -m training.evaluation.suite --policy POLICY --name {name} "
+                f"--out {folder})"
+            )
+        try:
+            figures = json.loads(path.read_text())
+        except ValueError as error:
+            raise SuiteFilesError(f"{str(path)!r} is not a suite case's JSON ({error})") from None
+        if not isinstance(figures, dict):
+            raise SuiteFilesError(f"{str(path)!r} is not a suite case's figures (not a JSON object)")
+        if not same_policy(str(figures.get("policy")), policy):
+            raise SuiteFilesError(f"{str(path)!r} holds the figures of {figures.get('policy')!r}, not of {policy!r}")
+        missing = [key for key in SUITE_FIGURES[case] if key not in figures]
+        if missing:
+            raise SuiteFilesError(f"{str(path)!r} has no {', '.join(missing)}")
+        suite[case] = figures
+    stairs = suite["drake_stairs_5cm_heading"]
+    if not (isinstance(stairs["trials"], int) and stairs["trials"] > 0):
+        raise SuiteFilesError(f"{name}_eval_drake_stairs_5cm_heading.json: trials {stairs['trials']!r} is no count")
+    if stairs["hold_heading"] is not True or stairs["step_height"] != 0.05:
+        raise SuiteFilesError(f"{name}_eval_drake_stairs_5cm_heading.json is not of 5 cm stairs with the heading held")
+    return suite
+
+
+def _at_least(value, bound: float) -> bool:
+    """A figure meets its bound; one the suite could not measure (null, NaN) or that is not a number does not."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and value >= bound
+
+
+def _show(value, form: str) -> str:
+    return format(value, form) if _at_least(value, float("-inf")) else str(value)
 
 
 def suite_failures(suite: dict[str, dict]) -> list[str]:
-    """What the suite's long runs say is short of the shipped `paloco`'s targets (empty: none)."""
+    """What the suite's long runs say is short of the shipped `paloco`'s targets (empty: none). A figure the suite
+    wrote as null (nothing left to measure) fails its bound."""
     flat, damped, stairs = (suite[case] for case in SUITE_CASES)
     failures = []
-    if not damped["survival_rate"] >= MIN_DAMPED_SURVIVAL:
-        failures.append(f"damped joints: survival {damped['survival_rate']:.2f} (at least {MIN_DAMPED_SURVIVAL})")
+    survival = damped["survival_rate"]
+    if not _at_least(survival, MIN_DAMPED_SURVIVAL):
+        failures.append(f"damped joints: survival {_show(survival, '.2f')} (at least {MIN_DAMPED_SURVIVAL})")
     speed, flat_speed = damped["mean_forward_velocity"], flat["mean_forward_velocity"]
-    if not speed >= MIN_DAMPED_SPEED:
-        failures.append(f"damped joints: {speed:.3f} m/s (at least {MIN_DAMPED_SPEED})")
-    if not speed >= MIN_DAMPED_SPEED_SHARE * flat_speed:
+    if not _at_least(speed, MIN_DAMPED_SPEED):
+        failures.append(f"damped joints: {_show(speed, '.3f')} m/s (at least {MIN_DAMPED_SPEED})")
+    if not (_at_least(flat_speed, 1e-9) and _at_least(speed, MIN_DAMPED_SPEED_SHARE * flat_speed)):
+        share = f"{speed / flat_speed:.1%}" if _at_least(flat_speed, 1e-9) and _at_least(speed, float("-inf")) else "-"
         failures.append(
-            f"damped joints: {speed / flat_speed:.1%} of the flat speed {flat_speed:.3f} m/s "
+            f"damped joints: {share} of the flat speed {_show(flat_speed, '.3f')} m/s "
             f"(at least {MIN_DAMPED_SPEED_SHARE:.0%})"
         )
-    if not stairs["hold_heading"] or stairs["step_height"] != 0.05:
-        raise ValueError("the drake_stairs_5cm_heading file is not of 5 cm stairs with the heading held")
     top = stairs["reached_top_rate"]
-    if not top >= MIN_STAIRS_TOP_RATE:
-        failures.append(
-            f"Drake 5 cm stairs, heading held: {round(top * stairs['trials'])} of {stairs['trials']} at the top "
-            f"(at least {MIN_STAIRS_TOP_RATE:.0%})"
-        )
+    if not _at_least(top, MIN_STAIRS_TOP_RATE):
+        reached = f"{round(top * stairs['trials'])} of {stairs['trials']}" if _at_least(top, 0.0) else f"{top} of all"
+        failures.append(f"Drake 5 cm stairs, heading held: {reached} at the top (at least {MIN_STAIRS_TOP_RATE:.0%})")
     return failures

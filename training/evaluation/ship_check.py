@@ -13,7 +13,8 @@ The checks, each passed or failed with what is wrong:
 - ``suite`` (paloco): survival >= 95 %, >= 0.85 m/s and >= 90 % of the flat speed on damped joints; 9 of 10 up
   Drake's 5 cm stairs with the heading held.
 
-Exit status 0 when every check passes, 1 when one fails, 2 on bad input. The controlled replication ships a line's
+Exit status 0 when every check passes, 1 when one fails, 2 on bad input (before any run: a policy that cannot ship
+as NAME, suite files that are missing, of another policy or malformed). The controlled replication ships a line's
 seed only if this passes (``experiments/controlled_replication/README.md``).
 """
 
@@ -24,7 +25,8 @@ from pathlib import Path
 
 from paloco_drake.cli import OneLineErrorParser
 
-DEPLOYABLE_NAMES = ("paloco", "mefa", "sefa", "robust")
+DEPLOYABLE_NAMES = ("robust", "sefa", "mefa", "paloco")
+"""paloco_drake.policies.DEPLOYABLE_POLICIES, without importing torch to parse the arguments (tested equal)."""
 
 
 def _arguments(argv):
@@ -43,48 +45,66 @@ def _arguments(argv):
     return arguments
 
 
-def ship_checks(policy, name: str, suite: dict[str, dict] | None) -> dict[str, list[str]]:
-    """Each check's failures (an empty list: passed), in the order of the module's docstring."""
+def ship_checks(policy, suite: dict[str, dict] | None) -> dict[str, list[str]]:
+    """Each check's failures (an empty list: passed), in the order of the module's docstring. A run whose policy
+    gives a non-finite action fails its check with that message."""
     from paloco_drake.regressions import kick_regression_failures, kick_run
     from training.evaluation import regressions
+    from training.evaluation.protocols import NonFiniteError
 
-    checks = {
-        "walk": regressions.walking_failures(regressions.walk(policy)),
-        "damped_walk": regressions.damped_walking_failures(regressions.walk_on_damped_joints(policy)),
-        "hits": regressions.hit_failures(regressions.hits(policy)),
-        "drake_kick": kick_regression_failures(kick_run(policy)),
+    runs = {
+        "walk": lambda: regressions.walking_failures(regressions.walk(policy)),
+        "damped_walk": lambda: regressions.damped_walking_failures(regressions.walk_on_damped_joints(policy)),
+        "hits": lambda: regressions.hit_failures(regressions.hits(policy)),
+        "drake_kick": lambda: kick_regression_failures(kick_run(policy)),
     }
+    checks = {}
+    for check, run in runs.items():
+        try:
+            checks[check] = run()
+        except NonFiniteError as error:
+            checks[check] = [str(error)]
     if suite is not None:
         checks["suite"] = regressions.suite_failures(suite)
     return checks
+
+
+def kind_problem(policy, name: str) -> str | None:
+    """Why `policy` cannot ship as `name` (None: it can): paloco is a residual policy, the others are students."""
+    from paloco_drake.policy.student import ResidualPolicy, StudentPolicy
+    from paloco_drake.policy.teacher import TeacherPolicy
+
+    if isinstance(policy, TeacherPolicy):
+        return "a teacher (it reads privileged inputs)"
+    wanted = ResidualPolicy if name == "paloco" else StudentPolicy
+    if type(policy) is not wanted:
+        article = "a residual policy (a student with R)" if name == "paloco" else "a student"
+        return f"{name} is {article}, and this is a {type(policy).__name__}"
+    return None
 
 
 def main(argv: list[str] | None = None) -> int:
     arguments = _arguments(argv)
     import torch
 
-    from paloco_drake.cli import policy_problem
     from paloco_drake.policies import PolicyLoadError, load_policy
-    from paloco_drake.policy.teacher import TeacherPolicy
-    from training.evaluation.protocols import NonFiniteError, json_line
-    from training.evaluation.regressions import SUITE_CRITERIA_POLICIES, SuiteFilesMissing, read_suite_files
+    from training.evaluation.protocols import json_line
+    from training.evaluation.regressions import SUITE_CRITERIA_POLICIES, SuiteFilesError, read_suite_files
 
     try:
         policy = load_policy(arguments.policy)
-        suite = read_suite_files(arguments.suite, arguments.name) if arguments.name in SUITE_CRITERIA_POLICIES else None
-    except (PolicyLoadError, SuiteFilesMissing) as error:
+        suite = None
+        if arguments.name in SUITE_CRITERIA_POLICIES:
+            suite = read_suite_files(arguments.suite, arguments.name, arguments.policy)
+    except (PolicyLoadError, SuiteFilesError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    problem = "a teacher (it reads privileged inputs)" if isinstance(policy, TeacherPolicy) else policy_problem(policy)
+    problem = kind_problem(policy, arguments.name)
     if problem is not None:
-        print(f"error: {arguments.policy!r} cannot ship as a deployable policy: {problem}", file=sys.stderr)
+        print(f"error: {arguments.policy!r} cannot ship as {arguments.name}: {problem}", file=sys.stderr)
         return 2
     torch.set_num_threads(1)  # a policy call on this 2-core machine is much slower with two threads beside training
-    try:
-        checks = ship_checks(policy, arguments.name, suite)
-    except NonFiniteError as error:
-        print(f"error: {error}", file=sys.stderr)
-        return 2
+    checks = ship_checks(policy, suite)
     passed = all(not failures for failures in checks.values())
     if arguments.json:
         print(json_line({"policy": arguments.policy, "name": arguments.name, "passed": passed, "checks": checks}))
