@@ -23,11 +23,16 @@ fi
 export_policy() {  # stage, file
   [ -f "$2" ] || python -m training.export --run "$line/$1" --out "$2"
 }
-save() {  # file, command...: the command's JSON line into file, unless the file exists
+failed=0
+save() {  # file, command...: the command's JSON line into file, unless the file exists; a failure is named, the
+  # other cases still run, and the script exits 1 at the end (the same command later runs what is missing)
   local file=$1; shift
   [ -s "$file" ] && return 0
-  "$@" > "$file.partial" && mv "$file.partial" "$file"
-  echo "$file: $(head -c 200 "$file")"
+  if "$@" > "$file.partial"; then
+    mv "$file.partial" "$file"; echo "$file: $(head -c 200 "$file")"
+  else
+    rm -f "$file.partial"; failed=1; echo "evaluate_line.sh: $file was not written (its command failed, above)" >&2
+  fi
 }
 ship_check() {  # name, folder, policy: the ship check's JSON line (exit status 1 with that line is its verdict)
   local file="$2/${1}_ship_check.json" status=0
@@ -35,7 +40,8 @@ ship_check() {  # name, folder, policy: the ship check's JSON line (exit status 
   python -m training.evaluation.ship_check --policy "$3" --name "$1" --suite "$2" --json > "$file.partial" || status=$?
   # A crash exits 1 too, but writes no verdict: only a line with "passed" in it is one.
   if [ "$status" -gt 1 ] || ! grep -q '"passed": ' "$file.partial"; then
-    rm -f "$file.partial"; echo "evaluate_line.sh: the ship check of $1 stopped (status $status)" >&2; return 1
+    rm -f "$file.partial"; failed=1; echo "evaluate_line.sh: the ship check of $1 stopped (status $status)" >&2
+    return 0
   fi
   mv "$file.partial" "$file"; echo "$file: $(head -c 200 "$file")"
 }
@@ -79,3 +85,4 @@ case "$variant" in
   sefa) deployable sefa student; teacher_ablations sefa force terrain state ;;
   robust) deployable robust student; teacher_ablations robust terrain state ;;
 esac
+exit "$failed"
