@@ -1,0 +1,3 @@
+variant: paloco
+seed: 1
+preset: cpu
