@@ -10,12 +10,12 @@ geometry (front or rear foot, calf, thigh; trunk) and the mean |force along x| t
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from collections import defaultdict
 
 import numpy as np
+from stairs_trials import stairs_trials
 
 SAMPLE_S = 0.01
 HORIZONTAL = 0.5
@@ -23,21 +23,11 @@ HORIZONTAL = 0.5
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("policy")
-    parser.add_argument("--trials", type=int, default=5)
-    parser.add_argument("--step-height", type=float, default=0.05)
-    arguments = parser.parse_args(argv)
-    import torch
-
-    from paloco_drake.evaluate import SAMPLE_PERIOD, Protocol, hit_times, trial_scenario
+    policy_name, policy, protocol, shifts = stairs_trials(__doc__.splitlines()[0], argv)
+    from paloco_drake.evaluate import SAMPLE_PERIOD, trial_scenario
     from paloco_drake.evaluation import build_evaluation_diagram, run_scenario
-    from paloco_drake.policies import load_policy
 
-    torch.set_num_threads(1)
-    policy = load_policy(arguments.policy)
-    protocol = Protocol("walk", terrain="stairs", step_height=arguments.step_height, hold_heading=True)
-    for shift in hit_times(protocol, arguments.trials, seed=1):
+    for shift in shifts:
         scenario = trial_scenario(protocol, float(shift))
         evaluation = build_evaluation_diagram(scenario, policy, log_period=SAMPLE_PERIOD)
         plant = evaluation.scene.plant
@@ -73,7 +63,7 @@ def main(argv: list[str] | None = None) -> int:
                 samples[kind] += 1
                 forces[kind] += force
         record = {
-            "policy": arguments.policy,
+            "policy": policy_name,
             "start_shift_s": float(shift),
             "fell": fell,
             "fall_time_s": None if not fell else round(fall_time, 2),

@@ -12,7 +12,6 @@ contact shorter than MIN_SWING_S is not a swing (counted as ``shorter_lift_offs`
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 
@@ -111,13 +110,26 @@ def measure(policy_name: str, worlds: int, duration: float, settle: float = 2.0)
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    from paloco_drake.cli import OneLineErrorParser
+
+    parser = OneLineErrorParser(description=__doc__.splitlines()[0])
     parser.add_argument("policies", nargs="+")
     parser.add_argument("--worlds", type=int, default=32)
-    parser.add_argument("--duration", type=float, default=8.0)
+    parser.add_argument("--duration", type=float, default=8.0, help="s; figures after 2 s")
     arguments = parser.parse_args(argv)
+    if not 1 <= arguments.worlds <= 4096:
+        parser.error(f"--worlds must be in [1, 4096], got {arguments.worlds}")
+    if not 3.0 <= arguments.duration <= 120.0:
+        parser.error(f"--duration must be in [3, 120] s (figures start at 2 s), got {arguments.duration}")
     import torch
 
+    from paloco_drake.policies import PolicyLoadError, load_policy
+
+    for name in arguments.policies:  # every policy loads before any run
+        try:
+            load_policy(name)
+        except PolicyLoadError as error:
+            parser.error(str(error))
     torch.set_num_threads(1)
     for name in arguments.policies:
         print(json.dumps(measure(name, arguments.worlds, arguments.duration)), flush=True)

@@ -10,37 +10,19 @@ steady 0.75 m/s walk spends ~0.4 s on each.
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 
 import numpy as np
+from stairs_trials import stairs_trials
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("policy")
-    parser.add_argument("--trials", type=int, default=5)
-    parser.add_argument("--step-height", type=float, default=0.05)
-    arguments = parser.parse_args(argv)
-    import torch
-
-    from paloco_drake.evaluate import (
-        SAMPLE_PERIOD,
-        STAIR_COUNT,
-        STAIR_START_X,
-        STAIR_TREAD,
-        Protocol,
-        hit_times,
-        trial_scenario,
-    )
+    policy_name, policy, protocol, shifts = stairs_trials(__doc__.splitlines()[0], argv)
+    from paloco_drake.evaluate import SAMPLE_PERIOD, STAIR_COUNT, STAIR_START_X, STAIR_TREAD, trial_scenario
     from paloco_drake.evaluation import build_evaluation_diagram, run_scenario
-    from paloco_drake.policies import load_policy
 
-    torch.set_num_threads(1)
-    policy = load_policy(arguments.policy)
-    protocol = Protocol("walk", terrain="stairs", step_height=arguments.step_height, hold_heading=True)
-    for shift in hit_times(protocol, arguments.trials, seed=1):
+    for shift in shifts:
         scenario = trial_scenario(protocol, float(shift))
         log = run_scenario(build_evaluation_diagram(scenario, policy, log_period=SAMPLE_PERIOD), scenario)
         x, upright = log.p_WB[:, 0], ~log.fallen
@@ -50,7 +32,7 @@ def main(argv: list[str] | None = None) -> int:
         ]
         fell = bool(log.fallen.any())
         record = {
-            "policy": arguments.policy,
+            "policy": policy_name,
             "start_shift_s": float(shift),
             "fell": fell,
             "fell_at_x": round(float(x[np.argmax(log.fallen)]), 2) if fell else None,

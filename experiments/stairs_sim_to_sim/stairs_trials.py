@@ -1,0 +1,35 @@
+"""The arguments and trials shared by the Drake stairs scripts here (tread_times.py, riser_contacts.py): a policy, how
+many of the suite's drake_stairs_<H>cm_heading trials (``paloco_drake.evaluate``'s start shifts at seed 1), and the
+step height. Bad input is a one-line error before any run."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def stairs_trials(description: str, argv: list[str] | None):
+    """(policy name, policy module, Protocol, start shifts) from the command line."""
+    from paloco_drake.cli import OneLineErrorParser
+
+    parser: argparse.ArgumentParser = OneLineErrorParser(description=description)
+    parser.add_argument("policy", help="a shipped policy's name or a deployable policy file")
+    parser.add_argument("--trials", type=int, default=5)
+    parser.add_argument("--step-height", type=float, default=0.05, help="m")
+    arguments = parser.parse_args(argv)
+    if not 1 <= arguments.trials <= 1000:
+        parser.error(f"--trials must be in [1, 1000], got {arguments.trials}")
+    import torch
+
+    from paloco_drake.evaluate import Protocol, hit_times
+    from paloco_drake.policies import PolicyLoadError, load_policy
+
+    try:
+        protocol = Protocol("walk", terrain="stairs", step_height=arguments.step_height, hold_heading=True)
+    except ValueError as error:
+        parser.error(str(error))
+    try:
+        policy = load_policy(arguments.policy)
+    except PolicyLoadError as error:
+        parser.error(str(error))
+    torch.set_num_threads(1)
+    return arguments.policy, policy, protocol, hit_times(protocol, arguments.trials, seed=1)
