@@ -309,6 +309,10 @@ def run_trial(policy_module, protocol: Protocol, hit_time: float) -> dict:
         trial["delivered_impulse"] = float(total[:2] @ push_direction_W)
         trial["delivered_impulse_W"] = [float(value) for value in total]
         trial["first_strike_impulse"] = float(strike[:2] @ push_direction_W)
+        # Where the bob struck: a low-standing robot's thighs may be in its path before the trunk's side, and a
+        # strike on a thigh from above also pushes the robot down (the protocol aims at the trunk).
+        trial["first_strike_trunk_impulse"] = float(log.pendulum.first_strike_trunk_impulse_W[:2] @ push_direction_W)
+        trial["first_strike_vertical_impulse"] = float(strike[2])
         trial["contact_start_time"] = log.pendulum.contact_start_time
     return trial
 
@@ -405,6 +409,8 @@ def evaluate(
         figures["pendulum_mass"] = protocol.pendulum_mass
         figures["delivered_impulse"] = mean("delivered_impulse")
         figures["first_strike_impulse"] = mean("first_strike_impulse")
+        figures["first_strike_trunk_impulse"] = mean("first_strike_trunk_impulse")
+        figures["first_strike_vertical_impulse"] = mean("first_strike_vertical_impulse")
     figures["per_trial"] = per_trial
     return figures
 

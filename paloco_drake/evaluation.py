@@ -271,17 +271,23 @@ def add_evaluation_systems(
 def add_pendulum_loggers(
     builder: DiagramBuilder, scene: Go1Scene, pendulum: PendulumModel, loggers: dict[str, VectorLogSink]
 ) -> None:
-    """Logs, at every plant step, the bob's contact force on the robot and the bob's motion."""
+    """Logs, at every plant step, the bob's contact force on the robot, the part of it on the trunk (the rest is on
+    the legs) and the bob's motion."""
     plant = scene.plant
     meter = builder.AddNamedSystem(
         "pendulum_contact_force", ContactForceMeter((pendulum.bob_geometry_id,), scene.robot_geometry_ids)
     )
     builder.Connect(plant.get_contact_results_output_port(), meter.get_contact_results_input_port())
+    trunk_meter = builder.AddNamedSystem(
+        "pendulum_trunk_contact_force", ContactForceMeter((pendulum.bob_geometry_id,), scene.trunk_geometry_ids)
+    )
+    builder.Connect(plant.get_contact_results_output_port(), trunk_meter.get_contact_results_input_port())
     motion = builder.AddNamedSystem("bob_motion", BodyMotion(pendulum.bob))
     builder.Connect(plant.get_body_poses_output_port(), motion.get_body_poses_input_port())
     builder.Connect(plant.get_body_spatial_velocities_output_port(), motion.get_body_spatial_velocities_input_port())
     for name, port in (
         ("pendulum_force", meter.get_force_on_B_W_output_port()),
+        ("pendulum_trunk_force", trunk_meter.get_force_on_B_W_output_port()),
         ("bob_motion", motion.get_motion_output_port()),
     ):
         loggers[name] = LogVectorOutput(port, builder, plant.time_step())
@@ -393,6 +399,8 @@ class PendulumLog:
     """s; the plant step over which each logged contact force acts."""
     swing_yaw: float = 0.0
     """rad; the heading of the swing plane: the bob swings along (-sin, cos, 0) of it, world frame."""
+    force_on_trunk_W: np.ndarray | None = None
+    """N; the part of force_on_robot_W on the trunk's geometry (T, 3); the rest is on the legs."""
 
     @property
     def delivered_impulse_W(self) -> np.ndarray:
@@ -422,6 +430,13 @@ class PendulumLog:
     def first_strike_impulse_W(self) -> np.ndarray:
         """N s; the impulse of the first contact episode alone."""
         return self.force_on_robot_W[self.first_strike].sum(axis=0) * self.time_step
+
+    @property
+    def first_strike_trunk_impulse_W(self) -> np.ndarray:
+        """N s; the part of the first contact episode's impulse on the trunk (the rest went into the legs)."""
+        if self.force_on_trunk_W is None:
+            raise ValueError("this log has no trunk contact force (a PendulumLog made without it)")
+        return self.force_on_trunk_W[self.first_strike].sum(axis=0) * self.time_step
 
     @property
     def contact_start_time(self) -> float:
@@ -657,6 +672,7 @@ class ScenarioRun:
         log = simulation_log(self.evaluation, self.context, self.wall_time)
         if self.evaluation.pendulum is not None:
             force = self.evaluation.loggers["pendulum_force"].FindLog(self.context)
+            trunk_force = self.evaluation.loggers["pendulum_trunk_force"].FindLog(self.context)
             motion = self.evaluation.loggers["bob_motion"].FindLog(self.context)
             strike = self.scenario.pendulum
             log.pendulum = PendulumLog(
@@ -668,6 +684,7 @@ class ScenarioRun:
                 release_time=strike.release_time if strike is not None else float("nan"),
                 time_step=self.evaluation.scene.plant.time_step(),
                 swing_yaw=self.swing_yaw,
+                force_on_trunk_W=trunk_force.data().T,
             )
         return log
 

@@ -1,24 +1,32 @@
-"""A physical pendulum that strikes the Go1's trunk from its right: a bob on a ball-jointed massless rod.
+"""A physical pendulum that strikes the Go1's trunk from its right: a bob on a massless rod hung from a universal joint.
 
-Why a ball joint. A rigid rod on a revolute joint swings in one fixed plane: the robot walks
+Why a universal joint. A rigid rod on a revolute joint swings in one fixed plane: the robot walks
 along +x through that plane, so while the bob presses on the trunk's side the trunk slides past
 it and friction drags the bob (and the robot) backwards along x, which no plane-bound bob can
-follow. A rope-like pendulum (here a rigid, massless rod on a ball joint, which for a taut rope
-is the same thing) lets the bob move along the robot's path during the contact, as a real
-hanging weight does. The rod has no collision geometry; the bob collides with the robot only
-(not the ground, not the terrain boxes).
+follow. A rope-like pendulum lets the bob move along the robot's path during the contact, as a real
+hanging weight does: here a rigid, massless rod whose pivot turns about two axes (swing across the
+walk, and along it), so the bob reaches every direction below the pivot but cannot spin about its
+own rod. A ball joint, which also lets it spin, failed as a judge: the strike's friction spun the
+bob about its rod at about 30 rad/s, and after the contact Drake's discrete step fed that spin into
+the swing (the bob's energy, 2 J after the strike, doubled every 0.1 s without any contact) until
+the rod looped over the pivot and the ball joint's angles reached their singularity. A rope's
+twist is not what the protocol measures; the swing is. The rod has no collision geometry; the bob
+collides with the robot only (not the ground, not the terrain boxes).
 
 Geometry (defaults): rod 2.65 m from pivot to bob centre, released at rest 1.75 m to the side of
 the pivot, so the bob falls h = L - sqrt(L^2 - 1.75^2) = 0.66 m and passes the bottom at
 sqrt(2 g h) = 3.60 m/s. The pivot is placed when the bob is released, a quarter period (the exact
 large-amplitude one) before the hit (``PendulumModel.pivot_for_strike``, from the trunk's pose at the hit):
 the bob swings along the trunk's horizontal +y, and at the bottom of its swing its centre is level with
-the trunk's centre of mass, along the walk and in height, and 2 cm inside the trunk's right face. That is
-where and along which the impulse protocol pushes (paloco_drake.systems.force_disturbance, at the trunk's
-centre of mass along its horizontal +y), so the two protocols differ in the hit's physics, not its aim. A
+the trunk's centre of mass, along the walk and in height, and its leading surface 2 cm inside the trunk's right
+face. That is where and along which the impulse protocol pushes (paloco_drake.systems.force_disturbance, at
+the trunk's centre of mass along its horizontal +y), so the two protocols differ in the hit's physics, not its aim. A
 hit a few centimetres behind the centre of mass yaws the walking robot by tenths of a radian (about 0.6
 N m s of angular impulse for 12 N s at 5 cm), which LO, measured along a line fixed at the hit, then shows
-as walking off the line.
+as walking off the line. The bob's path at that height passes close to the right thighs: a robot that
+stands low (trunk near 0.29 m) has its front-right thigh in the path in some phases of its gait, and there the
+bob strikes the thigh first, from above, pressing the robot down (the evaluation's first_strike_trunk_impulse and
+first_strike_vertical_impulse say, per trial, where it struck).
 
 Contact. The bob's material is stiff (1e7 N/m point stiffness, in series with the robot's 2e5 N/m)
 and has zero relaxation time of its own. Drake's SAP sums the two geometries' relaxation times,
@@ -46,12 +54,12 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.math import SpatialVelocity
 from pydrake.multibody.plant import ContactResults, MultibodyPlant
 from pydrake.multibody.tree import (
-    BallRpyJoint,
     Body,
     FixedOffsetFrame,
     ModelInstanceIndex,
     SpatialInertia,
     UnitInertia,
+    UniversalJoint,
 )
 from pydrake.systems.framework import BasicVector, Context, InputPort, LeafSystem, OutputPort
 
@@ -59,9 +67,6 @@ from paloco_drake.models.go1 import constants
 from paloco_drake.rotations import yaw_from_quaternion
 from paloco_drake.scene import ContactParameters, Go1Model, TerrainModel, contact_properties
 
-R_WF = RotationMatrix(np.array([[0.0, -1.0, 0.0], [0.0, 0.0, 1.0], [-1.0, 0.0, 0.0]]))
-"""The pivot frame F in the world at zero swing yaw: x_F = world down (the hanging rod), y_F = world -x, z_F = world
-+y (PendulumModel.hold turns it about world z by the swing's yaw)."""
 PARKED_PIVOT_W = np.array([0.0, 20.0, 3.0])
 """m; where the pendulum hangs, locked, before it is aimed (far from the robot)."""
 GRAVITY = constants.STANDARD_GRAVITY
@@ -91,7 +96,7 @@ class PendulumConfig:
     bob_friction: float = 0.3
     """Coulomb coefficient on the bob (combined with the robot's 1.0 as 2ab/(a+b))."""
     reach_before_bottom: float = 0.02
-    """m; the bob's centre would pass this far inside the trunk's right face at the bottom of its swing."""
+    """m; the bob's leading surface would pass this far inside the trunk's right face at the bottom of its swing."""
 
     def __post_init__(self) -> None:
         for name in ("bob_mass", "rod_length", "release_offset", "bob_radius", "bob_stiffness"):
@@ -140,7 +145,8 @@ class PendulumModel:
     config: PendulumConfig
     model_instance: ModelInstanceIndex
     bob: Body
-    joint: BallRpyJoint
+    joint: UniversalJoint
+    """The pivot: its first angle swings the rod across the walk, its second along it (add_pendulum)."""
     pivot_frame: FixedOffsetFrame
     bob_geometry_id: GeometryId
 
@@ -165,12 +171,12 @@ class PendulumModel:
     ) -> None:
         """Places the pivot at p_W_pivot, its swing plane turned swing_yaw (rad) about world z (0: the bob swings
         along world +y), and holds the bob at rest at its release pose (joint locked)."""
-        R_WP = RotationMatrix.MakeZRotation(swing_yaw).multiply(R_WF)
+        R_WP = RotationMatrix.MakeZRotation(swing_yaw)
         self.pivot_frame.SetPoseInParentFrame(plant_context, RigidTransform(R_WP, np.asarray(p_W_pivot, dtype=float)))
-        # The rod's direction in F is (cos p cos y, cos p sin y, -sin p) for pitch p and yaw y: pitch theta0 puts
-        # the bob at -y of the pivot in the swing plane (the robot's right), theta0 from the vertical, rod taut.
-        self.joint.set_angles(plant_context, np.array([0.0, self.config.release_angle, 0.0]))
-        self.joint.set_angular_velocity(plant_context, np.zeros(3))
+        # The rod runs along the pivot frame's -z turned by R_x(a) R_y(b) for the joint's angles (a, b): at
+        # (-theta0, 0) the bob hangs theta0 from the vertical towards the pivot frame's -y (the robot's right).
+        self.joint.set_angles(plant_context, np.array([-self.config.release_angle, 0.0]))
+        self.joint.set_angular_rates(plant_context, np.zeros(2))
         self.joint.Lock(plant_context)
 
     def release(self, plant_context: Context) -> None:
@@ -192,17 +198,16 @@ def add_pendulum(
         config.bob_mass, np.zeros(3), UnitInertia.SolidSphere(config.bob_radius)
     )  # the rod is massless
     bob = plant.AddRigidBody("bob", instance, inertia)
-    # A BallRpyJoint is singular where its pitch reaches +-90 degrees, i.e. where the rod lies along the joint
-    # frame's z axis. The pivot frame F is turned so that the rod runs along F's x axis (x_F = world down) and
-    # z_F is world y: the singular rod directions are then horizontal and sideways, out of reach of a bob
-    # released 41 degrees from the vertical (it would need more energy than its fall gives it). A pivot frame
-    # with z_F up would put a singularity where the walking robot can drag the bob, along world x.
-    pivot = plant.AddFrame(FixedOffsetFrame("pivot", plant.world_frame(), RigidTransform(R_WF, PARKED_PIVOT_W)))
-    # The joint's child frame M sits at the pivot, rod_length from the bob's centre along M's -x.
+    # The pivot frame F: z_F up, x_F along the walk, y_F the swing's direction (PendulumModel.hold turns it about
+    # world z by the swing's yaw). The joint turns the rod's frame M about x_F (the swing across the walk), then
+    # about y_M (the bob's sway along the walk); neither can spin the bob about its rod, and the two axes stay
+    # perpendicular, so the joint has no singular configuration.
+    pivot = plant.AddFrame(FixedOffsetFrame("pivot", plant.world_frame(), RigidTransform(PARKED_PIVOT_W)))
+    # M sits at the pivot, rod_length above the bob's centre along M's z.
     rod_top = plant.AddFrame(
-        FixedOffsetFrame("rod_top", bob.body_frame(), RigidTransform([-config.rod_length, 0.0, 0.0]))
+        FixedOffsetFrame("rod_top", bob.body_frame(), RigidTransform([0.0, 0.0, config.rod_length]))
     )
-    joint = plant.AddJoint(BallRpyJoint("pivot_joint", pivot, rod_top))
+    joint = plant.AddJoint(UniversalJoint("pivot_joint", pivot, rod_top))
     bob_material = ContactParameters(
         point_contact_stiffness=config.bob_stiffness,
         relaxation_time=config.bob_relaxation_time,
@@ -213,7 +218,7 @@ def add_pendulum(
         bob, RigidTransform(), Sphere(config.bob_radius), "bob", contact_properties(bob_material, config.bob_friction)
     )
     plant.RegisterVisualGeometry(bob, RigidTransform(), Sphere(config.bob_radius), "bob_visual", [0.8, 0.2, 0.2, 1.0])
-    rod_pose = RigidTransform(RotationMatrix.MakeYRotation(np.pi / 2), [-0.5 * config.rod_length, 0.0, 0.0])
+    rod_pose = RigidTransform([0.0, 0.0, 0.5 * config.rod_length])
     plant.RegisterVisualGeometry(bob, rod_pose, Cylinder(0.005, config.rod_length), "rod_visual", [0.3, 0.3, 0.3, 1.0])
     if terrain is not None:
         scene_graph.collision_filter_manager().Apply(

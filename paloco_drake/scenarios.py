@@ -198,7 +198,7 @@ def pendulum(duration: float = 8.0, command: Command | None = None, bob_mass: fl
     return Scenario(
         "pendulum",
         f"stand for 1 s, walk with the command (vx {vx} m/s, vy {vy} m/s, wz {wz} rad/s); a {bob_mass} kg bob on a "
-        f"{config.rod_length} m ball-jointed rod, released {config.release_offset} m to the right at "
+        f"{config.rod_length} m rod on a universal joint, released {config.release_offset} m to the right at "
         f"t = {strike.release_time:.2f} s, strikes the trunk's right side at {config.bottom_speed:.2f} m/s "
         f"near t = {PENDULUM_HIT_TIME} s",
         duration,

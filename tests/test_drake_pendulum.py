@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
@@ -62,6 +63,58 @@ def test_a_free_swing_reaches_the_bottom_at_the_speed_and_time_of_the_physics(ma
     assert np.abs(energy / energy[0] - 1.0).max() < 0.01  # energy up to the bottom within 1 %
 
 
+def swing_from_motion(v_WBcm: np.ndarray, w_WB: np.ndarray, duration: float):
+    """The bob set going at the bottom of its swing at v_WBcm (m/s, world) and the angular velocity nearest w_WB
+    (rad/s, world) that its pivot allows, then left to swing freely: (motion samples, pivot_W)."""
+    builder = DiagramBuilder()
+    plant, scene_graph = add_plant(builder, PlantConfig())
+    config = PendulumConfig()
+    pendulum = add_pendulum(plant, scene_graph, config, None, None)
+    plant.Finalize()
+    motion = builder.AddSystem(BodyMotion(pendulum.bob))
+    builder.Connect(plant.get_body_poses_output_port(), motion.get_body_poses_input_port())
+    builder.Connect(plant.get_body_spatial_velocities_output_port(), motion.get_body_spatial_velocities_input_port())
+    logger = LogVectorOutput(motion.get_motion_output_port(), builder, plant.time_step())
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    pivot_W = np.array([0.0, 0.0, 3.0])
+    pendulum.hold(plant, plant_context, pivot_W)
+    pendulum.release(plant_context)
+    plant.SetPositions(plant_context, np.zeros(plant.num_positions()))  # the rod hangs straight down
+    jacobian = plant.CalcJacobianSpatialVelocity(
+        plant_context,
+        JacobianWrtVariable.kV,
+        pendulum.bob.body_frame(),
+        np.zeros(3),
+        plant.world_frame(),
+        plant.world_frame(),
+    )
+    # The bob's translational velocity exactly (the rows weighted up), the spin as near as the joint allows.
+    weights = np.array([1.0, 1.0, 1.0, 1e3, 1e3, 1e3])[:, None]
+    velocities, *_ = np.linalg.lstsq(weights * jacobian, weights[:, 0] * np.concatenate([w_WB, v_WBcm]), rcond=None)
+    plant.SetVelocities(plant_context, velocities)
+    Simulator(diagram, context).AdvanceTo(duration)
+    return logger.FindLog(context).data().T, pivot_W
+
+
+def test_a_bob_struck_into_a_spin_keeps_its_swing_energy():
+    """What a frictional strike leaves: the bob at the bottom, swinging along and across the walk, spun at
+    30 rad/s about its rod. A pivot that lets it spin (a ball joint) fed that spin into the swing under Drake's
+    discrete step until the rod looped over the pivot; the pendulum's pivot must not."""
+    config = PendulumConfig()
+    motion, pivot_W = swing_from_motion(np.array([0.4, 1.0, 0.0]), np.array([0.0, 0.0, 30.0]), duration=3.0)
+    assert np.all(np.isfinite(motion))
+    energy = bob_energy(config, motion, pivot_W[2])
+    assert energy[0] > 0.5 * config.bob_mass * 1.0**2  # it swings
+    # No contact, no energy in: the discrete step may lose some (SAP is dissipative), never gain.
+    assert energy.max() < 1.01 * energy[0]
+    rod_W = motion[:, :3] - pivot_W
+    rod_W /= np.linalg.norm(rod_W, axis=1, keepdims=True)
+    spin = np.sum(motion[:, 6:9] * rod_W, axis=1)
+    assert np.abs(spin).max() < 1.0  # rad/s; only what the two swings imply, not the strike's 30
+
+
 def test_the_release_must_leave_time_to_aim():
     with pytest.raises(ValueError, match="hit_time must be after"):
         PendulumStrike(hit_time=1.5)
@@ -107,6 +160,8 @@ def test_the_bob_strikes_the_walking_robots_right_side_near_the_bottom(strike):
     v_before = pendulum.bob_motion[pendulum.first_strike.start - 1, 4]
     v_after = pendulum.bob_motion[pendulum.first_strike.stop, 4]
     assert mass * (v_before - v_after) == pytest.approx(strike_impulse[1], rel=0.02)
+    # Aimed at the trunk of a robot that stands high, it strikes the trunk alone.
+    np.testing.assert_allclose(pendulum.first_strike_trunk_impulse_W, strike_impulse, atol=1e-9)
     # Later touches (the slowed bob following the robot) add to the total, in the same direction.
     assert pendulum.delivered_impulse_W[1] >= strike_impulse[1] - 0.5
     assert not log.fell
@@ -140,3 +195,24 @@ def test_the_bob_arrives_at_the_walking_trunks_centre_of_mass_along_its_y_at_the
     v_bob_W = pendulum.bob_motion[before_contact, 3:6]
     assert abs(v_bob_W @ forward_W) < 0.01 * np.linalg.norm(v_bob_W)
     assert v_bob_W @ lateral_W > 0.99 * np.linalg.norm(v_bob_W)
+
+
+def test_a_bob_swung_into_a_leg_is_told_from_one_that_strikes_the_trunk():
+    """The first strike's part on the trunk: none when the bob meets the standing robot's front-right leg below
+    the trunk (aimed at its calf, 6 cm above the foot)."""
+    scenario = make_scenario("pendulum", duration=4.5, command=(0.0, 0.0, 0.0))
+
+    def aim_at_the_front_right_leg(run) -> None:
+        scene, pendulum = run.evaluation.scene, run.evaluation.pendulum
+        # Just above the foot sphere (at the calf's end), its leading surface 2 cm into the leg at the bottom.
+        X_W_calf = scene.plant.EvalBodyPoseInWorld(run.plant_context, scene.plant.GetBodyByName("FR_calf"))
+        p_W_bottom = X_W_calf.multiply(np.array([0.0, 0.0, -0.15])) + [0.0, -pendulum.config.bob_radius, 0.0]
+        pendulum.hold(scene.plant, run.plant_context, p_W_bottom + [0.0, 0.0, pendulum.config.rod_length])
+        pendulum.release(run.plant_context)
+
+    evaluation = build_evaluation_diagram(scenario, "paloco")
+    release = scenario.pendulum.release_time + 0.01  # after the scenario's own aim at the trunk
+    log = run_scenario(evaluation, scenario, events=[(release, aim_at_the_front_right_leg)]).pendulum
+    strike_impulse = log.first_strike_impulse_W
+    assert strike_impulse[1] > 2.0  # N s; it struck the robot towards +y
+    assert abs(log.first_strike_trunk_impulse_W[1]) < 1e-9

@@ -118,7 +118,8 @@ def impact_figures(log, hit_time: float, pulse: float = PULSE_S, walk_start: flo
     mean_forward_velocity (m/s) over the upright samples from VELOCITY_FROM_S after walk_start;
     velocity_jump (m/s): peak v_WB_B y within VELOCITY_JUMP_WINDOW_S of the hit minus its mean over the second
     before; height_after (m): mean trunk height above the ground over HEIGHT_AFTER_WINDOW_S after the hit
-    (NaN after a fall in it); delivered_impulse (N s, along the push direction) for a pendulum run.
+    (NaN after a fall in it); for a pendulum run, delivered_impulse and first_strike_impulse (N s, along the push
+    direction), the first strike's part on the trunk along it and its vertical part (the rest went into the legs).
     """
     from paloco_drake.evaluate import hit_figures
 
@@ -136,6 +137,8 @@ def impact_figures(log, hit_time: float, pulse: float = PULSE_S, walk_start: flo
     if log.pendulum is not None:
         trial["delivered_impulse"] = float(log.pendulum.delivered_impulse_W[:2] @ push_direction_W)
         trial["first_strike_impulse"] = float(log.pendulum.first_strike_impulse_W[:2] @ push_direction_W)
+        trial["first_strike_trunk_impulse"] = float(log.pendulum.first_strike_trunk_impulse_W[:2] @ push_direction_W)
+        trial["first_strike_vertical_impulse"] = float(log.pendulum.first_strike_impulse_W[2])
     return trial
 
 
