@@ -313,6 +313,9 @@ def run_trial(policy_module, protocol: Protocol, hit_time: float) -> dict:
         # strike on a thigh from above also pushes the robot down (the protocol aims at the trunk).
         trial["first_strike_trunk_impulse"] = float(log.pendulum.first_strike_trunk_impulse_W[:2] @ push_direction_W)
         trial["first_strike_vertical_impulse"] = float(strike[2])
+        trial["first_strike_on_trunk"] = bool(
+            trial["first_strike_trunk_impulse"] >= 0.5 * trial["first_strike_impulse"]
+        )
         trial["contact_start_time"] = log.pendulum.contact_start_time
     return trial
 
@@ -411,6 +414,7 @@ def evaluate(
         figures["first_strike_impulse"] = mean("first_strike_impulse")
         figures["first_strike_trunk_impulse"] = mean("first_strike_trunk_impulse")
         figures["first_strike_vertical_impulse"] = mean("first_strike_vertical_impulse")
+        figures["first_strike_on_trunk_rate"] = float(np.mean([trial["first_strike_on_trunk"] for trial in per_trial]))
     figures["per_trial"] = per_trial
     return figures
 

@@ -85,8 +85,8 @@ CASE_FIGURES: dict[str, tuple[str, ...]] = {
     "impact_16_6": IMPACT_FIGURES,
     "impact_25_5": IMPACT_FIGURES,
     "impact_35": IMPACT_FIGURES,
-    "drake_pendulum_2_2": IMPACT_FIGURES,
-    "drake_pendulum_4_6": IMPACT_FIGURES,
+    "drake_pendulum_2_2": (*IMPACT_FIGURES, "first_strike_on_trunk_rate"),
+    "drake_pendulum_4_6": (*IMPACT_FIGURES, "first_strike_on_trunk_rate"),
     "command_range": ("commands_followed", "lowest_ratio"),
 }
 """The figures read from each case's file (a case absent from every seed of a line is left out)."""
