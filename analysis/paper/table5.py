@@ -95,13 +95,16 @@ def summarize(trials: list[dict]) -> dict:
     for name in ("delivered_impulse", "velocity_jump"):
         values = nan_if_none([trial.get(name) for trial in trials])
         summary[name] = bootstrap_mean_interval(values)
+    if trials and "first_strike_trunk_impulse" in trials[0]:  # a pendulum cell: where the bob struck first
+        on_trunk = [trial["first_strike_trunk_impulse"] >= 0.5 * trial["first_strike_impulse"] for trial in trials]
+        summary["first_strike_on_trunk"] = rate_with_interval(np.array(on_trunk, dtype=bool))
     return summary
 
 
 def flat_row(simulator: str, policy: str, hit: str, summary: dict) -> dict:
     row = {"simulator": simulator, "policy": policy, "hit": hit}
     for name, interval in summary.items():
-        value_key = "rate" if name == "success_rate" else "mean"
+        value_key = "rate" if "rate" in interval else "mean"  # a Wilson interval, or a bootstrapped mean
         row[name] = interval[value_key]
         row[f"{name}_low"], row[f"{name}_high"], row[f"{name}_n"] = interval["low"], interval["high"], interval["n"]
     return row
@@ -229,6 +232,14 @@ def table5(run: Run) -> Section:
             table_rows.append(
                 [label, *(format_mean(drake[(p, mass)][name]) for p in POLICIES), *("-" for _ in POLICIES)]
             )
+        # A robot that stands low can have a thigh in the bob's path (paloco_drake.pendulum): the strike differs.
+        table_rows.append(
+            [
+                "first strike on the trunk (not a thigh)",
+                *(format_rate(drake[(p, mass)]["first_strike_on_trunk"]) for p in POLICIES),
+                *("-" for _ in POLICIES),
+            ]
+        )
         blocks.append(
             f"**Drake, pendulum {mass} kg** (measured [95 % interval]; the paper's real-Go1 numbers at right)\n\n"
             + markdown_table(header, table_rows)
