@@ -14,7 +14,8 @@ preset's terrain, at its map resolution, whose riser ramps are one sample wide: 
 treads) and
 climbs out onto the flat border; the figures add ``reached_top_rate``, the worlds upright at the end with the trunk
 0.5 m past the last riser (``protocols.stairs_top_x``). Drake's stairs (``paloco_drake.evaluate --terrain stairs``)
-have vertical risers.
+have vertical risers; ``--stair-risers box`` gives MuJoCo's pit those too (a box geom on every step,
+``training.env.terrain.stair_boxes``).
 
 ``--blind force|terrain|state`` evaluates a teacher with that privileged channel's input replaced by its nil value
 (``training.evaluation.protocols.teacher_inputs``: a zero force history, flat ground at the nominal trunk height, the
@@ -64,6 +65,7 @@ from paloco_drake.cli import (
     finite_float,
     output_file_problem,
 )
+from training.env.config import STAIR_RISERS
 from training.evaluation.protocols import ACTUATOR_MODES, STAIRS_MAX_STEP_HEIGHT_M
 
 MAX_WORLDS = 65536
@@ -105,6 +107,13 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
         default=None,
         metavar="M",
         help="walk up out of a stairs pit of steps this high (m; the preset's map resolution) instead of flat ground",
+    )
+    parser.add_argument(
+        "--stair-risers",
+        choices=STAIR_RISERS,
+        default=None,
+        help="with --stairs: the height field's ramp risers (ramp, the preset's) or boxes with vertical risers (box),"
+        " as Drake's stairs",
     )
     parser.add_argument(
         "--joint-damping",
@@ -156,6 +165,8 @@ def _arguments(argv: list[str] | None) -> argparse.Namespace:
     check_range(parser, "--stairs", arguments.stairs, 0.0, STAIRS_MAX_STEP_HEIGHT_M, low_open=True)
     if arguments.stairs is not None and arguments.lateral_impulse is not None:
         parser.error("--stairs is a walk; it does not go with --lateral-impulse")
+    if arguments.stair_risers is not None and arguments.stairs is None:
+        parser.error("--stair-risers goes with --stairs")
     if (arguments.constant_force is None) != (arguments.force_window is None):
         parser.error("--constant-force and --force-window go together")
     if arguments.force_window is not None:
@@ -298,7 +309,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     env_config = with_joint_losses(env_config, arguments.joint_damping, arguments.joint_friction)
     if arguments.stairs is not None:
-        env_config = stairs_env_config(env_config, arguments.stairs)
+        env_config = stairs_env_config(env_config, arguments.stairs, arguments.stair_risers)
     try:
         figures = evaluate(
             policy,

@@ -35,6 +35,8 @@ from training.env.backends import ARRAY_LIBRARIES, BACKENDS
 from training.typed_config import read_preset
 
 TERRAIN_MODES = ("flat", "curriculum", "flat_then_curriculum")
+STAIR_RISERS = ("ramp", "box")
+"""How the stairs tiles' risers are made (TerrainCurriculumConfig.stair_risers)."""
 
 PAPER_REWARD_WEIGHTS: dict[str, float] = {
     "tracking_lin_vel": 1.0,
@@ -366,6 +368,11 @@ class TerrainCurriculumConfig:
     robot than the Go1's 0.3 m legs)."""
     step_width: float = 0.31
     """m; stair tread depth."""
+    stair_risers: str = "ramp"
+    """'ramp': the height field's own risers, ramps one sample wide (a 5 cm step at 0.025 m is a 63 degree slope,
+    which pushes a foot that meets it up); 'box': a box geom over each step of the stairs tiles, whose riser is a
+    vertical face, as Drake's stairs are (training.env.terrain.stair_boxes; it stands up to one sample in front of
+    the height field's riser, over the ramp)."""
     obstacle_height: tuple[float, float] = (0.03, 0.15)
     """m; discrete obstacle height at the easiest and hardest level."""
     platform_size: float = 3.0
@@ -392,6 +399,7 @@ class TerrainCurriculumConfig:
 
     def __post_init__(self) -> None:
         require_one_of(self, "mode", TERRAIN_MODES)
+        require_one_of(self, "stair_risers", STAIR_RISERS)
         require_positive(self, "num_levels", "num_columns", "tile_size", "horizontal_resolution", "step_width")
         require_positive(self, "platform_size")
         require_non_negative(self, "border", "spawn_jitter", "roughness", "slope", "step_height", "obstacle_height")

@@ -66,7 +66,7 @@ from training.env.randomization import (
     replace_rows,
 )
 from training.env.rewards import RewardInputs, RewardParameters, check_reward_weights, compute_rewards
-from training.env.terrain import TerrainMap, generate_terrain, sample_heights
+from training.env.terrain import TerrainMap, generate_terrain, sample_heights, stair_boxes
 
 TIMING_SECTIONS = ("actions", "physics", "state", "rewards", "resets", "observations")
 THIGH_AND_CALF_KINDS = np.flatnonzero(np.array(constants.JOINT_KINDS) != "hip")
@@ -316,7 +316,12 @@ class Go1MujocoEnv(VecEnv):
 
     def _build_batch(self) -> None:
         terrain = self._terrain_map if self.terrain_active else None
-        self.training_model: TrainingModel = build_training_model(self.cfg.physics, terrain)
+        boxes = (
+            stair_boxes(terrain, self.cfg.terrain)
+            if terrain is not None and self.cfg.terrain.stair_risers == "box"
+            else []
+        )
+        self.training_model: TrainingModel = build_training_model(self.cfg.physics, terrain, boxes)
         self._kinematics_data: mujoco.MjData | None = None
         model = self.training_model.model
         physics = self.cfg.physics
@@ -382,6 +387,11 @@ class Go1MujocoEnv(VecEnv):
         self._body_mass[ids, trunk] = self.world_parameters.trunk_mass[ids]
         self._body_ipos[ids, trunk] = self.world_parameters.trunk_com_B[ids]
         self._geom_friction[ids, ground, 0] = self.world_parameters.friction[ids]
+        boxes = self.training_model.terrain_box_geoms
+        if boxes.size:  # the boxes are terrain too: the world's ground friction
+            self._geom_friction[ids[:, None], constant(boxes, ids)[None, :], 0] = self.world_parameters.friction[ids][
+                :, None
+            ]
         # Mass and COM feed constants MuJoCo derives once (inverse weights that scale constraint softness).
         self.batch.set_const(ids)
 

@@ -45,10 +45,11 @@ from paloco_drake.models.go1.mujoco_spec import (
     joint_qpos_indices,
 )
 from training.env.config import PhysicsConfig
-from training.env.terrain import TerrainMap
+from training.env.terrain import TerrainBox, TerrainMap
 
 TERRAIN_GEOM_NAME = "terrain"
 TERRAIN_HFIELD_NAME = "terrain"
+TERRAIN_BOX_PREFIX = "terrain_box_"
 HFIELD_BASE_DEPTH = 0.5
 """m; thickness of the height field's solid below its lowest point."""
 
@@ -94,6 +95,9 @@ class TrainingModel:
     """The plane or height-field geom whose friction governs every contact."""
     terrain: TerrainMap | None
     """The height map of the height field, None for the flat plane."""
+    terrain_box_geoms: np.ndarray
+    """Ids of the box geoms standing on the map (stairs with vertical risers; none by default): terrain, as the
+    height field is, with its friction."""
 
 
 def _replace_motors_by_servos(spec: mujoco.MjSpec) -> None:
@@ -129,6 +133,17 @@ def _add_height_field(spec: mujoco.MjSpec, terrain: TerrainMap) -> tuple[float, 
     geom.condim = 3
     geom.priority = 1
     return lowest, elevation_range
+
+
+def _add_terrain_boxes(spec: mujoco.MjSpec, boxes: list[TerrainBox], like: mujoco.MjsGeom) -> None:
+    """Adds each box as a world geom with the contact settings of the height field geom `like`."""
+    for index, box in enumerate(boxes):
+        geom = spec.worldbody.add_geom()
+        geom.name = f"{TERRAIN_BOX_PREFIX}{index}"
+        geom.type = mujoco.mjtGeom.mjGEOM_BOX
+        geom.pos, geom.size = list(box.center_W), list(box.half_size)
+        geom.friction, geom.contype, geom.conaffinity = list(like.friction), like.contype, like.conaffinity
+        geom.condim, geom.priority = like.condim, like.priority
 
 
 def _add_contact_sensor(spec: mujoco.MjSpec, name: str, geom_name: str, with_force: bool) -> None:
@@ -190,16 +205,23 @@ def _sensor_slices(model: mujoco.MjModel) -> SensorSlices:
     )
 
 
-def build_training_model(physics: PhysicsConfig, terrain: TerrainMap | None = None) -> TrainingModel:
-    """The compiled Go1 training model on a plane (terrain None) or on the terrain map's height field."""
+def build_training_model(
+    physics: PhysicsConfig, terrain: TerrainMap | None = None, boxes: list[TerrainBox] | None = None
+) -> TrainingModel:
+    """The compiled Go1 training model on a plane (terrain None) or on the terrain map's height field, with
+    `boxes` standing on it (training.env.terrain.stair_boxes)."""
     spec = go1_spec(physics.time_step)
     _replace_motors_by_servos(spec)
+    boxes = list(boxes or [])
     if terrain is None:
+        if boxes:
+            raise ValueError("terrain boxes stand on a terrain map; the flat plane has none")
         add_ground_plane(spec)
         ground_name = GROUND_GEOM_NAME
     else:
         lowest, elevation_range = _add_height_field(spec, terrain)
         ground_name = TERRAIN_GEOM_NAME
+        _add_terrain_boxes(spec, boxes, spec.geom(TERRAIN_GEOM_NAME))
     _add_sensors(spec)
     if physics.cone not in ("pyramidal", "elliptic"):
         raise ValueError(f"physics.cone must be 'pyramidal' or 'elliptic', got {physics.cone!r}")
@@ -223,4 +245,5 @@ def build_training_model(physics: PhysicsConfig, terrain: TerrainMap | None = No
         trunk_body=model.body(constants.TRUNK_BODY_NAME).id,
         ground_geom=model.geom(ground_name).id,
         terrain=terrain,
+        terrain_box_geoms=np.array([model.geom(f"{TERRAIN_BOX_PREFIX}{k}").id for k in range(len(boxes))], dtype=int),
     )

@@ -186,6 +186,65 @@ def generate_terrain(config: TerrainCurriculumConfig, rng: np.random.Generator) 
     return TerrainMap(heights=heights, resolution=resolution, tile_centers_W=centers, column_types=types)
 
 
+@dataclass(frozen=True)
+class TerrainBox:
+    """A box geom standing on the map (TerrainCurriculumConfig.stair_risers 'box')."""
+
+    center_W: tuple[float, float, float]
+    """m; world position of the box's centre."""
+    half_size: tuple[float, float, float]
+    """m; half extents along world x, y, z."""
+
+
+def stair_boxes(terrain: TerrainMap, config: TerrainCurriculumConfig) -> list[TerrainBox]:
+    """Boxes that give every stairs tile of the map vertical risers: one square ring of four boxes per step (one
+    square for a stairs_down tile's platform), its top at the step's height.
+
+    The height field's riser is a ramp between the last sample of one step and the first of the next. The box of
+    the higher step reaches one sample past its own edge, over that ramp, so its face stands where the ramp
+    starts: up to one sample in front of the height field's riser. Each box reaches down to below the tile's
+    lowest point, so no gap opens under a face. Heights are read from the map (sample_heights at each step's
+    middle), so the boxes are the map's steps whatever the tile's level."""
+    if "stairs_up" not in terrain.column_types and "stairs_down" not in terrain.column_types:
+        return []
+    half = config.tile_size / 2.0
+    width, resolution = config.step_width, terrain.resolution
+    num_steps = int(np.floor((half - config.platform_size / 2.0) / width))
+    boxes: list[TerrainBox] = []
+    for level in range(terrain.num_levels):
+        for column, kind in enumerate(terrain.column_types):
+            if kind not in ("stairs_up", "stairs_down"):
+                continue
+            center = terrain.tile_centers_W[level, column]
+            # Step k spans distances [k w, (k + 1) w) from the tile's edge (the platform, k = num_steps, the rest).
+            middles = np.array([half - (k + 0.5) * width for k in range(num_steps)] + [0.0])
+            step_heights = sample_heights(terrain, center + np.stack([np.zeros_like(middles), -middles], axis=-1))
+            bottom = float(step_heights.min()) - 0.05
+            for k in range(num_steps + 1):
+                inner, outer = (k + 1) * width, k * width  # distances from the edge
+                if kind == "stairs_up":  # step k is above step k + 1: it reaches over the ramp inwards
+                    if k == num_steps:
+                        continue  # the pit's floor is the height field's
+                    inner += resolution
+                else:  # step k is above step k - 1: it reaches over the ramp outwards
+                    if k == 0:
+                        continue  # the tile's edge, level with the border
+                    outer -= resolution
+                a_out, a_in = half - outer, max(half - inner, 0.0) if k < num_steps else 0.0
+                top = float(step_heights[k])
+                z_center, z_half = 0.5 * (top + bottom), 0.5 * (top - bottom)
+                if a_in == 0.0:
+                    boxes.append(TerrainBox((center[0], center[1], z_center), (a_out, a_out, z_half)))
+                    continue
+                strip = 0.5 * (a_out - a_in)
+                for sign in (-1.0, 1.0):  # the strips along x (at +-y), then those along y (at +-x)
+                    y = center[1] + sign * 0.5 * (a_out + a_in)
+                    boxes.append(TerrainBox((center[0], y, z_center), (a_out, strip, z_half)))
+                    x = center[0] + sign * 0.5 * (a_out + a_in)
+                    boxes.append(TerrainBox((x, center[1], z_center), (strip, a_in, z_half)))
+    return boxes
+
+
 def sample_heights(terrain: TerrainMap, points_W: np.ndarray, heights: np.ndarray | None = None) -> np.ndarray:
     """m; terrain height at world xy points (..., 2), bilinear between samples; the edge value outside the map.
 

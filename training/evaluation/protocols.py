@@ -57,10 +57,11 @@ STAIRS_TOP_MARGIN_M = 0.5
 Drake's stairs walk counts it)."""
 
 
-def stairs_env_config(config, step_height: float):
+def stairs_env_config(config, step_height: float, risers: str | None = None):
     """config (an evaluation's) on one stairs_up tile of `step_height` m steps: worlds spawn on the pit's platform
     (terrain.spawn_jitter around its centre, facing +x) and walk out, up every step of the tile, onto the flat border
-    at the top. The map keeps the preset's horizontal_resolution, whose riser ramps are one sample wide."""
+    at the top. The map keeps the preset's horizontal_resolution, whose riser ramps are one sample wide; `risers`
+    'box' stands a box on every step instead, with a vertical riser (None: the preset's terrain.stair_risers)."""
     if not 0.0 < step_height <= STAIRS_MAX_STEP_HEIGHT_M:
         raise ValueError(f"stairs step height must be in (0, {STAIRS_MAX_STEP_HEIGHT_M:g}] m, got {step_height:g}")
     terrain = replace(
@@ -71,6 +72,7 @@ def stairs_env_config(config, step_height: float):
         max_initial_level=0,
         proportions={"stairs_up": 1.0},
         step_height=(step_height, step_height),
+        stair_risers=risers if risers is not None else config.terrain.stair_risers,
     )
     return replace(config, terrain=terrain)
 

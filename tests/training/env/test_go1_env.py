@@ -597,3 +597,20 @@ def test_the_env_spares_the_level_of_a_world_that_falls_inside_its_force_window(
     _, _, dones, extras = env.step(torch.zeros(2, 12))
     assert dones.all() and not extras["time_outs"].any()
     np.testing.assert_array_equal(env.curricula.terrain_levels, [1 if keep else 0, 0])
+
+
+def test_stair_boxes_are_terrain_with_each_worlds_ground_friction():
+    env = Go1MujocoEnv(
+        load_env_config(
+            "smoke",
+            {"terrain": {"mode": "curriculum", "proportions": {"stairs_up": 1.0}, "stair_risers": "box"}},
+        )
+    )
+    assert env.terrain_active  # the worlds were reset onto the tiles when the env was made
+    boxes, ground = env.training_model.terrain_box_geoms, env.training_model.ground_geom
+    assert boxes.size > 0
+    model = env.training_model.model
+    assert all(model.geom_bodyid[box] == 0 and model.geom_contype[box] == model.geom_contype[ground] for box in boxes)
+    friction = np.asarray(env._geom_friction[:, :, 0])
+    assert np.ptp(friction[:, ground]) > 0.0  # randomized per world
+    np.testing.assert_array_equal(friction[:, boxes], np.repeat(friction[:, ground][:, None], boxes.size, axis=1))

@@ -48,6 +48,8 @@ def nan_policy_file(tmp_path):
         (["--constant-force", "0", "30", "0"], "go together"),
         (["--stairs", "0"], "--stairs must be in (0, 0.25]"),
         (["--stairs", "0.05", "--lateral-impulse", "16.6"], "--stairs is a walk"),
+        (["--stair-risers", "box"], "--stair-risers goes with --stairs"),
+        (["--stairs", "0.05", "--stair-risers", "cliff"], "invalid choice"),
     ],
 )
 def test_evaluate_refuses_bad_numbers_before_any_work(arguments, message, capsys):

@@ -58,3 +58,49 @@ def test_a_world_past_the_last_riser_counts_as_at_the_top(monkeypatch):
 def test_an_impossible_step_height_is_refused():
     with pytest.raises(ValueError, match="stairs step height"):
         _stairs_config(0.0)
+
+
+def _surface_heights(risers: str, points_W: np.ndarray) -> np.ndarray:
+    """m; the MuJoCo model's top surface under each xy point (a ray cast down), on a stairs pit of 5 cm steps."""
+    import mujoco
+
+    from training.env.model import build_training_model
+    from training.env.terrain import stair_boxes
+
+    config = stairs_env_config(
+        evaluation_env_config(load_env_config("smoke"), 1, 1.0, (1.0, 0.0, 0.0), 1), 0.05, risers
+    )
+    terrain = generate_terrain(config.terrain, np.random.default_rng(0))
+    boxes = stair_boxes(terrain, config.terrain) if risers == "box" else []
+    model = build_training_model(config.physics, terrain, boxes).model
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    geom = np.zeros(1, dtype=np.int32)
+    heights = []
+    for x, y in points_W:
+        # Only the static terrain (body 0's geoms: the height field and the boxes); the robot is excluded.
+        distance = mujoco.mj_ray(model, data, np.array([x, y, 2.0]), np.array([0.0, 0.0, -1.0]), None, 1, 1, geom)
+        heights.append(2.0 - distance)
+    return np.array(heights), terrain, config
+
+
+@pytest.mark.parametrize("risers", ["ramp", "box"])
+def test_box_risers_are_vertical_faces_on_the_maps_steps(risers):
+    """Across the pit's last riser (walking out along +x) at 1 mm, from one tread's middle to the next's: the height
+    field's riser is a ramp one map sample wide; the boxes' is a face, within one sample in front of it, and the
+    treads on either side are the map's."""
+    probe, terrain, config = _surface_heights(risers, np.zeros((1, 2)))
+    center = terrain.tile_centers_W[0, 0]
+    last_riser_x = stairs_top_x(config, terrain) - STAIRS_TOP_MARGIN_M
+    half_tread = 0.5 * config.terrain.step_width
+    x = np.arange(last_riser_x - half_tread, last_riser_x + half_tread, 0.001)  # tread middle to tread middle
+    heights, _, _ = _surface_heights(risers, np.stack([x, np.full_like(x, center[1])], axis=-1))
+    assert heights[0] == pytest.approx(-0.05, abs=1e-6) and heights[-1] == pytest.approx(0.0, abs=1e-6)
+    between = (heights > -0.05 + 1e-4) & (heights < -1e-4)  # samples on a slope between the two treads
+    if risers == "ramp":
+        assert between.sum() >= 0.8 * terrain.resolution / 0.001
+    else:
+        assert not between.any()
+        face_x = x[np.argmax(heights > -0.025)]
+        ramp_start_x = last_riser_x - terrain.resolution
+        assert ramp_start_x - 0.002 <= face_x <= last_riser_x + 0.002
