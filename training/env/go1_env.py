@@ -609,16 +609,20 @@ class Go1MujocoEnv(VecEnv):
             return
         self.commands[ids] = self._draw_commands(ids.shape[0])
 
-    def hold_commands(self, commands: np.ndarray) -> None:
+    def hold_commands(self, commands: np.ndarray, rebuild_observation: bool = True) -> None:
         """Gives world i the command commands[i] ((N, 3): vx m/s, vy m/s in the trunk frame, wz rad/s) from now on,
         through resets and instead of the resampling, and rebuilds the observation with it: an evaluation of many
-        commands in one batch (training.evaluation.command_range)."""
+        commands in one batch (training.evaluation.command_range). rebuild_observation False leaves the current
+        observation (and H_t, which a rebuild would push o_t into a second time) as it is: the next step's
+        observation carries the command, as a command changed between two policy steps does (a heading hold
+        updated at every step)."""
         commands = self.xp.asarray(commands, dtype=self.commands.dtype, device=self.commands.device)
         if tuple(commands.shape) != tuple(self.commands.shape):
             raise ValueError(f"hold_commands needs {tuple(self.commands.shape)} commands, got {tuple(commands.shape)}")
         self._held_commands = commands
         self.commands[...] = commands
-        self._observations = self._compute_observations(self._all_worlds)
+        if rebuild_observation:
+            self._observations = self._compute_observations(self._all_worlds)
 
     def _reset_worlds(self, ids: np.ndarray) -> None:
         """Spawns worlds ids in the air at the default pose, on their terrain tile, with fresh episode draws."""

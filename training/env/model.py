@@ -209,19 +209,17 @@ def build_training_model(
     physics: PhysicsConfig, terrain: TerrainMap | None = None, boxes: list[TerrainBox] | None = None
 ) -> TrainingModel:
     """The compiled Go1 training model on a plane (terrain None) or on the terrain map's height field, with
-    `boxes` standing on it (training.env.terrain.stair_boxes)."""
+    `boxes` standing on it (training.env.terrain.stair_boxes; on the plane, a script's own)."""
     spec = go1_spec(physics.time_step)
     _replace_motors_by_servos(spec)
     boxes = list(boxes or [])
     if terrain is None:
-        if boxes:
-            raise ValueError("terrain boxes stand on a terrain map; the flat plane has none")
         add_ground_plane(spec)
         ground_name = GROUND_GEOM_NAME
     else:
         lowest, elevation_range = _add_height_field(spec, terrain)
         ground_name = TERRAIN_GEOM_NAME
-        _add_terrain_boxes(spec, boxes, spec.geom(TERRAIN_GEOM_NAME))
+    _add_terrain_boxes(spec, boxes, spec.geom(ground_name))
     _add_sensors(spec)
     if physics.cone not in ("pyramidal", "elliptic"):
         raise ValueError(f"physics.cone must be 'pyramidal' or 'elliptic', got {physics.cone!r}")

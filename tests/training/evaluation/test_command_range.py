@@ -37,6 +37,27 @@ def test_held_commands_survive_resets_and_the_resampling_and_reach_the_observati
         env.close()
 
 
+def test_a_command_held_without_a_rebuild_reaches_the_next_observation_and_no_history_twice():
+    """A command changed between two policy steps (a heading hold's): the current observation and H_t stay as they
+    are, and the next step's observation carries the command, with one new o_t in H_t."""
+    config = evaluation_env_config(load_env_config("smoke"), 2, 1.0, (0.0, 0.0, 0.0), 0)
+    env = Go1MujocoEnv(config)
+    held = np.array([[1.0, 0.0, 0.3], [0.5, 0.0, -0.3]])
+    commands = OBSERVATION_SLICES["command"]
+    try:
+        before = {name: value.clone() for name, value in env.get_observations().items()}
+        env.hold_commands(held, rebuild_observation=False)
+        for name, value in env.get_observations().items():
+            torch.testing.assert_close(value, before[name], rtol=0, atol=0)
+        after, *_ = env.step(torch.zeros(2, 12))
+        np.testing.assert_allclose(after["policy"][:, commands].numpy(), held * OBSERVATION_SCALES[commands], rtol=1e-6)
+        # H_t moved on by one o_t: its newest entry is this observation, the one before it the previous one.
+        torch.testing.assert_close(after["history"][:, -1], after["policy"], rtol=0, atol=0)
+        torch.testing.assert_close(after["history"][:, -2], before["policy"], rtol=0, atol=0)
+    finally:
+        env.close()
+
+
 GRID = ((1.0, 0.0, 0.0), (0.0, 0.0, 1.0), (1.0, 0.0, 0.5))
 
 

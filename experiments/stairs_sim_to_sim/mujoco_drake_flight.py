@@ -1,0 +1,116 @@
+"""Drake's stairs in MuJoCo: the flight of ``paloco_drake.evaluate --terrain stairs`` (its boxes, from
+``paloco_drake.evaluate.stairs_terrain``: 10 steps of 0.3 m, 4 m wide, from x = 2.5 m, and the top platform) as box
+geoms on MuJoCo's flat plane, so that the scene is Drake's and the simulator MuJoCo's. The worlds (32, the `cpu`
+preset's noise and randomization, the model's joints) start at the origin facing +x, as Drake's trials do, and walk
+at 1 m/s for 10 s: open loop (compare Drake's ``drake_stairs_5cm``, whose failures are falls and walks off the
+flight's side) or, with --hold-heading, with Drake's heading hold (paloco_drake.systems.heading_hold's
+wz = clip(0.5 wrap(0 - yaw), +-1) at every policy step; compare ``drake_stairs_5cm_heading``).
+
+    PYTHONPATH=. python experiments/stairs_sim_to_sim/mujoco_drake_flight.py POLICY [POLICY ...] [--step-height 0.05]
+        [--hold-heading]
+
+One JSON line per policy: the worlds upright at the end, those at the top (reached_stairs_top: upright, 0.5 m
+past the last step, within the flight's width), and those that left the flight over its side.
+
+The boxes enter through a wrapper around training.env.model.build_training_model that this script installs in
+training.env.go1_env (the env has no setting for a script's own boxes).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+
+import numpy as np
+
+
+def flight_boxes(step_height: float):
+    from paloco_drake.evaluate import stairs_terrain
+    from training.env.terrain import TerrainBox
+
+    return [
+        TerrainBox(center_W=tuple(box.position), half_size=tuple(0.5 * np.asarray(box.size)))
+        for box in stairs_terrain(step_height).boxes
+    ]
+
+
+def measure(policy_name: str, step_height: float, hold_heading: bool) -> dict:
+    import training.env.go1_env as go1_env
+    from paloco_drake.evaluate import STAIR_WIDTH, reached_stairs_top, stairs_end_x
+    from paloco_drake.policies import load_policy
+    from paloco_drake.systems.heading_hold import HEADING_HOLD_GAIN, MAX_YAW_RATE_COMMAND, heading_hold_yaw_rate
+    from training.env.config import load_env_config
+    from training.evaluation.protocols import env_config_for_policy, evaluation_env_config, policy_runner
+
+    original = go1_env.build_training_model
+    boxes = flight_boxes(step_height)
+
+    def with_the_flight(physics, terrain=None, _boxes=None):
+        return original(physics, terrain, boxes)
+
+    go1_env.build_training_model = with_the_flight
+    try:
+        policy = load_policy(policy_name)
+        config = evaluation_env_config(load_env_config("cpu"), num_envs=32, duration=10.0, command=(1, 0, 0), seed=1)
+        groups, act = policy_runner(policy, None)
+        env = go1_env.Go1MujocoEnv(env_config_for_policy(config, policy), observation_groups=groups)
+    finally:
+        go1_env.build_training_model = original
+    if env.training_model.terrain_box_geoms.size != len(boxes):
+        raise RuntimeError("the flight's boxes did not reach the model")
+    obs = env.get_observations()
+    alive = np.ones(env.num_envs, dtype=bool)
+    for _ in range(env.max_episode_length - 1):  # the last step resets every world
+        if hold_heading:
+            R_WB = np.asarray(env.robot_quantities().R_WB)
+            yaw = np.arctan2(R_WB[:, 1, 0], R_WB[:, 0, 0])
+            wz = [heading_hold_yaw_rate(0.0, float(y), HEADING_HOLD_GAIN, MAX_YAW_RATE_COMMAND) for y in yaw]
+            # The next observation carries it (a rebuild now would push o_t into H_t twice).
+            commands = np.stack([np.ones(env.num_envs), np.zeros(env.num_envs), wz], axis=1)
+            env.hold_commands(commands, rebuild_observation=False)
+        obs, _, dones, extras = env.step(act(obs))
+        alive &= ~(dones.numpy() & ~extras["time_outs"].numpy())
+    p_WB = np.asarray(env.robot_quantities().p_WB)
+    env.close()
+    top = [reached_stairs_top(not upright, p) for upright, p in zip(alive, p_WB)]
+    off_side = alive & (np.abs(p_WB[:, 1]) >= 0.5 * STAIR_WIDTH)
+    return {
+        "policy": policy_name,
+        "step_height": step_height,
+        "hold_heading": hold_heading,
+        "worlds": int(env.num_envs),
+        "upright": int(alive.sum()),
+        "reached_top": int(np.sum(top)),
+        "off_the_side": int(off_side.sum()),
+        "mean_final_x": float(p_WB[alive, 0].mean()) if alive.any() else float("nan"),
+        "stairs_end_x": stairs_end_x(),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    from paloco_drake.cli import OneLineErrorParser
+
+    parser = OneLineErrorParser(description=__doc__.splitlines()[0])
+    parser.add_argument("policies", nargs="+")
+    parser.add_argument("--step-height", type=float, default=0.05, help="m")
+    parser.add_argument("--hold-heading", action="store_true", help="Drake's heading hold (the module docstring)")
+    arguments = parser.parse_args(argv)
+    if not 0.0 < arguments.step_height <= 0.25:
+        parser.error(f"--step-height must be in (0, 0.25] m, got {arguments.step_height}")
+    import torch
+
+    from paloco_drake.policies import PolicyLoadError, load_policy
+
+    for name in arguments.policies:
+        try:
+            load_policy(name)
+        except PolicyLoadError as error:
+            parser.error(str(error))
+    torch.set_num_threads(1)
+    for name in arguments.policies:
+        print(json.dumps(measure(name, arguments.step_height, arguments.hold_heading)), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
