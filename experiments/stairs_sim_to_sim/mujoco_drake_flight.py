@@ -1,13 +1,17 @@
-"""Drake's stairs in MuJoCo: the flight of ``paloco_drake.evaluate --terrain stairs`` (its boxes, from
-``paloco_drake.evaluate.stairs_terrain``: 10 steps of 0.3 m, 4 m wide, from x = 2.5 m, and the top platform) as box
-geoms on MuJoCo's flat plane, so that the scene is Drake's and the simulator MuJoCo's. The worlds (32, the `cpu`
-preset's noise and randomization, the model's joints) start at the origin facing +x, as Drake's trials do, and walk
-at 1 m/s for 10 s: open loop (compare Drake's ``drake_stairs_5cm``, whose failures are falls and walks off the
-flight's side) or, with --hold-heading, with Drake's heading hold (paloco_drake.systems.heading_hold's
-wz = clip(0.5 wrap(0 - yaw), +-1) at every policy step; compare ``drake_stairs_5cm_heading``).
+"""Drake's stairs in MuJoCo: the flight of ``paloco_drake.evaluate --terrain stairs`` (its layout, as
+``paloco_drake.evaluate.stairs_terrain`` makes it: 10 steps of 0.3 m, 4 m wide, from x = 2.5 m, and the top
+platform) as box geoms on MuJoCo's flat plane, so that the scene is Drake's and the simulator MuJoCo's. The
+worlds (32, the `cpu` preset's noise and randomization, the model's joints) start at the origin facing +x, as
+Drake's trials do, and walk at 1 m/s for 10 s: open loop (compare Drake's ``drake_stairs_5cm``, whose failures
+are falls and walks off the flight's side) or, with --hold-heading, with Drake's heading hold
+(paloco_drake.systems.heading_hold's wz = clip(0.5 wrap(0 - yaw), +-1) at every policy step; compare
+``drake_stairs_5cm_heading``).
 
     PYTHONPATH=. python experiments/stairs_sim_to_sim/mujoco_drake_flight.py POLICY [POLICY ...] [--step-height 0.05]
-        [--hold-heading]
+        [--hold-heading] [--run-up 2.5] [--risers 10] [--tread 0.30]
+
+--run-up, --risers and --tread vary the scene: the first riser that far ahead of the start, the number of steps
+(the top platform at their height), and their depth.
 
 One JSON line per policy: the worlds upright at the end, those at the top (reached_stairs_top: upright, 0.5 m
 past the last step, within the flight's width), and those that left the flight over its side.
@@ -24,26 +28,32 @@ import sys
 import numpy as np
 
 
-def flight_boxes(step_height: float):
-    from paloco_drake.evaluate import stairs_terrain
+def flight_boxes(step_height: float, run_up: float, risers: int, tread: float):
+    """Drake's flight (paloco_drake.evaluate.stairs_terrain's layout) with its first riser run_up m ahead of the
+    start, `risers` steps of `tread` m, and the top platform at their height: (boxes, x of the last step's back
+    edge). Drake's own: run_up 2.5, risers 10, tread 0.30."""
+    from paloco_drake.evaluate import STAIR_WIDTH
+    from paloco_drake.terrain import stairs
     from training.env.terrain import TerrainBox
 
-    return [
-        TerrainBox(center_W=tuple(box.position), half_size=tuple(0.5 * np.asarray(box.size)))
-        for box in stairs_terrain(step_height).boxes
-    ]
+    steps = stairs(step_height, tread, risers, start_x=run_up, width=STAIR_WIDTH)
+    end_x = run_up + risers * tread
+    top = risers * step_height
+    boxes = [TerrainBox(center_W=tuple(box.position), half_size=tuple(0.5 * np.asarray(box.size))) for box in steps]
+    boxes.append(TerrainBox(center_W=(end_x + 15.0, 0.0, 0.5 * top), half_size=(15.0, 0.5 * STAIR_WIDTH, 0.5 * top)))
+    return boxes, end_x
 
 
-def measure(policy_name: str, step_height: float, hold_heading: bool) -> dict:
+def measure(policy_name: str, step_height: float, hold_heading: bool, run_up: float, risers: int, tread: float) -> dict:
     import training.env.go1_env as go1_env
-    from paloco_drake.evaluate import STAIR_WIDTH, reached_stairs_top, stairs_end_x
+    from paloco_drake.evaluate import REACHED_TOP_MARGIN, STAIR_WIDTH
     from paloco_drake.policies import load_policy
     from paloco_drake.systems.heading_hold import HEADING_HOLD_GAIN, MAX_YAW_RATE_COMMAND, heading_hold_yaw_rate
     from training.env.config import load_env_config
     from training.evaluation.protocols import env_config_for_policy, evaluation_env_config, policy_runner
 
     original = go1_env.build_training_model
-    boxes = flight_boxes(step_height)
+    boxes, end_x = flight_boxes(step_height, run_up, risers, tread)
 
     def with_the_flight(physics, terrain=None, _boxes=None):
         return original(physics, terrain, boxes)
@@ -72,18 +82,22 @@ def measure(policy_name: str, step_height: float, hold_heading: bool) -> dict:
         alive &= ~(dones.numpy() & ~extras["time_outs"].numpy())
     p_WB = np.asarray(env.robot_quantities().p_WB)
     env.close()
-    top = [reached_stairs_top(not upright, p) for upright, p in zip(alive, p_WB)]
+    # paloco_drake.evaluate.reached_stairs_top's rule, at this flight's end.
+    top = alive & (p_WB[:, 0] > end_x + REACHED_TOP_MARGIN) & (np.abs(p_WB[:, 1]) < 0.5 * STAIR_WIDTH)
     off_side = alive & (np.abs(p_WB[:, 1]) >= 0.5 * STAIR_WIDTH)
     return {
         "policy": policy_name,
         "step_height": step_height,
         "hold_heading": hold_heading,
+        "run_up_m": run_up,
+        "risers": risers,
+        "tread_m": tread,
         "worlds": int(env.num_envs),
         "upright": int(alive.sum()),
         "reached_top": int(np.sum(top)),
         "off_the_side": int(off_side.sum()),
         "mean_final_x": float(p_WB[alive, 0].mean()) if alive.any() else float("nan"),
-        "stairs_end_x": stairs_end_x(),
+        "stairs_end_x": end_x,
     }
 
 
@@ -94,9 +108,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("policies", nargs="+")
     parser.add_argument("--step-height", type=float, default=0.05, help="m")
     parser.add_argument("--hold-heading", action="store_true", help="Drake's heading hold (the module docstring)")
+    parser.add_argument("--run-up", type=float, default=2.5, help="m from the start to the first riser (Drake's 2.5)")
+    parser.add_argument("--risers", type=int, default=10, help="the flight's steps (Drake's 10)")
+    parser.add_argument("--tread", type=float, default=0.30, help="m; the steps' depth (Drake's 0.30)")
     arguments = parser.parse_args(argv)
     if not 0.0 < arguments.step_height <= 0.25:
         parser.error(f"--step-height must be in (0, 0.25] m, got {arguments.step_height}")
+    if not 0.5 <= arguments.run_up <= 5.0:
+        parser.error(f"--run-up must be in [0.5, 5] m (the robot stands at the origin), got {arguments.run_up}")
+    if not 1 <= arguments.risers <= 20:
+        parser.error(f"--risers must be in [1, 20], got {arguments.risers}")
+    if not 0.15 <= arguments.tread <= 1.0:
+        parser.error(f"--tread must be in [0.15, 1] m, got {arguments.tread}")
     import torch
 
     from paloco_drake.policies import PolicyLoadError, load_policy
@@ -108,7 +131,19 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(str(error))
     torch.set_num_threads(1)
     for name in arguments.policies:
-        print(json.dumps(measure(name, arguments.step_height, arguments.hold_heading)), flush=True)
+        print(
+            json.dumps(
+                measure(
+                    name,
+                    arguments.step_height,
+                    arguments.hold_heading,
+                    arguments.run_up,
+                    arguments.risers,
+                    arguments.tread,
+                )
+            ),
+            flush=True,
+        )
     return 0
 
 
