@@ -17,10 +17,12 @@ GO1_MASS = 12.74
 """kg; the Go1's total mass (free-body bounds on the impulse)."""
 
 
-def free_swing(config: PendulumConfig, duration: float):
+def pendulum_alone(config: PendulumConfig, with_terrain: bool):
+    """A plant with the pendulum alone (and the flat ground, with_terrain), the bob's motion logged at every step:
+    (plant, pendulum, diagram, context, plant_context, logger)."""
     builder = DiagramBuilder()
     plant, scene_graph = add_plant(builder, PlantConfig())
-    terrain = add_terrain(plant)
+    terrain = add_terrain(plant) if with_terrain else None
     pendulum = add_pendulum(plant, scene_graph, config, None, terrain)
     plant.Finalize()
     motion = builder.AddSystem(BodyMotion(pendulum.bob))
@@ -29,7 +31,11 @@ def free_swing(config: PendulumConfig, duration: float):
     logger = LogVectorOutput(motion.get_motion_output_port(), builder, plant.time_step())
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()
-    plant_context = plant.GetMyMutableContextFromRoot(context)
+    return plant, pendulum, diagram, context, plant.GetMyMutableContextFromRoot(context), logger
+
+
+def free_swing(config: PendulumConfig, duration: float):
+    plant, pendulum, diagram, context, plant_context, logger = pendulum_alone(config, with_terrain=True)
     pivot_W = np.array([0.0, 0.0, 3.0])
     pendulum.hold(plant, plant_context, pivot_W)
     simulator = Simulator(diagram, context)
@@ -66,18 +72,7 @@ def test_a_free_swing_reaches_the_bottom_at_the_speed_and_time_of_the_physics(ma
 def swing_from_motion(v_WBcm: np.ndarray, w_WB: np.ndarray, duration: float):
     """The bob set going at the bottom of its swing at v_WBcm (m/s, world) and the angular velocity nearest w_WB
     (rad/s, world) that its pivot allows, then left to swing freely: (motion samples, pivot_W)."""
-    builder = DiagramBuilder()
-    plant, scene_graph = add_plant(builder, PlantConfig())
-    config = PendulumConfig()
-    pendulum = add_pendulum(plant, scene_graph, config, None, None)
-    plant.Finalize()
-    motion = builder.AddSystem(BodyMotion(pendulum.bob))
-    builder.Connect(plant.get_body_poses_output_port(), motion.get_body_poses_input_port())
-    builder.Connect(plant.get_body_spatial_velocities_output_port(), motion.get_body_spatial_velocities_input_port())
-    logger = LogVectorOutput(motion.get_motion_output_port(), builder, plant.time_step())
-    diagram = builder.Build()
-    context = diagram.CreateDefaultContext()
-    plant_context = plant.GetMyMutableContextFromRoot(context)
+    plant, pendulum, diagram, context, plant_context, logger = pendulum_alone(PendulumConfig(), with_terrain=False)
     pivot_W = np.array([0.0, 0.0, 3.0])
     pendulum.hold(plant, plant_context, pivot_W)
     pendulum.release(plant_context)

@@ -14,7 +14,7 @@ import json
 import sys
 
 import numpy as np
-from swing_clearance import MIN_SWING_S, TRAVEL_FRACTIONS, swing_peaks
+from swing_clearance import swing_peaks, swing_summary
 
 WALK_SETTLE_S = 2.0
 """s of walking before the swings are counted (as swing_clearance.py's 2 s after spawn)."""
@@ -61,22 +61,10 @@ def measure(policy_name: str, trials: int) -> dict:
         peaks += p
         durations += d
         at_travel += a
-    peaks, durations, at_travel = np.asarray(peaks), np.asarray(durations), np.asarray(at_travel)
-    real = durations >= MIN_SWING_S
-    flickers = int((~real).sum())
-    peaks, durations, at_travel = peaks[real], durations[real], at_travel[real]
     return {
         "policy": policy_name,
         "simulator": "drake",
-        "swings": int(peaks.size),
-        "shorter_lift_offs": flickers,
-        "peak_median_m": float(np.median(peaks)),
-        "peak_p10_m": float(np.percentile(peaks, 10)),
-        "peak_p90_m": float(np.percentile(peaks, 90)),
-        "share_under_5cm": float((peaks < 0.05).mean()),
-        "mean_swing_s": float(np.mean(durations)),
-        "at_travel_median_m": {str(f): float(np.nanmedian(at_travel[:, k])) for k, f in enumerate(TRAVEL_FRACTIONS)},
-        "swings_moving_forward": int(np.isfinite(at_travel[:, 0]).sum()),
+        **swing_summary(peaks, durations, at_travel),
         "trials_fallen": fell,
     }
 
@@ -90,16 +78,9 @@ def main(argv: list[str] | None = None) -> int:
     arguments = parser.parse_args(argv)
     if not 1 <= arguments.trials <= 100:
         parser.error(f"--trials must be in [1, 100], got {arguments.trials}")
-    import torch
+    from stairs_trials import load_policies
 
-    from paloco_drake.policies import PolicyLoadError, load_policy
-
-    for name in arguments.policies:  # every policy loads before any run
-        try:
-            load_policy(name)
-        except PolicyLoadError as error:
-            parser.error(str(error))
-    torch.set_num_threads(1)
+    load_policies(parser, arguments.policies)
     for name in arguments.policies:
         print(json.dumps(measure(name, arguments.trials)), flush=True)
     return 0

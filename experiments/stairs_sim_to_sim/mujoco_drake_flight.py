@@ -120,16 +120,9 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--risers must be in [1, 20], got {arguments.risers}")
     if not 0.15 <= arguments.tread <= 1.0:
         parser.error(f"--tread must be in [0.15, 1] m, got {arguments.tread}")
-    import torch
+    from stairs_trials import load_policies
 
-    from paloco_drake.policies import PolicyLoadError, load_policy
-
-    for name in arguments.policies:
-        try:
-            load_policy(name)
-        except PolicyLoadError as error:
-            parser.error(str(error))
-    torch.set_num_threads(1)
+    load_policies(parser, arguments.policies)
     for name in arguments.policies:
         print(
             json.dumps(

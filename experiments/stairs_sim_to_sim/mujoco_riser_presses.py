@@ -84,16 +84,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("policies", nargs="+")
     parser.add_argument("--risers", choices=("ramp", "box"), default="box")
     arguments = parser.parse_args(argv)
-    import torch
+    from stairs_trials import load_policies
 
-    from paloco_drake.policies import PolicyLoadError, load_policy
-
-    for name in arguments.policies:
-        try:
-            load_policy(name)
-        except PolicyLoadError as error:
-            parser.error(str(error))
-    torch.set_num_threads(1)
+    load_policies(parser, arguments.policies)
     for name in arguments.policies:
         print(json.dumps(measure(name, arguments.risers)), flush=True)
     return 0

@@ -1,6 +1,7 @@
-"""The arguments and trials shared by the Drake stairs scripts here (tread_times.py, riser_contacts.py): a policy, how
-many of the suite's drake_stairs_<H>cm_heading trials (``paloco_drake.evaluate``'s start shifts at seed 1), and the
-step height. Bad input is a one-line error before any run."""
+"""The arguments and trials shared by the Drake stairs scripts here (tread_times.py, riser_contacts.py,
+contact_sweep.py): a policy, how many of the suite's drake_stairs_<H>cm_heading trials (``paloco_drake.evaluate``'s
+start shifts at seed 1), and the step height; and the policies of the scripts that take several (load_policies).
+Bad input is a one-line error before any run."""
 
 from __future__ import annotations
 
@@ -33,3 +34,18 @@ def stairs_trials(description: str, argv: list[str] | None):
         parser.error(str(error))
     torch.set_num_threads(1)
     return arguments.policy, policy, protocol, hit_times(protocol, arguments.trials, seed=1)
+
+
+def load_policies(parser: argparse.ArgumentParser, names: list[str]) -> None:
+    """Loads every named policy before any run (a bad one is the parser's one-line error), and keeps torch to one
+    thread: the scripts run one policy step at a time."""
+    import torch
+
+    from paloco_drake.policies import PolicyLoadError, load_policy
+
+    for name in names:
+        try:
+            load_policy(name)
+        except PolicyLoadError as error:
+            parser.error(str(error))
+    torch.set_num_threads(1)

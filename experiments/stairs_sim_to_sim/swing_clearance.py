@@ -82,19 +82,23 @@ def measure(policy_name: str, worlds: int, duration: float, settle: float = 2.0)
         x_foot.append(np.asarray(q.p_WF)[..., 0])
     dt = env.dt
     env.close()
-    peaks, durations, at_travel = (
-        np.asarray(x)
-        for x in swing_peaks(np.stack(clearance), np.stack(contact), np.stack(valid), dt, np.stack(x_foot))
+    peaks, durations, at_travel = swing_peaks(
+        np.stack(clearance), np.stack(contact), np.stack(valid), dt, np.stack(x_foot)
     )
+    return {"policy": policy_name, **swing_summary(peaks, durations, at_travel), "survival_rate": float(alive.mean())}
+
+
+def swing_summary(peaks: list, durations: list, at_travel: list) -> dict:
+    """The figures of swing_peaks' swings (the module docstring's), those shorter than MIN_SWING_S counted apart."""
+    peaks, durations, at_travel = np.asarray(peaks), np.asarray(durations), np.asarray(at_travel)
     # A lift-off of one to three steps is a foot bouncing or skimming at touch-down, not a step.
     real = durations >= MIN_SWING_S
     flickers = int((~real).sum())
     at_travel = at_travel[real]
     peaks, durations = peaks[real], durations[real]
     if peaks.size == 0:
-        return {"policy": policy_name, "swings": 0, "shorter_lift_offs": flickers, "survival_rate": float(alive.mean())}
+        return {"swings": 0, "shorter_lift_offs": flickers}
     return {
-        "policy": policy_name,
         "swings": int(peaks.size),
         "shorter_lift_offs": flickers,
         "peak_median_m": float(np.median(peaks)),
@@ -105,7 +109,6 @@ def measure(policy_name: str, worlds: int, duration: float, settle: float = 2.0)
         # Median clearance where the foot has covered a quarter, half and three quarters of its forward travel.
         "at_travel_median_m": {str(f): float(np.nanmedian(at_travel[:, k])) for k, f in enumerate(TRAVEL_FRACTIONS)},
         "swings_moving_forward": int(np.isfinite(at_travel[:, 0]).sum()),
-        "survival_rate": float(alive.mean()),
     }
 
 
@@ -121,16 +124,9 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--worlds must be in [1, 4096], got {arguments.worlds}")
     if not 3.0 <= arguments.duration <= 120.0:
         parser.error(f"--duration must be in [3, 120] s (figures start at 2 s), got {arguments.duration}")
-    import torch
+    from stairs_trials import load_policies
 
-    from paloco_drake.policies import PolicyLoadError, load_policy
-
-    for name in arguments.policies:  # every policy loads before any run
-        try:
-            load_policy(name)
-        except PolicyLoadError as error:
-            parser.error(str(error))
-    torch.set_num_threads(1)
+    load_policies(parser, arguments.policies)
     for name in arguments.policies:
         print(json.dumps(measure(name, arguments.worlds, arguments.duration)), flush=True)
     return 0
