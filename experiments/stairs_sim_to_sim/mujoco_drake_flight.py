@@ -8,7 +8,7 @@ are falls and walks off the flight's side) or, with --hold-heading, with Drake's
 ``drake_stairs_5cm_heading``).
 
     PYTHONPATH=. python experiments/stairs_sim_to_sim/mujoco_drake_flight.py POLICY [POLICY ...] [--step-height 0.05]
-        [--hold-heading] [--run-up 2.5] [--risers 10] [--tread 0.30]
+        [--hold-heading] [--run-up 2.5] [--risers 10] [--tread 0.30] [--preset cpu]
 
 --run-up, --risers and --tread vary the scene: the first riser that far ahead of the start, the number of steps
 (the top platform at their height), and their depth.
@@ -44,7 +44,15 @@ def flight_boxes(step_height: float, run_up: float, risers: int, tread: float):
     return boxes, end_x
 
 
-def measure(policy_name: str, step_height: float, hold_heading: bool, run_up: float, risers: int, tread: float) -> dict:
+def measure(
+    policy_name: str,
+    step_height: float,
+    hold_heading: bool,
+    run_up: float,
+    risers: int,
+    tread: float,
+    preset: str = "cpu",
+) -> dict:
     import training.env.go1_env as go1_env
     from paloco_drake.evaluate import REACHED_TOP_MARGIN, STAIR_WIDTH
     from paloco_drake.policies import load_policy
@@ -61,7 +69,7 @@ def measure(policy_name: str, step_height: float, hold_heading: bool, run_up: fl
     go1_env.build_training_model = with_the_flight
     try:
         policy = load_policy(policy_name)
-        config = evaluation_env_config(load_env_config("cpu"), num_envs=32, duration=10.0, command=(1, 0, 0), seed=1)
+        config = evaluation_env_config(load_env_config(preset), num_envs=32, duration=10.0, command=(1, 0, 0), seed=1)
         groups, act = policy_runner(policy, None)
         env = go1_env.Go1MujocoEnv(env_config_for_policy(config, policy), observation_groups=groups)
     finally:
@@ -92,6 +100,7 @@ def measure(policy_name: str, step_height: float, hold_heading: bool, run_up: fl
         "run_up_m": run_up,
         "risers": risers,
         "tread_m": tread,
+        "preset": preset,
         "worlds": int(env.num_envs),
         "upright": int(alive.sum()),
         "reached_top": int(np.sum(top)),
@@ -111,6 +120,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--run-up", type=float, default=2.5, help="m from the start to the first riser (Drake's 2.5)")
     parser.add_argument("--risers", type=int, default=10, help="the flight's steps (Drake's 10)")
     parser.add_argument("--tread", type=float, default=0.30, help="m; the steps' depth (Drake's 0.30)")
+    parser.add_argument(
+        "--preset", default="cpu", help="the env preset (a name or a YAML file) whose noise and randomization are used"
+    )
     arguments = parser.parse_args(argv)
     if not 0.0 < arguments.step_height <= 0.25:
         parser.error(f"--step-height must be in (0, 0.25] m, got {arguments.step_height}")
@@ -133,6 +145,7 @@ def main(argv: list[str] | None = None) -> int:
                     arguments.run_up,
                     arguments.risers,
                     arguments.tread,
+                    arguments.preset,
                 )
             ),
             flush=True,
