@@ -1,10 +1,10 @@
 """Drake's stairs with the heading held under other contact parameters: per setting STIFFNESS,RELAXATION (N/m, s:
 paloco_drake.scene.ContactParameters' point_contact_stiffness and relaxation_time, on every robot and terrain
 geometry; the suite's are 2e5,0.02), the suite's first trials (stairs_trials.py), and how many reached the top and
-stayed upright.
+stayed upright. --joint-pd plant runs the joint PD inside the plant (PlantConfig.joint_pd; the suite's is system).
 
     PYTHONPATH=. python experiments/stairs_sim_to_sim/contact_sweep.py POLICY --setting 2e5,0.02 [--setting ...]
-        [--trials 10] [--step-height 0.05]
+        [--trials 10] [--step-height 0.05] [--joint-pd system|plant]
 
 One JSON line per setting.
 """
@@ -28,6 +28,14 @@ def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     settings_text = [argv[k + 1] for k, value in enumerate(argv[:-1]) if value == "--setting"]
     rest = [value for k, value in enumerate(argv) if value != "--setting" and (k == 0 or argv[k - 1] != "--setting")]
+    joint_pd = "system"
+    if "--joint-pd" in rest:
+        k = rest.index("--joint-pd")
+        joint_pd = rest[k + 1] if k + 1 < len(rest) else ""
+        del rest[k : k + 2]
+        if joint_pd not in ("system", "plant"):
+            print(f"error: --joint-pd must be system or plant, got {joint_pd!r}")
+            return 2
     try:
         settings = [parse_setting(text) for text in settings_text]
     except ValueError as error:
@@ -43,7 +51,7 @@ def main(argv: list[str] | None = None) -> int:
 
     for stiffness, relaxation in settings:
         plant_config = PlantConfig(
-            contact=ContactParameters(point_contact_stiffness=stiffness, relaxation_time=relaxation)
+            contact=ContactParameters(point_contact_stiffness=stiffness, relaxation_time=relaxation), joint_pd=joint_pd
         )
         top = upright = 0
         for shift in shifts:
@@ -58,6 +66,7 @@ def main(argv: list[str] | None = None) -> int:
             "policy": policy_name,
             "point_contact_stiffness": stiffness,
             "relaxation_time": relaxation,
+            "joint_pd": joint_pd,
             "trials": len(shifts),
             "reached_top": int(top),
             "upright": int(upright),
