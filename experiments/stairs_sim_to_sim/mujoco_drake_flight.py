@@ -8,7 +8,7 @@ are falls and walks off the flight's side) or, with --hold-heading, with Drake's
 ``drake_stairs_5cm_heading``).
 
     PYTHONPATH=. python experiments/stairs_sim_to_sim/mujoco_drake_flight.py POLICY [POLICY ...] [--step-height 0.05]
-        [--hold-heading] [--run-up 2.5] [--risers 10] [--tread 0.30] [--preset cpu]
+        [--hold-heading] [--run-up 2.5] [--risers 10] [--tread 0.30] [--preset cpu] [--ground plane|heightfield]
 
 --run-up, --risers and --tread vary the scene: the first riser that far ahead of the start, the number of steps
 (the top platform at their height), and their depth.
@@ -52,24 +52,46 @@ def measure(
     risers: int,
     tread: float,
     preset: str = "cpu",
+    ground: str = "plane",
 ) -> dict:
+    from dataclasses import replace
+
     import training.env.go1_env as go1_env
     from paloco_drake.evaluate import REACHED_TOP_MARGIN, STAIR_WIDTH
     from paloco_drake.policies import load_policy
     from paloco_drake.systems.heading_hold import HEADING_HOLD_GAIN, MAX_YAW_RATE_COMMAND, heading_hold_yaw_rate
     from training.env.config import load_env_config
+    from training.env.terrain import TerrainBox
     from training.evaluation.protocols import env_config_for_policy, evaluation_env_config, policy_runner
 
     original = go1_env.build_training_model
     boxes, end_x = flight_boxes(step_height, run_up, risers, tread)
+    origin_W = np.zeros(2)  # where the flight's start is: the plane's origin, or the flat tile's centre
 
     def with_the_flight(physics, terrain=None, _boxes=None):
-        return original(physics, terrain, boxes)
+        if terrain is not None:
+            origin_W[:] = terrain.tile_centers_W[0, 0]
+        moved = [
+            TerrainBox((box.center_W[0] + origin_W[0], box.center_W[1] + origin_W[1], box.center_W[2]), box.half_size)
+            for box in boxes
+        ]
+        return original(physics, terrain, moved)
 
     go1_env.build_training_model = with_the_flight
     try:
         policy = load_policy(policy_name)
         config = evaluation_env_config(load_env_config(preset), num_envs=32, duration=10.0, command=(1, 0, 0), seed=1)
+        if ground == "heightfield":  # one flat tile: the pit's ground and spawn (its spread), without the pit
+            terrain = replace(
+                config.terrain,
+                mode="curriculum",
+                num_levels=1,
+                num_columns=1,
+                max_initial_level=0,
+                proportions={"rough_flat": 1.0},
+                roughness=(0.0, 0.0),
+            )
+            config = replace(config, terrain=terrain)
         groups, act = policy_runner(policy, None)
         env = go1_env.Go1MujocoEnv(env_config_for_policy(config, policy), observation_groups=groups)
     finally:
@@ -88,7 +110,8 @@ def measure(
             env.hold_commands(commands, rebuild_observation=False)
         obs, _, dones, extras = env.step(act(obs))
         alive &= ~(dones.numpy() & ~extras["time_outs"].numpy())
-    p_WB = np.asarray(env.robot_quantities().p_WB)
+    p_WB = np.asarray(env.robot_quantities().p_WB).copy()
+    p_WB[:, :2] -= origin_W
     env.close()
     # paloco_drake.evaluate.reached_stairs_top's rule, at this flight's end.
     top = alive & (p_WB[:, 0] > end_x + REACHED_TOP_MARGIN) & (np.abs(p_WB[:, 1]) < 0.5 * STAIR_WIDTH)
@@ -101,6 +124,7 @@ def measure(
         "risers": risers,
         "tread_m": tread,
         "preset": preset,
+        "ground": ground,
         "worlds": int(env.num_envs),
         "upright": int(alive.sum()),
         "reached_top": int(np.sum(top)),
@@ -120,6 +144,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--run-up", type=float, default=2.5, help="m from the start to the first riser (Drake's 2.5)")
     parser.add_argument("--risers", type=int, default=10, help="the flight's steps (Drake's 10)")
     parser.add_argument("--tread", type=float, default=0.30, help="m; the steps' depth (Drake's 0.30)")
+    parser.add_argument(
+        "--ground",
+        choices=("plane", "heightfield"),
+        default="plane",
+        help="under the flight: MuJoCo's plane with every world at the origin (Drake's start), or a flat height-field"
+        " tile whose worlds spawn spread over the preset's spawn_jitter around its centre (the pit's start)",
+    )
     parser.add_argument(
         "--preset", default="cpu", help="the env preset (a name or a YAML file) whose noise and randomization are used"
     )
@@ -146,6 +177,7 @@ def main(argv: list[str] | None = None) -> int:
                     arguments.risers,
                     arguments.tread,
                     arguments.preset,
+                    arguments.ground,
                 )
             ),
             flush=True,
