@@ -2,13 +2,14 @@
 ``paloco_drake.evaluate.stairs_terrain`` makes it: 10 steps of 0.3 m, 4 m wide, from x = 2.5 m, and the top
 platform) as box geoms on MuJoCo's flat plane, so that the scene is Drake's and the simulator MuJoCo's. The
 worlds (32, the `cpu` preset's noise and randomization, the model's joints) start at the origin facing +x, as
-Drake's trials do, and walk at 1 m/s for 10 s: open loop (compare Drake's ``drake_stairs_5cm``, whose failures
-are falls and walks off the flight's side) or, with --hold-heading, with Drake's heading hold
+Drake's trials do, and walk at 1 m/s for 10 s (--duration): open loop (compare Drake's ``drake_stairs_5cm``, whose
+failures are falls and walks off the flight's side) or, with --hold-heading, with Drake's heading hold
 (paloco_drake.systems.heading_hold's wz = clip(0.5 wrap(0 - yaw), +-1) at every policy step; compare
 ``drake_stairs_5cm_heading``).
 
     PYTHONPATH=. python experiments/stairs_sim_to_sim/mujoco_drake_flight.py POLICY [POLICY ...] [--step-height 0.05]
         [--hold-heading] [--run-up 2.5] [--risers 10] [--tread 0.30] [--preset cpu] [--ground plane|heightfield]
+        [--duration 10]
 
 --run-up, --risers and --tread vary the scene: the first riser that far ahead of the start, the number of steps
 (the top platform at their height), and their depth.
@@ -53,6 +54,7 @@ def measure(
     tread: float,
     preset: str = "cpu",
     ground: str = "plane",
+    duration: float = 10.0,
 ) -> dict:
     from dataclasses import replace
 
@@ -80,7 +82,9 @@ def measure(
     go1_env.build_training_model = with_the_flight
     try:
         policy = load_policy(policy_name)
-        config = evaluation_env_config(load_env_config(preset), num_envs=32, duration=10.0, command=(1, 0, 0), seed=1)
+        config = evaluation_env_config(
+            load_env_config(preset), num_envs=32, duration=duration, command=(1, 0, 0), seed=1
+        )
         if ground == "heightfield":  # one flat tile: the pit's ground and spawn (its spread), without the pit
             terrain = replace(
                 config.terrain,
@@ -125,6 +129,7 @@ def measure(
         "tread_m": tread,
         "preset": preset,
         "ground": ground,
+        "duration_s": duration,
         "worlds": int(env.num_envs),
         "upright": int(alive.sum()),
         "reached_top": int(np.sum(top)),
@@ -151,12 +156,15 @@ def main(argv: list[str] | None = None) -> int:
         help="under the flight: MuJoCo's plane with every world at the origin (Drake's start), or a flat height-field"
         " tile whose worlds spawn spread over the preset's spawn_jitter around its centre (the pit's start)",
     )
+    parser.add_argument("--duration", type=float, default=10.0, help="s of walking (10: as Drake's trials)")
     parser.add_argument(
         "--preset", default="cpu", help="the env preset (a name or a YAML file) whose noise and randomization are used"
     )
     arguments = parser.parse_args(argv)
     if not 0.0 < arguments.step_height <= 0.25:
         parser.error(f"--step-height must be in (0, 0.25] m, got {arguments.step_height}")
+    if not 3.0 <= arguments.duration <= 60.0:
+        parser.error(f"--duration must be in [3, 60] s, got {arguments.duration}")
     if not 0.5 <= arguments.run_up <= 5.0:
         parser.error(f"--run-up must be in [0.5, 5] m (the robot stands at the origin), got {arguments.run_up}")
     if not 1 <= arguments.risers <= 20:
@@ -178,6 +186,7 @@ def main(argv: list[str] | None = None) -> int:
                     arguments.tread,
                     arguments.preset,
                     arguments.ground,
+                    arguments.duration,
                 )
             ),
             flush=True,
