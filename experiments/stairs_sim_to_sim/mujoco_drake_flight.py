@@ -15,7 +15,8 @@ failures are falls and walks off the flight's side) or, with --hold-heading, wit
 (the top platform at their height), and their depth.
 
 One JSON line per policy: the worlds upright at the end, those at the top (reached_stairs_top: upright, 0.5 m
-past the last step, within the flight's width), and those that left the flight over its side.
+past the last step, within the flight's width), those that left the flight over its side, and where the others
+fell: beside the flight, or on it at which x.
 
 The boxes enter through a wrapper around training.env.model.build_training_model that this script installs in
 training.env.go1_env (the env has no setting for a script's own boxes).
@@ -104,6 +105,8 @@ def measure(
         raise RuntimeError("the flight's boxes did not reach the model")
     obs = env.get_observations()
     alive = np.ones(env.num_envs, dtype=bool)
+    fall_xy = np.full((env.num_envs, 2), np.nan)  # where each world was at the step before it fell
+    last_xy = np.asarray(env.robot_quantities().p_WB)[:, :2] - origin_W
     for _ in range(env.max_episode_length - 1):  # the last step resets every world
         if hold_heading:
             R_WB = np.asarray(env.robot_quantities().R_WB)
@@ -113,7 +116,10 @@ def measure(
             commands = np.stack([np.ones(env.num_envs), np.zeros(env.num_envs), wz], axis=1)
             env.hold_commands(commands, rebuild_observation=False)
         obs, _, dones, extras = env.step(act(obs))
-        alive &= ~(dones.numpy() & ~extras["time_outs"].numpy())
+        fell = dones.numpy() & ~extras["time_outs"].numpy() & alive
+        fall_xy[fell] = last_xy[fell]  # a fallen world is reset at once: its place is the step before's
+        alive &= ~fell
+        last_xy = np.asarray(env.robot_quantities().p_WB)[:, :2] - origin_W
     p_WB = np.asarray(env.robot_quantities().p_WB).copy()
     p_WB[:, :2] -= origin_W
     env.close()
@@ -134,6 +140,11 @@ def measure(
         "upright": int(alive.sum()),
         "reached_top": int(np.sum(top)),
         "off_the_side": int(off_side.sum()),
+        # Falls beside the flight (walked off its side) and, for those on it, where along it (m).
+        "falls_beside_the_flight": int(np.sum(np.abs(fall_xy[:, 1]) >= 0.5 * STAIR_WIDTH - 0.1)),
+        "falls_on_the_flight_x": [
+            round(float(x), 2) for x, y in fall_xy if np.isfinite(x) and abs(y) < 0.5 * STAIR_WIDTH - 0.1
+        ],
         "mean_final_x": float(p_WB[alive, 0].mean()) if alive.any() else float("nan"),
         "stairs_end_x": end_x,
     }
