@@ -104,3 +104,46 @@ def test_box_risers_are_vertical_faces_on_the_maps_steps(risers):
         face_x = x[np.argmax(heights > -0.025)]
         ramp_start_x = last_riser_x - terrain.resolution
         assert ramp_start_x - 0.002 <= face_x <= last_riser_x + 0.002
+
+
+def test_box_risers_of_a_stairs_down_tile_face_outwards_and_cover_its_platform():
+    """A stairs_down tile (its platform on top): walking out along +x from the platform steps down. With boxes,
+    every step down is a face (the higher step's box reaches one sample over the ramp, outwards), the treads are
+    the map's, and the platform is one box at the top step's height."""
+    import mujoco
+
+    from training.env.config import PhysicsConfig, TerrainCurriculumConfig
+    from training.env.model import build_training_model
+    from training.env.terrain import stair_boxes
+
+    config = TerrainCurriculumConfig(
+        mode="curriculum",
+        num_levels=1,
+        num_columns=1,
+        max_initial_level=0,
+        proportions={"stairs_down": 1.0},
+        step_height=(0.05, 0.05),
+        horizontal_resolution=0.025,
+        stair_risers="box",
+    )
+    terrain = generate_terrain(config, np.random.default_rng(0))
+    boxes = stair_boxes(terrain, config)
+    model = build_training_model(PhysicsConfig(), terrain, boxes).model
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    center = terrain.tile_centers_W[0, 0]
+    x = np.arange(center[0], center[0] + config.tile_size / 2.0, 0.001)
+    geom = np.zeros(1, dtype=np.int32)
+    heights = np.array(
+        [
+            2.0 - mujoco.mj_ray(model, data, np.array([xi, center[1], 2.0]), np.array([0, 0, -1.0]), None, 1, 1, geom)
+            for xi in x
+        ]
+    )
+    steps = int((config.tile_size - config.platform_size) / 2.0 // config.step_width)
+    assert heights[0] == pytest.approx(0.05 * steps, abs=1e-6)  # the platform, on top
+    assert heights[-1] == pytest.approx(0.0, abs=1e-6)  # the tile's edge, level with the border
+    levels = np.round(heights / 0.05, 6)
+    assert np.all(np.isclose(levels, np.round(levels), atol=1e-6))  # no sample on a slope: every riser is a face
+    assert np.all(np.diff(heights) <= 1e-9)  # down, step by step, to the edge
+    assert len(np.unique(np.round(levels))) == steps + 1
