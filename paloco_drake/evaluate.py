@@ -415,8 +415,26 @@ def evaluate(
         figures["first_strike_trunk_impulse"] = mean("first_strike_trunk_impulse")
         figures["first_strike_vertical_impulse"] = mean("first_strike_vertical_impulse")
         figures["first_strike_on_trunk_rate"] = float(np.mean([trial["first_strike_on_trunk"] for trial in per_trial]))
+        figures.update(first_strike_on_trunk_figures(per_trial))
     figures["per_trial"] = per_trial
     return figures
+
+
+IMPACT_FIGURE_NAMES = ("success_rate", "lateral_offset", "recovery_time", "height_offset")
+
+
+def first_strike_on_trunk_figures(per_trial: list[dict]) -> dict[str, float]:
+    """SR, LO, RT and HO (paloco_drake.metrics.impact_summary) over the pendulum trials whose bob struck the trunk
+    first, as ``<figure>_first_strike_on_trunk``: the hit the protocol aims at, alike for every policy (a low
+    robot's thigh, struck first and from above, takes another hit). NaN where no trial struck the trunk first."""
+    from paloco_drake.metrics import impact_summary
+
+    on_trunk = [trial for trial in per_trial if trial["first_strike_on_trunk"]]
+    if not on_trunk:
+        return {f"{name}_first_strike_on_trunk": math.nan for name in IMPACT_FIGURE_NAMES}
+    columns = ("success", "lateral_offset", "recovery_time", "height_offset")
+    summary = impact_summary({name: np.array([trial[name] for trial in on_trunk], dtype=float) for name in columns})
+    return {f"{name}_first_strike_on_trunk": summary[name] for name in IMPACT_FIGURE_NAMES}
 
 
 def json_line(figures: dict) -> str:

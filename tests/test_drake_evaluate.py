@@ -1,6 +1,7 @@
 """``python -m paloco_drake.evaluate``: the protocols, determinism, and clear errors before any work."""
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -171,3 +172,24 @@ def test_a_held_heading_trial_builds_its_hold_and_logs_the_held_command():
     np.testing.assert_allclose(command[2], -HEADING_HOLD_GAIN * yaw, atol=1e-9)
     logged = evaluation.loggers["command"]
     assert logged.get_input_port().Eval(logged.GetMyContextFromRoot(context))[2] == pytest.approx(command[2])
+
+
+def test_the_first_strike_on_trunk_figures_leave_out_the_trials_struck_on_a_leg():
+    from paloco_drake.evaluate import first_strike_on_trunk_figures
+
+    def trial(on_trunk, success, lateral_offset, recovery_time):
+        return {
+            "first_strike_on_trunk": on_trunk,
+            "success": success,
+            "lateral_offset": lateral_offset,
+            "recovery_time": recovery_time,
+            "height_offset": 0.0,
+        }
+
+    trials = [trial(True, True, 0.2, 0.3), trial(True, False, 2.0, float("nan")), trial(False, True, 0.8, 0.9)]
+    figures = first_strike_on_trunk_figures(trials)
+    assert figures["success_rate_first_strike_on_trunk"] == pytest.approx(0.5)
+    assert figures["lateral_offset_first_strike_on_trunk"] == pytest.approx(0.2)  # the fall's LO is not counted
+    assert figures["recovery_time_first_strike_on_trunk"] == pytest.approx(0.3)
+    none = first_strike_on_trunk_figures([trial(False, True, 0.8, 0.9)])
+    assert all(math.isnan(value) for value in none.values())

@@ -72,6 +72,13 @@ MAX_SEEDS = 100
 """Seeds needed beyond this are reported as more than it."""
 
 IMPACT_FIGURES = ("success_rate", "lateral_offset", "recovery_time", "height_offset")
+PENDULUM_FIGURES = (
+    *IMPACT_FIGURES,
+    "first_strike_on_trunk_rate",
+    *(f"{name}_first_strike_on_trunk" for name in IMPACT_FIGURES),
+)
+"""The Drake pendulum's: the impact figures over every trial, where the bob struck first, and the impact figures
+over the trials whose first strike was on the trunk (paloco_drake.evaluate)."""
 CASE_FIGURES: dict[str, tuple[str, ...]] = {
     "flat": (
         "survival_rate",
@@ -85,8 +92,8 @@ CASE_FIGURES: dict[str, tuple[str, ...]] = {
     "impact_16_6": IMPACT_FIGURES,
     "impact_25_5": IMPACT_FIGURES,
     "impact_35": IMPACT_FIGURES,
-    "drake_pendulum_2_2": (*IMPACT_FIGURES, "first_strike_on_trunk_rate"),
-    "drake_pendulum_4_6": (*IMPACT_FIGURES, "first_strike_on_trunk_rate"),
+    "drake_pendulum_2_2": PENDULUM_FIGURES,
+    "drake_pendulum_4_6": PENDULUM_FIGURES,
     "command_range": ("commands_followed", "lowest_ratio"),
 }
 """The figures read from each case's file (a case absent from every seed of a line is left out)."""
