@@ -5,6 +5,7 @@ arrival at the top, the 0.02 s steps in which a front foot's net contact force p
 riser_contacts.py's (its contacts' normals, every 0.01 s).
 
     PYTHONPATH=. python experiments/stairs_sim_to_sim/mujoco_riser_presses.py POLICY [POLICY ...] [--risers box]
+        [--hold-heading]
 
 One JSON line per policy: the worlds, those that reached the top, and per world the seconds of front-foot presses
 (median, 90th percentile, largest) and the share of worlds with a press of 0.09 s or more in one run.
@@ -22,8 +23,9 @@ LONG_PRESS_S = 0.09
 """s; the shortest of the line's Drake presses per trial (riser_contacts_5cm.jsonl: 0.09-0.44 s)."""
 
 
-def measure(policy_name: str, risers: str) -> dict:
+def measure(policy_name: str, risers: str, hold_heading: bool = False) -> dict:
     from paloco_drake.policies import load_policy
+    from paloco_drake.systems.heading_hold import HEADING_HOLD_GAIN, MAX_YAW_RATE_COMMAND, heading_hold_yaw_rate
     from training.env.config import load_env_config
     from training.env.go1_env import Go1MujocoEnv
     from training.evaluation.protocols import (
@@ -48,6 +50,12 @@ def measure(policy_name: str, risers: str) -> dict:
     climbing = np.ones(env.num_envs, dtype=bool)
     pressed = np.zeros((env.max_episode_length, env.num_envs), dtype=bool)
     for step in range(env.max_episode_length - 1):  # the last step resets every world
+        if hold_heading:  # as mujoco_drake_flight.py's
+            R_WB = np.asarray(env.robot_quantities().R_WB)
+            yaw = np.arctan2(R_WB[:, 1, 0], R_WB[:, 0, 0])
+            wz = [heading_hold_yaw_rate(0.0, float(y), HEADING_HOLD_GAIN, MAX_YAW_RATE_COMMAND) for y in yaw]
+            commands = np.stack([np.ones(env.num_envs), np.zeros(env.num_envs), wz], axis=1)
+            env.hold_commands(commands, rebuild_observation=False)
         obs, _, dones, extras = env.step(act(obs))
         alive &= ~(dones.numpy() & ~extras["time_outs"].numpy())
         q = env.robot_quantities()
@@ -68,6 +76,7 @@ def measure(policy_name: str, risers: str) -> dict:
     return {
         "policy": policy_name,
         "risers": risers,
+        "hold_heading": hold_heading,
         "worlds": int(env.num_envs),
         "reached_top": int(reached.sum()),
         "press_s_median": float(np.median(seconds)),
@@ -83,12 +92,13 @@ def main(argv: list[str] | None = None) -> int:
     parser = OneLineErrorParser(description=__doc__.splitlines()[0])
     parser.add_argument("policies", nargs="+")
     parser.add_argument("--risers", choices=("ramp", "box"), default="box")
+    parser.add_argument("--hold-heading", action="store_true", help="Drake's heading hold, as mujoco_drake_flight.py's")
     arguments = parser.parse_args(argv)
     from stairs_trials import load_policies
 
     load_policies(parser, arguments.policies)
     for name in arguments.policies:
-        print(json.dumps(measure(name, arguments.risers)), flush=True)
+        print(json.dumps(measure(name, arguments.risers, arguments.hold_heading)), flush=True)
     return 0
 
 
