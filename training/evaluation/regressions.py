@@ -12,7 +12,6 @@ Two kinds of check, both returning what is wrong (an empty list: it passes):
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import torch
@@ -26,6 +25,7 @@ from training.evaluation.protocols import (
     impact_env_config,
     with_joint_losses,
 )
+from training.evaluation.suite import read_case_figures
 
 WALK_COMMAND = (1.0, 0.0, 0.0)
 """m/s, m/s, rad/s."""
@@ -147,11 +147,9 @@ def read_suite_files(folder: Path, name: str, policy: str) -> dict[str, dict]:
                 f"--out {folder})"
             )
         try:
-            figures = json.loads(path.read_text())
+            figures = read_case_figures(path)
         except ValueError as error:
-            raise SuiteFilesError(f"{str(path)!r} is not a suite case's JSON ({error})") from None
-        if not isinstance(figures, dict):
-            raise SuiteFilesError(f"{str(path)!r} is not a suite case's figures (not a JSON object)")
+            raise SuiteFilesError(str(error)) from None
         if not same_policy(str(figures.get("policy")), policy):
             raise SuiteFilesError(f"{str(path)!r} holds the figures of {figures.get('policy')!r}, not of {policy!r}")
         missing = [key for key in SUITE_FIGURES[case] if key not in figures]

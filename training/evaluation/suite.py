@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import importlib
 import io
+import json
 import os
 import sys
 import tempfile
@@ -68,6 +69,18 @@ CASES: tuple[Case, ...] = (
     Case("command_range", "mujoco", (), program="training.evaluation.command_range"),
 )
 CASE_NAMES = tuple(case.name for case in CASES)
+
+
+def read_case_figures(path: Path) -> dict:
+    """The figures of one suite case's file (``<name>_eval_<case>.json``); a ValueError naming the file if it is not
+    a JSON object."""
+    try:
+        figures = json.loads(Path(path).read_text())
+    except ValueError as error:
+        raise ValueError(f"{path}: not a suite case's figures ({type(error).__name__}: {error})") from None
+    if not isinstance(figures, dict):
+        raise ValueError(f"{path}: not a suite case's figures (a {type(figures).__name__}, not an object)")
+    return figures
 
 
 def run_case(case: Case, policy: str) -> str:

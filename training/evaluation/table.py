@@ -8,13 +8,12 @@ does, in a ``--case`` table, a figure a file predates.
 
 from __future__ import annotations
 
-import json
 import sys
 from collections.abc import Callable
 from pathlib import Path
 
 from paloco_drake.cli import OneLineErrorParser
-from training.evaluation.suite import CASE_NAMES
+from training.evaluation.suite import CASE_NAMES, read_case_figures
 
 
 def _percent(value: float) -> str:
@@ -166,13 +165,7 @@ def _read_case(prefix: Path, case: str) -> dict | None:
     path = prefix.parent / f"{prefix.name}_eval_{case}.json"
     if not path.is_file():
         return None
-    try:
-        figures = json.loads(path.read_text())
-    except ValueError as error:
-        raise ValueError(f"{path}: not a suite case's figures ({type(error).__name__}: {error})") from None
-    if not isinstance(figures, dict):
-        raise ValueError(f"{path}: not a suite case's figures (a {type(figures).__name__}, not an object)")
-    return figures
+    return read_case_figures(path)
 
 
 def case_table(case: str, columns: list[tuple[str, Path]]) -> str:

@@ -113,7 +113,7 @@ def test_suite_files_that_cannot_be_judged_are_refused(tmp_path, suite, policy, 
 def test_a_missing_or_broken_suite_file_is_named(tmp_path):
     write_suite(tmp_path, PASSING_SUITE)
     (tmp_path / "paloco_eval_flat.json").write_text("{not json")
-    with pytest.raises(SuiteFilesError, match="paloco_eval_flat.json' is not a suite case's JSON"):
+    with pytest.raises(SuiteFilesError, match="paloco_eval_flat.json: not a suite case's figures"):
         read_suite_files(tmp_path, "paloco", "cand.pt")
     (tmp_path / "paloco_eval_drake_stairs_5cm_heading.json").unlink()
     (tmp_path / "paloco_eval_flat.json").write_text(json.dumps(PASSING_SUITE["flat"]))
