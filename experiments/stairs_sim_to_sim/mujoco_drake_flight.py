@@ -59,10 +59,11 @@ def measure(
 ) -> dict:
     from dataclasses import replace
 
+    from stairs_trials import hold_the_heading
+
     import training.env.go1_env as go1_env
     from paloco_drake.evaluate import REACHED_TOP_MARGIN, STAIR_WIDTH
     from paloco_drake.policies import load_policy
-    from paloco_drake.systems.heading_hold import HEADING_HOLD_GAIN, MAX_YAW_RATE_COMMAND, heading_hold_yaw_rate
     from training.env.config import load_env_config
     from training.env.terrain import TerrainBox
     from training.evaluation.protocols import env_config_for_policy, evaluation_env_config, policy_runner
@@ -109,12 +110,7 @@ def measure(
     last_xy = np.asarray(env.robot_quantities().p_WB)[:, :2] - origin_W
     for _ in range(env.max_episode_length - 1):  # the last step resets every world
         if hold_heading:
-            R_WB = np.asarray(env.robot_quantities().R_WB)
-            yaw = np.arctan2(R_WB[:, 1, 0], R_WB[:, 0, 0])
-            wz = [heading_hold_yaw_rate(0.0, float(y), HEADING_HOLD_GAIN, MAX_YAW_RATE_COMMAND) for y in yaw]
-            # The next observation carries it (a rebuild now would push o_t into H_t twice).
-            commands = np.stack([np.ones(env.num_envs), np.zeros(env.num_envs), wz], axis=1)
-            env.hold_commands(commands, rebuild_observation=False)
+            hold_the_heading(env)
         obs, _, dones, extras = env.step(act(obs))
         fell = dones.numpy() & ~extras["time_outs"].numpy() & alive
         fall_xy[fell] = last_xy[fell]  # a fallen world is reset at once: its place is the step before's

@@ -24,8 +24,9 @@ LONG_PRESS_S = 0.09
 
 
 def measure(policy_name: str, risers: str, hold_heading: bool = False) -> dict:
+    from stairs_trials import hold_the_heading
+
     from paloco_drake.policies import load_policy
-    from paloco_drake.systems.heading_hold import HEADING_HOLD_GAIN, MAX_YAW_RATE_COMMAND, heading_hold_yaw_rate
     from training.env.config import load_env_config
     from training.env.go1_env import Go1MujocoEnv
     from training.evaluation.protocols import (
@@ -51,11 +52,7 @@ def measure(policy_name: str, risers: str, hold_heading: bool = False) -> dict:
     pressed = np.zeros((env.max_episode_length, env.num_envs), dtype=bool)
     for step in range(env.max_episode_length - 1):  # the last step resets every world
         if hold_heading:  # as mujoco_drake_flight.py's
-            R_WB = np.asarray(env.robot_quantities().R_WB)
-            yaw = np.arctan2(R_WB[:, 1, 0], R_WB[:, 0, 0])
-            wz = [heading_hold_yaw_rate(0.0, float(y), HEADING_HOLD_GAIN, MAX_YAW_RATE_COMMAND) for y in yaw]
-            commands = np.stack([np.ones(env.num_envs), np.zeros(env.num_envs), wz], axis=1)
-            env.hold_commands(commands, rebuild_observation=False)
+            hold_the_heading(env)
         obs, _, dones, extras = env.step(act(obs))
         alive &= ~(dones.numpy() & ~extras["time_outs"].numpy())
         q = env.robot_quantities()

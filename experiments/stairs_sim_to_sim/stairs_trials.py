@@ -49,3 +49,18 @@ def load_policies(parser: argparse.ArgumentParser, names: list[str]) -> None:
         except PolicyLoadError as error:
             parser.error(str(error))
     torch.set_num_threads(1)
+
+
+def hold_the_heading(env) -> None:
+    """Drake's heading hold on a MuJoCo env, for the next step: wz = clip(0.5 wrap(0 - yaw), +-1) per world
+    (paloco_drake.systems.heading_hold), vx 1 m/s. The next observation carries it (a rebuild now would push o_t
+    into H_t twice)."""
+    import numpy as np
+
+    from paloco_drake.systems.heading_hold import HEADING_HOLD_GAIN, MAX_YAW_RATE_COMMAND, heading_hold_yaw_rate
+
+    R_WB = np.asarray(env.robot_quantities().R_WB)
+    yaw = np.arctan2(R_WB[:, 1, 0], R_WB[:, 0, 0])
+    wz = [heading_hold_yaw_rate(0.0, float(y), HEADING_HOLD_GAIN, MAX_YAW_RATE_COMMAND) for y in yaw]
+    commands = np.stack([np.ones(env.num_envs), np.zeros(env.num_envs), wz], axis=1)
+    env.hold_commands(commands, rebuild_observation=False)
