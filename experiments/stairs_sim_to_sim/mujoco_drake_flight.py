@@ -9,14 +9,16 @@ failures are falls and walks off the flight's side) or, with --hold-heading, wit
 
     PYTHONPATH=. python experiments/stairs_sim_to_sim/mujoco_drake_flight.py POLICY [POLICY ...] [--step-height 0.05]
         [--hold-heading] [--run-up 2.5] [--risers 10] [--tread 0.30] [--preset cpu] [--ground plane|heightfield]
-        [--duration 10]
+        [--duration 10] [--width 4] [--layout flight|rings]
 
---run-up, --risers and --tread vary the scene: the first riser that far ahead of the start, the number of steps
-(the top platform at their height), and their depth.
+--run-up, --risers, --tread and --width vary the scene: the first riser that far ahead of the start, the number of
+steps (the top platform at their height), their depth and the flight's width. --layout rings builds the same steps
+as MuJoCo's stairs pit has them instead: square rings round a platform of half-size --run-up, then a flat ring at
+the top, all boxes on the plane (no side to walk off; the top is 0.5 m past the last ring along x, as the pit's).
 
 One JSON line per policy: the worlds upright at the end, those at the top (reached_stairs_top: upright, 0.5 m
-past the last step, within the flight's width), those that left the flight over its side, and where the others
-fell: beside the flight, or on it at which x.
+past the last step, within the flight's width), those that left the flight over its side, where the others
+fell (beside the flight, or on it at which x), and where those upright on it but short of the top stopped.
 
 The boxes enter through a wrapper around training.env.model.build_training_model that this script installs in
 training.env.go1_env (the env has no setting for a script's own boxes).
@@ -30,20 +32,40 @@ import sys
 import numpy as np
 
 
-def flight_boxes(step_height: float, run_up: float, risers: int, tread: float):
+def flight_boxes(step_height: float, run_up: float, risers: int, tread: float, width: float = 4.0):
     """Drake's flight (paloco_drake.evaluate.stairs_terrain's layout) with its first riser run_up m ahead of the
-    start, `risers` steps of `tread` m, and the top platform at their height: (boxes, x of the last step's back
-    edge). Drake's own: run_up 2.5, risers 10, tread 0.30."""
-    from paloco_drake.evaluate import STAIR_WIDTH
+    start, `risers` steps of `tread` m, `width` m wide, and the top platform at their height: (boxes, x of the last
+    step's back edge). Drake's own: run_up 2.5, risers 10, tread 0.30, width 4 (STAIR_WIDTH)."""
     from paloco_drake.terrain import stairs
     from training.env.terrain import TerrainBox
 
-    steps = stairs(step_height, tread, risers, start_x=run_up, width=STAIR_WIDTH)
+    steps = stairs(step_height, tread, risers, start_x=run_up, width=width)
     end_x = run_up + risers * tread
     top = risers * step_height
     boxes = [TerrainBox(center_W=tuple(box.position), half_size=tuple(0.5 * np.asarray(box.size))) for box in steps]
-    boxes.append(TerrainBox(center_W=(end_x + 15.0, 0.0, 0.5 * top), half_size=(15.0, 0.5 * STAIR_WIDTH, 0.5 * top)))
+    boxes.append(TerrainBox(center_W=(end_x + 15.0, 0.0, 0.5 * top), half_size=(15.0, 0.5 * width, 0.5 * top)))
     return boxes, end_x
+
+
+def ring_boxes(step_height: float, run_up: float, risers: int, tread: float, border: float = 15.0):
+    """The pit's layout from boxes on the plane: around a square platform of half-size run_up at the start,
+    `risers` square rings of `tread` m, ring k (k + 1) * step_height high, then a flat ring `border` m wide at the
+    top (MuJoCo's stairs_up tile without its height field): (boxes, x of the last ring's outer edge). Each ring is
+    four boxes: two across the walk (x = +-, spanning the ring's whole outer width) and two along it."""
+    from training.env.terrain import TerrainBox
+
+    boxes = []
+    widths = [tread] * risers + [border]
+    inner = run_up
+    for k, ring_width in enumerate(widths):
+        height = min(k + 1, risers) * step_height
+        outer = inner + ring_width
+        middle, half_z = 0.5 * (inner + outer), 0.5 * height
+        for sign in (-1.0, 1.0):
+            boxes.append(TerrainBox(center_W=(sign * middle, 0.0, half_z), half_size=(0.5 * ring_width, outer, half_z)))
+            boxes.append(TerrainBox(center_W=(0.0, sign * middle, half_z), half_size=(inner, 0.5 * ring_width, half_z)))
+        inner = outer
+    return boxes, run_up + risers * tread
 
 
 def measure(
@@ -56,6 +78,9 @@ def measure(
     preset: str = "cpu",
     ground: str = "plane",
     duration: float = 10.0,
+    width: float | None = None,
+    layout: str = "flight",
+    worlds: int = 32,
 ) -> dict:
     from dataclasses import replace
 
@@ -69,7 +94,13 @@ def measure(
     from training.evaluation.protocols import env_config_for_policy, evaluation_env_config, policy_runner
 
     original = go1_env.build_training_model
-    boxes, end_x = flight_boxes(step_height, run_up, risers, tread)
+    width = STAIR_WIDTH if width is None else width
+    if layout == "rings":  # no side to walk off: the rings go all the way round
+        boxes, end_x = ring_boxes(step_height, run_up, risers, tread)
+        half_width = np.inf
+    else:
+        boxes, end_x = flight_boxes(step_height, run_up, risers, tread, width)
+        half_width = 0.5 * width
     origin_W = np.zeros(2)  # where the flight's start is: the plane's origin, or the flat tile's centre
 
     def with_the_flight(physics, terrain=None, _boxes=None):
@@ -85,7 +116,7 @@ def measure(
     try:
         policy = load_policy(policy_name)
         config = evaluation_env_config(
-            load_env_config(preset), num_envs=32, duration=duration, command=(1, 0, 0), seed=1
+            load_env_config(preset), num_envs=worlds, duration=duration, command=(1, 0, 0), seed=1
         )
         if ground == "heightfield":  # one flat tile: the pit's ground and spawn (its spread), without the pit
             terrain = replace(
@@ -120,8 +151,8 @@ def measure(
     p_WB[:, :2] -= origin_W
     env.close()
     # paloco_drake.evaluate.reached_stairs_top's rule, at this flight's end.
-    top = alive & (p_WB[:, 0] > end_x + REACHED_TOP_MARGIN) & (np.abs(p_WB[:, 1]) < 0.5 * STAIR_WIDTH)
-    off_side = alive & (np.abs(p_WB[:, 1]) >= 0.5 * STAIR_WIDTH)
+    top = alive & (p_WB[:, 0] > end_x + REACHED_TOP_MARGIN) & (np.abs(p_WB[:, 1]) < half_width)
+    off_side = alive & (np.abs(p_WB[:, 1]) >= half_width)
     return {
         "policy": policy_name,
         "step_height": step_height,
@@ -132,15 +163,19 @@ def measure(
         "preset": preset,
         "ground": ground,
         "duration_s": duration,
+        "layout": layout,
+        "width_m": width if layout == "flight" else None,
         "worlds": int(env.num_envs),
         "upright": int(alive.sum()),
         "reached_top": int(np.sum(top)),
         "off_the_side": int(off_side.sum()),
         # Falls beside the flight (walked off its side) and, for those on it, where along it (m).
-        "falls_beside_the_flight": int(np.sum(np.abs(fall_xy[:, 1]) >= 0.5 * STAIR_WIDTH - 0.1)),
+        "falls_beside_the_flight": int(np.sum(np.abs(fall_xy[:, 1]) >= half_width - 0.1)),
         "falls_on_the_flight_x": [
-            round(float(x), 2) for x, y in fall_xy if np.isfinite(x) and abs(y) < 0.5 * STAIR_WIDTH - 0.1
+            round(float(x), 2) for x, y in fall_xy if np.isfinite(x) and abs(y) < half_width - 0.1
         ],
+        # Upright on the steps at the end but short of the top: where each stopped (m; stalls, not falls).
+        "stopped_short_x": sorted(round(float(x), 2) for x in p_WB[alive & ~top & ~off_side, 0]),
         "mean_final_x": float(p_WB[alive, 0].mean()) if alive.any() else float("nan"),
         "stairs_end_x": end_x,
     }
@@ -163,6 +198,19 @@ def main(argv: list[str] | None = None) -> int:
         help="under the flight: MuJoCo's plane with every world at the origin (Drake's start), or a flat height-field"
         " tile whose worlds spawn spread over the preset's spawn_jitter around its centre (the pit's start)",
     )
+    parser.add_argument(
+        "--width", type=float, default=None, help="m; the flight's width (Drake's STAIR_WIDTH, 4 m, if not given)"
+    )
+    parser.add_argument(
+        "--layout",
+        choices=("flight", "rings"),
+        default="flight",
+        help="Drake's straight flight, or the pit's square rings of the same steps round a platform of half-size"
+        " --run-up (MuJoCo's stairs_up tile built from boxes on the plane)",
+    )
+    parser.add_argument(
+        "--worlds", type=int, default=32, help="worlds walked (32 in the files made before it was a setting)"
+    )
     parser.add_argument("--duration", type=float, default=10.0, help="s of walking (10: as Drake's trials)")
     parser.add_argument(
         "--preset", default="cpu", help="the env preset (a name or a YAML file) whose noise and randomization are used"
@@ -178,6 +226,14 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--risers must be in [1, 20], got {arguments.risers}")
     if not 0.15 <= arguments.tread <= 1.0:
         parser.error(f"--tread must be in [0.15, 1] m, got {arguments.tread}")
+    if not 1 <= arguments.worlds <= 1024:
+        parser.error(f"--worlds must be in [1, 1024], got {arguments.worlds}")
+    if arguments.width is not None and not 1.0 <= arguments.width <= 100.0:
+        parser.error(f"--width must be in [1, 100] m, got {arguments.width}")
+    if arguments.width is not None and arguments.layout == "rings":
+        parser.error("--width is the flight's; the rings go all the way round")
+    if arguments.layout == "rings" and arguments.ground == "heightfield":
+        parser.error("--layout rings is built on the plane (--ground plane)")
     from stairs_trials import load_policies
 
     load_policies(parser, arguments.policies)
@@ -194,6 +250,9 @@ def main(argv: list[str] | None = None) -> int:
                     arguments.preset,
                     arguments.ground,
                     arguments.duration,
+                    arguments.width,
+                    arguments.layout,
+                    arguments.worlds,
                 )
             ),
             flush=True,

@@ -1,15 +1,14 @@
-"""How long the front feet press on MuJoCo's risers: in the 5 cm stairs pit (training.evaluate --stairs 0.05's worlds,
-32 x 10 s, the `cpu` preset), with the height field's ramps or with box risers, per world up to its fall or its
-arrival at the top, the 0.02 s steps in which a front foot's net contact force pushes it back more than up
-(F_x < -|F_z|, |F| > 10 N: a face, or a nose met from the front). Drake's figure of the same kind is
+"""How long the front feet press on MuJoCo's risers: in the 5 cm stairs pit (training.evaluate --stairs 0.05's
+worlds, 32 x 10 s unless --worlds, the `cpu` preset), with the height field's ramps or with box risers, per world
+up to its fall or its arrival at the top, the 0.02 s steps in which a front foot's net contact force pushes it back
+more than up (F_x < -|F_z|, |F| > 10 N: a face, or a nose met from the front). Drake's figure of the same kind is
 riser_contacts.py's (its contacts' normals, every 0.01 s).
 
     PYTHONPATH=. python experiments/stairs_sim_to_sim/mujoco_riser_presses.py POLICY [POLICY ...] [--risers box]
-        [--hold-heading]
+        [--hold-heading] [--worlds 32]
 
 One JSON line per policy: the worlds, those that reached the top, and per world the seconds of front-foot presses
-(median, 90th percentile, largest) and the share of worlds with a press of 0.09 s or more in one run.
-"""
+(median, 90th percentile, largest) and the share of worlds with a press of 0.09 s or more in one run."""
 
 from __future__ import annotations
 
@@ -23,7 +22,7 @@ LONG_PRESS_S = 0.09
 """s; the shortest of the line's Drake presses per trial (riser_contacts_5cm.jsonl: 0.09-0.44 s)."""
 
 
-def measure(policy_name: str, risers: str, hold_heading: bool = False) -> dict:
+def measure(policy_name: str, risers: str, hold_heading: bool = False, worlds: int = 32) -> dict:
     from stairs_trials import hold_the_heading
 
     from paloco_drake.policies import load_policy
@@ -39,7 +38,7 @@ def measure(policy_name: str, risers: str, hold_heading: bool = False) -> dict:
 
     policy = load_policy(policy_name)
     config = stairs_env_config(
-        evaluation_env_config(load_env_config("cpu"), num_envs=32, duration=10.0, command=(1, 0, 0), seed=1),
+        evaluation_env_config(load_env_config("cpu"), num_envs=worlds, duration=10.0, command=(1, 0, 0), seed=1),
         0.05,
         risers,
     )
@@ -90,12 +89,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("policies", nargs="+")
     parser.add_argument("--risers", choices=("ramp", "box"), default="box")
     parser.add_argument("--hold-heading", action="store_true", help="Drake's heading hold, as mujoco_drake_flight.py's")
+    parser.add_argument(
+        "--worlds", type=int, default=32, help="worlds walked (32 in the files made before it was a setting)"
+    )
     arguments = parser.parse_args(argv)
+    if not 1 <= arguments.worlds <= 1024:
+        parser.error(f"--worlds must be in [1, 1024], got {arguments.worlds}")
     from stairs_trials import load_policies
 
     load_policies(parser, arguments.policies)
     for name in arguments.policies:
-        print(json.dumps(measure(name, arguments.risers, arguments.hold_heading)), flush=True)
+        print(json.dumps(measure(name, arguments.risers, arguments.hold_heading, arguments.worlds)), flush=True)
     return 0
 
 
