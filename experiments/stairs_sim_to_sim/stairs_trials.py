@@ -53,11 +53,11 @@ def load_policies(parser: argparse.ArgumentParser, names: list[str]) -> None:
 
 def hold_the_heading(env) -> None:
     """Drake's heading hold on a MuJoCo env, for the next step: wz = clip(0.5 wrap(0 - yaw), +-1) per world
-    (paloco_drake.systems.heading_hold), vx 1 m/s. The next observation carries it (a rebuild now would push o_t
+    (paloco_drake.heading), vx 1 m/s. The next observation carries it (a rebuild now would push o_t
     into H_t twice)."""
     import numpy as np
 
-    from paloco_drake.systems.heading_hold import HEADING_HOLD_GAIN, MAX_YAW_RATE_COMMAND, heading_hold_yaw_rate
+    from paloco_drake.heading import HEADING_HOLD_GAIN, MAX_YAW_RATE_COMMAND, heading_hold_yaw_rate
 
     R_WB = np.asarray(env.robot_quantities().R_WB)
     yaw = np.arctan2(R_WB[:, 1, 0], R_WB[:, 0, 0])

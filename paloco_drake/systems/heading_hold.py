@@ -8,18 +8,10 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, Context, InputPort, LeafSystem, OutputPort
 
 from paloco_drake.go1_state import Go1StateIndexing, decode_state
+from paloco_drake.heading import HEADING_HOLD_GAIN, MAX_YAW_RATE_COMMAND, heading_hold_yaw_rate
 from paloco_drake.rotations import yaw_from_quaternion
 
-HEADING_HOLD_GAIN = 0.5
-"""1/s; legged_gym's heading command (wz = 0.5 wrap(heading - yaw), clipped to the command range)."""
-MAX_YAW_RATE_COMMAND = 1.0
-"""rad/s; the training command range's bound on wz."""
-
-
-def heading_hold_yaw_rate(target_heading: float, yaw: float, gain: float, max_yaw_rate: float) -> float:
-    """rad/s; gain times the heading error wrapped to (-pi, pi], clipped to +-max_yaw_rate."""
-    error = math.remainder(target_heading - yaw, 2.0 * math.pi)
-    return float(np.clip(gain * error, -max_yaw_rate, max_yaw_rate))
+__all__ = ["HEADING_HOLD_GAIN", "MAX_YAW_RATE_COMMAND", "HeadingHold", "heading_hold_yaw_rate"]
 
 
 class HeadingHold(LeafSystem):

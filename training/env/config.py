@@ -134,10 +134,18 @@ class CommandConfig:
     place at 0.30 rad/s under a 0.5 rad/s command, shuffling with their feet down 70-87 % of the time
     (experiments/yaw_tracking/)."""
 
+    heading_hold_probability: float = 0.0
+    """Chance that a drawn command holds the heading the world has when it is drawn: its yaw rate is then, at every
+    policy step, the heading hold's (paloco_drake.heading: wz = clip(0.5 wrap(target - yaw)), within ang_vel_z)
+    instead of a drawn one, as legged_gym's heading command and Drake's HeadingHold steer. A yaw-rate command
+    rewards no heading: a hit that turns the robot and a straight walk at the new heading afterwards earn the whole
+    tracking reward, while the lateral offset LO, measured along a line fixed at the hit, counts the turn
+    (experiments/from_scratch_recipe/). A held heading makes the turn cost reward until it is undone."""
+
     def __post_init__(self) -> None:
         require_ordered(self, "lin_vel_x", "lin_vel_y", "ang_vel_z")
         require_positive(self, "resampling_time")
-        require_fraction(self, "zero_yaw_rate_probability", "turn_in_place_probability")
+        require_fraction(self, "zero_yaw_rate_probability", "turn_in_place_probability", "heading_hold_probability")
 
 
 JOINT_LOSS_DRAWS = ("leg", "world")

@@ -44,8 +44,17 @@ from tensordict import TensorDict
 
 from paloco_drake import privileged
 from paloco_drake.action import clip_action, joint_targets_from_action
-from paloco_drake.arrays import TorchRandom, constant, copy, flatnonzero, host_array, namespace, to_float32_tensor
+from paloco_drake.arrays import (
+    TorchRandom,
+    constant,
+    copy,
+    flatnonzero,
+    host_array,
+    namespace,
+    to_float32_tensor,
+)
 from paloco_drake.go1_state import Go1State, mujoco_qpos_qvel
+from paloco_drake.heading import HEADING_HOLD_GAIN, heading_hold_yaw_rate
 from paloco_drake.models.go1 import constants
 from paloco_drake.observation import proprioceptive_observation
 from paloco_drake.rotations import rotate, rotate_transposed, rotation_matrix_from_quaternion
@@ -207,6 +216,10 @@ class Go1MujocoEnv(VecEnv):
 
         self.commands = self._zeros((N, 3))
         self._held_commands = None
+        self._holds_heading = self._zeros(N, self.xp.bool)
+        """Whether each world's command holds a heading (CommandConfig.heading_hold_probability)."""
+        self._target_heading = self._zeros(N)
+        """rad; the heading a world's command holds: its yaw when the command was drawn."""
         self.actions = self._zeros((N, constants.NUM_JOINTS))
         self.last_joint_velocities = self._zeros((N, constants.NUM_JOINTS))
         self.episode_forces_W = self._zeros((N, 3))
@@ -667,6 +680,7 @@ class Go1MujocoEnv(VecEnv):
 
         self._episode_steps[ids] = 0
         self._sample_commands(ids)
+        self._draw_heading_holds(ids, yaw)
         self.actions[ids] = 0.0
         self.last_joint_velocities[ids] = 0.0
         self.episode_forces_W[ids] = perturbation.sample_episode_forces(
@@ -783,7 +797,8 @@ class Go1MujocoEnv(VecEnv):
 
         terminated, timed_out = self._check_terminations(quantities, failed)
         reset_ids, done, timed_out = self._end_episodes(terminated, timed_out, log)
-        self._resample_commands(done)
+        self._resample_commands(done, quantities.R_WB)
+        self._steer_held_headings(quantities.R_WB, done)
         clock = self._tick("resets", clock)
 
         self._observations = self._compute_observations(reset_ids, quantities, terrain_heights)
@@ -984,13 +999,44 @@ class Go1MujocoEnv(VecEnv):
         self._reset_worlds(reset_ids)
         return reset_ids, done, timed_out
 
-    def _resample_commands(self, done: np.ndarray) -> None:
-        """Commands are redrawn every resampling period within an episode."""
+    def _resample_commands(self, done: np.ndarray, R_WB: np.ndarray) -> None:
+        """Commands are redrawn every resampling period within an episode; a heading-holding one holds the heading
+        the world has now (R_WB: (N, 3, 3), the trunk's orientation)."""
         # Fresh commands for every world and a select, as for the kicks.
         if self._held_commands is not None:
             return
+        xp = self.xp
         resample = (self._episode_steps % self._command_resampling_steps == 0) & ~done
-        self.commands[...] = self.xp.where(resample[:, None], self._draw_commands(self.num_envs), self.commands)
+        self.commands[...] = xp.where(resample[:, None], self._draw_commands(self.num_envs), self.commands)
+        if self.cfg.commands.heading_hold_probability > 0:
+            holds = self._rng.random(self.num_envs) < self.cfg.commands.heading_hold_probability
+            self._holds_heading = xp.where(resample, holds, self._holds_heading)
+            self._target_heading = xp.where(resample, xp.atan2(R_WB[:, 1, 0], R_WB[:, 0, 0]), self._target_heading)
+
+    def _draw_heading_holds(self, ids: np.ndarray, heading: np.ndarray) -> None:
+        """Worlds ids, given fresh commands at a reset, draw whether they hold `heading` (rad, (n,): their spawn
+        yaw), which is then their yaw: a held heading starts at wz = 0."""
+        probability = self.cfg.commands.heading_hold_probability
+        if probability <= 0 or self._held_commands is not None:
+            return
+        holds = self._rng.random(ids.shape[0]) < probability
+        self._holds_heading[ids] = holds
+        self._target_heading[ids] = heading
+        self.commands[ids, 2] = self.xp.where(holds, 0.0, self.commands[ids, 2])
+
+    def _steer_held_headings(self, R_WB: np.ndarray, done: np.ndarray) -> None:
+        """The yaw-rate command of every world whose command holds a heading, from the trunk's yaw now (R_WB) by
+        the heading hold's rule (paloco_drake.heading), so that the next observation and the reward after it carry
+        it. Worlds just reset (done) keep their fresh command: R_WB is their state before the reset."""
+        commands = self.cfg.commands
+        if commands.heading_hold_probability <= 0 or self._held_commands is not None:
+            return
+        xp = self.xp
+        low, high = commands.ang_vel_z
+        yaw = xp.atan2(R_WB[:, 1, 0], R_WB[:, 0, 0])
+        wz = heading_hold_yaw_rate(self._target_heading, yaw, HEADING_HOLD_GAIN, max(abs(low), abs(high)))
+        steering = self._holds_heading & ~done
+        self.commands[:, 2] = xp.where(steering, xp.clip(wz, low, high), self.commands[:, 2])
 
     # ----------------------------------------------------------------------------------------------
     # Curricula in checkpoints (training.stages.runner saves and restores them beside the networks)

@@ -34,8 +34,9 @@ def evaluation_env_config(
         seed=seed,
         episode_length=duration,
         spawn_random_yaw=False,
-        # Every world walks the evaluated command: the preset's command mixing (zero yaw rates, turns in place) is
-        # training's, and left on it sent a quarter of the worlds of a cpu-preset yaw evaluation at wz = 0.
+        # Every world walks the evaluated command: the preset's command mixing (zero yaw rates, turns in place,
+        # heading holds) is training's, and left on it sent a quarter of the worlds of a cpu-preset yaw evaluation at
+        # wz = 0.
         commands=replace(
             base.commands,
             lin_vel_x=(vx, vx),
@@ -44,6 +45,7 @@ def evaluation_env_config(
             resampling_time=2 * duration,
             zero_yaw_rate_probability=0.0,
             turn_in_place_probability=0.0,
+            heading_hold_probability=0.0,
         ),
         perturbation=perturbation,
         terrain=replace(base.terrain, mode="flat"),

@@ -6,6 +6,7 @@ import pytest
 import torch
 
 from paloco_drake.models.go1 import constants
+from paloco_drake.observation import OBSERVATION_SLICES
 from paloco_drake.typed_yaml import ConfigError
 from training.env import perturbation
 from training.env.config import PerturbationConfig, PhysicsConfig, TerrainCurriculumConfig, load_env_config
@@ -614,3 +615,60 @@ def test_stair_boxes_are_terrain_with_each_worlds_ground_friction():
     friction = np.asarray(env._geom_friction[:, :, 0])
     assert np.ptp(friction[:, ground]) > 0.0  # randomized per world
     np.testing.assert_array_equal(friction[:, boxes], np.repeat(friction[:, ground][:, None], boxes.size, axis=1))
+
+
+def _yaw(env: Go1MujocoEnv) -> np.ndarray:
+    R_WB = np.asarray(env.robot_quantities().R_WB)
+    return np.arctan2(R_WB[:, 1, 0], R_WB[:, 0, 0])
+
+
+def _turn_trunks(env: Go1MujocoEnv, angle: float) -> None:
+    """Turns every world's trunk about the vertical by `angle` (rad), in place."""
+    half = angle / 2.0
+    q_turn = np.array([np.cos(half), 0.0, 0.0, np.sin(half)])
+    for world in range(env.num_envs):
+        w, x, y, z = env._qpos[world, 3:7]
+        a, _, _, d = q_turn  # q_turn * q (a rotation about world z applied first)
+        env._qpos[world, 3:7] = [a * w - d * z, a * x - d * y, a * y + d * x, a * z + d * w]
+
+
+def test_a_held_heading_steers_the_yaw_rate_back_to_the_heading_it_was_drawn_at():
+    from paloco_drake.heading import heading_hold_yaw_rate
+
+    env = _smoke(num_envs=8, spawn_random_yaw=True, commands={"heading_hold_probability": 1.0})
+    spawn_yaw = _yaw(env)
+    assert np.ptp(spawn_yaw) > 0.5  # random headings: a rule that steers to 0 would not pass below
+    np.testing.assert_array_equal(env.commands[:, 2], 0.0)  # a held heading starts where the world faces
+    _turn_trunks(env, 0.4)
+    observations, _, dones, _ = env.step(torch.zeros(8, 12))
+    assert not dones.any()
+    expected = heading_hold_yaw_rate(spawn_yaw, _yaw(env))
+    np.testing.assert_allclose(env.commands[:, 2], expected, atol=1e-12)
+    np.testing.assert_allclose(env.commands[:, 2], -0.2, atol=0.03)  # turned 0.4 rad off: steered back at 0.5 / s
+    # The policy sees it in o_t (scale 0.25, no noise on the command), and the next reward tracks the same command.
+    wz_seen = observations["policy"][:, OBSERVATION_SLICES["command"]][:, 2].numpy() / 0.25
+    np.testing.assert_allclose(wz_seen, expected, atol=1e-6)
+    env_without = _smoke(num_envs=8, spawn_random_yaw=True)
+    assert np.count_nonzero(env_without.commands[:, 2]) == 8  # by default none is held: every yaw rate is drawn
+
+
+def test_a_redrawn_command_holds_the_heading_the_world_has_then():
+    env = _smoke(num_envs=6, spawn_random_yaw=True, commands={"heading_hold_probability": 1.0, "resampling_time": 0.04})
+    steps = env._command_resampling_steps
+    _turn_trunks(env, 0.6)
+    for _ in range(steps - 1):
+        env.step(torch.zeros(6, 12))
+    assert np.all(np.abs(env.commands[:, 2]) > 0.2)  # steering back to the spawn heading
+    _, _, dones, _ = env.step(torch.zeros(6, 12))  # the resampling step
+    assert not dones.any()
+    np.testing.assert_allclose(env._target_heading, _yaw(env), atol=1e-12)
+    np.testing.assert_allclose(env.commands[:, 2], 0.0, atol=1e-12)
+
+
+def test_a_share_of_the_commands_holds_a_heading_and_the_probability_is_validated():
+    env = _smoke(num_envs=400, commands={"heading_hold_probability": 0.3})
+    assert 0.2 < env._holds_heading.mean() < 0.4
+    np.testing.assert_array_equal(env.commands[env._holds_heading, 2], 0.0)
+    assert np.count_nonzero(env.commands[~env._holds_heading, 2]) == np.count_nonzero(~env._holds_heading)
+    with pytest.raises(ConfigError, match="heading_hold_probability"):
+        _smoke(commands={"heading_hold_probability": 1.5})

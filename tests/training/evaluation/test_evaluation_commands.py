@@ -1,5 +1,5 @@
 """An evaluation's fixed command is every world's command: the preset's command mixing (a share of zero yaw rates,
-of turns in place) is training's, and left on it would evaluate some worlds under another command."""
+of turns in place, of held headings) is training's, and left on it would evaluate some worlds under another command."""
 
 import numpy as np
 import pytest
@@ -8,7 +8,9 @@ from training.env.config import load_env_config
 from training.env.go1_env import Go1MujocoEnv
 from training.evaluation.protocols import evaluation_env_config, impact_env_config
 
-MIXING = {"commands": {"zero_yaw_rate_probability": 0.5, "turn_in_place_probability": 0.5}}
+MIXING = {
+    "commands": {"zero_yaw_rate_probability": 0.5, "turn_in_place_probability": 0.5, "heading_hold_probability": 0.5}
+}
 
 
 @pytest.mark.parametrize("command", [(0.0, 0.0, 1.0), (1.0, 0.0, 0.5), (0.5, -0.3, -0.8)])
