@@ -1,0 +1,52 @@
+#!/usr/bin/env bash
+# Does a held heading in training tie the force channel's effect on LO to the push? Fine-tunes of the controlled
+# replication's PA-LOCO teacher of seed 1 (lines/paloco_seed1, checkpoint 1200, its curricula at their state there),
+# the same seed and budget, the cpu preset with one change per arm (ARMS below); then for each the impact protocol at
+# 16.6 and 25.5 N s intact and force-blinded (the same 50 trials), the 40 N side force, the flat walk and the
+# joystick's range. A finished arm (its policy.pt) and an existing evaluation file are skipped.
+#   bash experiments/heading_commands/fine_tune_arms.sh WORK_FOLDER [ITERATIONS] [ARM ...]
+set -euo pipefail
+work=$(realpath -m "${1:?usage: fine_tune_arms.sh WORK_FOLDER [ITERATIONS] [ARM ...]}"); iterations=${2:-150}
+shift $(( $# >= 2 ? 2 : 1 ))
+arms=("$@"); [ ${#arms[@]} -gt 0 ] || arms=(control heading_hold_0_5)
+here=$(realpath "$(dirname "$0")"); cd "$here/../.."
+start=experiments/controlled_replication/lines/paloco_seed1/teacher/checkpoint_001200.pt
+mkdir -p "$work" "$here/evaluations"
+preset() {  # arm -> its preset file (the cpu preset with one change)
+  case "$1" in
+    control) cp training/presets/cpu.yaml "$work/control.yaml" ;;
+    # Half of the drawn commands hold the heading they are drawn at (their wz from the heading error).
+    heading_hold_0_5) sed 's/^    zero_yaw_rate_probability: 0.25$/    zero_yaw_rate_probability: 0.25\n    heading_hold_probability: 0.5/' \
+        training/presets/cpu.yaml > "$work/$1.yaml"
+      grep -q "heading_hold_probability: 0.5" "$work/$1.yaml" ;;
+    *) echo "fine_tune_arms.sh: unknown arm '$1'" >&2; exit 2 ;;
+  esac
+}
+save() {  # file, command...: the command's JSON into file unless it exists
+  local file=$1; shift
+  [ -s "$file" ] && return 0
+  "$@" > "$file.partial" 2>> "$work/evaluate.log" && mv "$file.partial" "$file"
+}
+for arm in "${arms[@]}"; do
+  preset "$arm"
+  if [ ! -e "$work/$arm/policy.pt" ]; then
+    rm -rf "$work/$arm"
+    python -m training.train teacher --variant paloco --init-from "$start" --preset "$work/$arm.yaml" \
+      --iterations "$iterations" --seed 7 --run-dir "$work/$arm" --no-progress > "$work/$arm.log" 2>&1
+    python -m training.export --run "$work/$arm" --out "$work/$arm/policy.pt"
+  fi
+  policy="$work/$arm/policy.pt"; out="$here/evaluations/$arm"
+  mkdir -p "$out"
+  for impulse in 16.6 25.5; do
+    save "$out/impact_${impulse/./_}.json" python -m training.evaluate --policy "$policy" --lateral-impulse "$impulse" \
+      --trials 50 --json
+    save "$out/impact_${impulse/./_}_blind_force.json" python -m training.evaluate --policy "$policy" \
+      --lateral-impulse "$impulse" --trials 50 --blind force --json
+  done
+  save "$out/side_force_40.json" python -m training.evaluate --policy "$policy" --num-envs 32 --duration 12 \
+    --constant-force 0 40 0 --force-window 3 12 --json
+  save "$out/side_force_40_blind_force.json" python -m training.evaluate --policy "$policy" --num-envs 32 \
+    --duration 12 --constant-force 0 40 0 --force-window 3 12 --blind force --json
+  save "$out/flat.json" python -m training.evaluate --policy "$policy" --num-envs 64 --duration 10 --json
+  save "$out/command_range.json" python -m training.evaluation.command_range --policy "$policy" --json
+done
