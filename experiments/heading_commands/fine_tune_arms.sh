@@ -3,10 +3,13 @@
 # replication's PA-LOCO teacher of seed 1 (lines/paloco_seed1, checkpoint 1200, its curricula at their state there),
 # the same seed and budget, the cpu preset with one change per arm (ARMS below); then for each the impact protocol at
 # 16.6 and 25.5 N s intact and force-blinded (the same 50 trials), the 40 N side force, the flat walk and the
-# joystick's range. A finished arm (its policy.pt) and an existing evaluation file are skipped.
+# joystick's range. A finished arm (its last checkpoint) is not trained again, and an arm's evaluation file is
+# skipped if it exists; an arm trained anew has its evaluations written anew.
 #   bash experiments/heading_commands/fine_tune_arms.sh WORK_FOLDER [ITERATIONS] [ARM ...]
 set -euo pipefail
-work=$(realpath -m "${1:?usage: fine_tune_arms.sh WORK_FOLDER [ITERATIONS] [ARM ...]}"); iterations=${2:-150}
+usage="usage: fine_tune_arms.sh WORK_FOLDER [ITERATIONS] [ARM ...]"
+work=$(realpath -m "${1:?$usage}"); iterations=${2:-150}
+if ! [[ $iterations =~ ^[1-9][0-9]*$ ]]; then echo "fine_tune_arms.sh: ITERATIONS must be a positive integer, got '$iterations' ($usage)" >&2; exit 2; fi
 shift $(( $# >= 2 ? 2 : 1 ))
 arms=("$@"); [ ${#arms[@]} -gt 0 ] || arms=(control heading_hold_0_5)
 here=$(realpath "$(dirname "$0")"); cd "$here/../.."
@@ -27,15 +30,17 @@ save() {  # file, command...: the command's JSON into file unless it exists
   [ -s "$file" ] && return 0
   "$@" > "$file.partial" 2>> "$work/evaluate.log" && mv "$file.partial" "$file"
 }
+last=$(printf "checkpoint_%06d.pt" $((1200 + iterations)))
 for arm in "${arms[@]}"; do
   preset "$arm"
-  if [ ! -e "$work/$arm/policy.pt" ]; then
-    rm -rf "$work/$arm"
+  out="$here/evaluations/$arm"
+  if [ ! -e "$work/$arm/$last" ]; then
+    rm -rf "$work/$arm" "$out"  # a new run: the old evaluations are not its
     python -m training.train teacher --variant paloco --init-from "$start" --preset "$work/$arm.yaml" \
       --iterations "$iterations" --seed 7 --run-dir "$work/$arm" --no-progress > "$work/$arm.log" 2>&1
-    python -m training.export --run "$work/$arm" --out "$work/$arm/policy.pt"
   fi
-  policy="$work/$arm/policy.pt"; out="$here/evaluations/$arm"
+  [ -e "$work/$arm/policy.pt" ] || python -m training.export --run "$work/$arm" --out "$work/$arm/policy.pt"
+  policy="$work/$arm/policy.pt"
   mkdir -p "$out"
   for impulse in 16.6 25.5; do
     save "$out/impact_${impulse/./_}.json" python -m training.evaluate --policy "$policy" --lateral-impulse "$impulse" \

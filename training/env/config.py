@@ -140,12 +140,18 @@ class CommandConfig:
     instead of a drawn one, as legged_gym's heading command and Drake's HeadingHold steer. A yaw-rate command
     rewards no heading: a hit that turns the robot and a straight walk at the new heading afterwards earn the whole
     tracking reward, while the lateral offset LO, measured along a line fixed at the hit, counts the turn
-    (experiments/from_scratch_recipe/). A held heading makes the turn cost reward until it is undone."""
+    (experiments/from_scratch_recipe/). A held heading makes the turn cost reward until it is undone. It replaces the
+    drawn yaw rate of any command, a turn in place's too (which then stands, holding its heading): of the drawn
+    commands a share (1 - heading_hold_probability) (1 - zero_yaw_rate_probability) asks for a yaw rate. The target
+    is the current heading, not a drawn one, so a held heading starts at wz = 0, which ang_vel_z must include."""
 
     def __post_init__(self) -> None:
         require_ordered(self, "lin_vel_x", "lin_vel_y", "ang_vel_z")
         require_positive(self, "resampling_time")
         require_fraction(self, "zero_yaw_rate_probability", "turn_in_place_probability", "heading_hold_probability")
+        if self.heading_hold_probability > 0:
+            low, high = self.ang_vel_z
+            require(low <= 0.0 <= high, "ang_vel_z", self.ang_vel_z, "must include 0 when heading_hold_probability > 0")
 
 
 JOINT_LOSS_DRAWS = ("leg", "world")

@@ -672,3 +672,23 @@ def test_a_share_of_the_commands_holds_a_heading_and_the_probability_is_validate
     assert np.count_nonzero(env.commands[~env._holds_heading, 2]) == np.count_nonzero(~env._holds_heading)
     with pytest.raises(ConfigError, match="heading_hold_probability"):
         _smoke(commands={"heading_hold_probability": 1.5})
+    # A held heading starts at wz = 0, so the yaw-rate range must hold it.
+    with pytest.raises(ConfigError, match="ang_vel_z.*must include 0"):
+        _smoke(commands={"heading_hold_probability": 0.5, "ang_vel_z": [0.2, 1.0]})
+
+
+def test_a_world_whose_episode_ends_holds_its_new_spawn_heading():
+    env = _smoke(num_envs=6, spawn_random_yaw=True, commands={"heading_hold_probability": 1.0})
+    _turn_trunks(env, 0.6)
+    env.step(torch.zeros(6, 12))
+    assert np.all(np.abs(env.commands[:, 2]) > 0.2)  # steering back
+    ending = np.array([True, False, True, False, False, True])
+    steps = env.episode_length_buf.numpy().copy()
+    steps[ending] = env.max_episode_length - 1
+    env.episode_length_buf = torch.from_numpy(steps)
+    _, _, dones, extras = env.step(torch.zeros(6, 12))
+    np.testing.assert_array_equal(dones.numpy(), ending)
+    assert extras["time_outs"].numpy()[ending].all()
+    np.testing.assert_allclose(env._target_heading[ending], _yaw(env)[ending], atol=1e-12)  # the new spawn's heading
+    np.testing.assert_array_equal(env.commands[ending, 2], 0.0)
+    assert np.all(np.abs(env.commands[~ending, 2]) > 0.2)  # the others still steer back to their old heading
