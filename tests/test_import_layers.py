@@ -20,6 +20,7 @@ FOUNDATION_MODULES = frozenset(
         "paloco_drake.arrays",
         "paloco_drake.force_window",
         "paloco_drake.go1_state",
+        "paloco_drake.heading",
         "paloco_drake.models.go1",
         "paloco_drake.models.go1.constants",
         "paloco_drake.observation",
