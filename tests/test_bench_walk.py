@@ -37,4 +37,6 @@ def test_the_bench_prints_the_walk_reference_the_overhead_and_the_profile(capsys
     assert figures["loop_overhead"] == pytest.approx(figures["full_loop_rtf"] / figures["plant_walk_rtf"])
     assert "simulator and plant (C++)" in figures["loop_profile"]
     assert any(name.startswith("student_controller.py") for name in figures["loop_profile"])
-    assert sum(figures["loop_profile"].values()) <= 1.0 + 1e-9
+    # Each share is printed to 4 decimals, so their sum may pass 1 by half a unit of the last place per share.
+    shares = figures["loop_profile"].values()
+    assert sum(shares) <= 1.0 + 0.5e-4 * len(shares) + 1e-9
