@@ -1,0 +1,3 @@
+variant: sefa
+seed: 1
+preset: cpu
