@@ -52,8 +52,12 @@ def express_in_world(quaternion_WB_wxyz: np.ndarray, vector_B: np.ndarray) -> np
     return rotate(rotation_matrix_from_quaternion(quaternion_WB_wxyz), vector_B)
 
 
+def yaw_from_rotation_matrix(R: np.ndarray) -> np.ndarray:
+    """Heading angle (rad) of the body x axis projected on the world xy plane, from R_WB (..., 3, 3)."""
+    xp = namespace(R)
+    return xp.atan2(R[..., 1, 0], R[..., 0, 0])
+
+
 def yaw_from_quaternion(quaternion_wxyz: np.ndarray) -> np.ndarray:
     """Heading angle (rad) of the body x axis projected on the world xy plane."""
-    xp = namespace(quaternion_wxyz)
-    R = rotation_matrix_from_quaternion(quaternion_wxyz)
-    return xp.atan2(R[..., 1, 0], R[..., 0, 0])
+    return yaw_from_rotation_matrix(rotation_matrix_from_quaternion(quaternion_wxyz))

@@ -61,6 +61,6 @@ def hold_the_heading(env) -> None:
 
     R_WB = np.asarray(env.robot_quantities().R_WB)
     yaw = np.arctan2(R_WB[:, 1, 0], R_WB[:, 0, 0])
-    wz = [heading_hold_yaw_rate(0.0, float(y), HEADING_HOLD_GAIN, MAX_YAW_RATE_COMMAND) for y in yaw]
+    wz = heading_hold_yaw_rate(np.zeros_like(yaw), yaw, HEADING_HOLD_GAIN, MAX_YAW_RATE_COMMAND)
     commands = np.stack([np.ones(env.num_envs), np.zeros(env.num_envs), wz], axis=1)
     env.hold_commands(commands, rebuild_observation=False)

@@ -57,7 +57,7 @@ from paloco_drake.go1_state import Go1State, mujoco_qpos_qvel
 from paloco_drake.heading import HEADING_HOLD_GAIN, heading_hold_yaw_rate
 from paloco_drake.models.go1 import constants
 from paloco_drake.observation import proprioceptive_observation
-from paloco_drake.rotations import rotate, rotate_transposed, rotation_matrix_from_quaternion
+from paloco_drake.rotations import rotate, rotate_transposed, rotation_matrix_from_quaternion, yaw_from_rotation_matrix
 from training.env import perturbation
 from training.env.backends import BackendError, PhysicsBatch, make_physics, resolved_arrays
 from training.env.config import EnvConfig
@@ -797,8 +797,8 @@ class Go1MujocoEnv(VecEnv):
 
         terminated, timed_out = self._check_terminations(quantities, failed)
         reset_ids, done, timed_out = self._end_episodes(terminated, timed_out, log)
-        self._resample_commands(done, quantities.R_WB)
-        self._steer_held_headings(quantities.R_WB, done)
+        resampled = self._resample_commands(done)
+        self._update_heading_holds(resampled, done, quantities.R_WB)
         clock = self._tick("resets", clock)
 
         self._observations = self._compute_observations(reset_ids, quantities, terrain_heights)
@@ -999,19 +999,15 @@ class Go1MujocoEnv(VecEnv):
         self._reset_worlds(reset_ids)
         return reset_ids, done, timed_out
 
-    def _resample_commands(self, done: np.ndarray, R_WB: np.ndarray) -> None:
-        """Commands are redrawn every resampling period within an episode; a heading-holding one holds the heading
-        the world has now (R_WB: (N, 3, 3), the trunk's orientation)."""
+    def _resample_commands(self, done: np.ndarray):
+        """Commands are redrawn every resampling period within an episode. Returns the (N,) mask of the worlds
+        redrawn (None while commands are held)."""
         # Fresh commands for every world and a select, as for the kicks.
         if self._held_commands is not None:
-            return
-        xp = self.xp
+            return None
         resample = (self._episode_steps % self._command_resampling_steps == 0) & ~done
-        self.commands[...] = xp.where(resample[:, None], self._draw_commands(self.num_envs), self.commands)
-        if self.cfg.commands.heading_hold_probability > 0:
-            holds = self._rng.random(self.num_envs) < self.cfg.commands.heading_hold_probability
-            self._holds_heading = xp.where(resample, holds, self._holds_heading)
-            self._target_heading = xp.where(resample, xp.atan2(R_WB[:, 1, 0], R_WB[:, 0, 0]), self._target_heading)
+        self.commands[...] = self.xp.where(resample[:, None], self._draw_commands(self.num_envs), self.commands)
+        return resample
 
     def _draw_heading_holds(self, ids: np.ndarray, heading: np.ndarray) -> None:
         """Worlds ids, given fresh commands at a reset, draw whether they hold `heading` (rad, (n,): their spawn
@@ -1024,16 +1020,21 @@ class Go1MujocoEnv(VecEnv):
         self._target_heading[ids] = heading
         self.commands[ids, 2] = self.xp.where(holds, 0.0, self.commands[ids, 2])
 
-    def _steer_held_headings(self, R_WB: np.ndarray, done: np.ndarray) -> None:
-        """The yaw-rate command of every world whose command holds a heading, from the trunk's yaw now (R_WB) by
-        the heading hold's rule (paloco_drake.heading), so that the next observation and the reward after it carry
-        it. Worlds just reset (done) keep their fresh command: R_WB is their state before the reset."""
+    def _update_heading_holds(self, resampled, done: np.ndarray, R_WB: np.ndarray) -> None:
+        """Heading holds after the step's resets and redraws: each redrawn world (resampled) draws whether its new
+        command holds the heading it has now; then every holding world's yaw-rate command is the heading hold's
+        (paloco_drake.heading) from its yaw now (R_WB: (N, 3, 3)), so that the next observation and the reward
+        after it carry it. Worlds just reset (done) keep their fresh command: R_WB is their state before the
+        reset."""
         commands = self.cfg.commands
-        if commands.heading_hold_probability <= 0 or self._held_commands is not None:
+        if commands.heading_hold_probability <= 0 or resampled is None:
             return
         xp = self.xp
+        yaw = yaw_from_rotation_matrix(R_WB)
+        holds = self._rng.random(self.num_envs) < commands.heading_hold_probability
+        self._holds_heading = xp.where(resampled, holds, self._holds_heading)
+        self._target_heading = xp.where(resampled, yaw, self._target_heading)
         low, high = commands.ang_vel_z
-        yaw = xp.atan2(R_WB[:, 1, 0], R_WB[:, 0, 0])
         wz = heading_hold_yaw_rate(self._target_heading, yaw, HEADING_HOLD_GAIN, max(abs(low), abs(high)))
         steering = self._holds_heading & ~done
         self.commands[:, 2] = xp.where(steering, xp.clip(wz, low, high), self.commands[:, 2])
