@@ -22,6 +22,12 @@ preset() {  # arm -> its preset file (the cpu preset with one change)
     heading_hold_0_5) sed 's/^    zero_yaw_rate_probability: 0.25$/    zero_yaw_rate_probability: 0.25\n    heading_hold_probability: 0.5/' \
         training/presets/cpu.yaml > "$work/$1.yaml"
       grep -q "heading_hold_probability: 0.5" "$work/$1.yaml" ;;
+    # The same share holds a target drawn uniformly around the heading (legged_gym's heading command), so that a
+    # held heading asks for turns too.
+    heading_target_0_5|heading_target_1_0) local share=${1#heading_target_}; share=${share/_/.}
+      sed "s/^    zero_yaw_rate_probability: 0.25$/    zero_yaw_rate_probability: 0.25\n    heading_hold_probability: $share\n    heading_target_range: 3.141592653589793/" \
+        training/presets/cpu.yaml > "$work/$1.yaml"
+      grep -q "heading_target_range: 3.141592653589793" "$work/$1.yaml" ;;
     *) echo "fine_tune_arms.sh: unknown arm '$1'" >&2; exit 2 ;;
   esac
 }

@@ -11,6 +11,7 @@ rsl_rl keeps ``env.cfg`` apart from the runner's).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -143,12 +144,25 @@ class CommandConfig:
     (experiments/from_scratch_recipe/). A held heading makes the turn cost reward until it is undone. It replaces the
     drawn yaw rate of any command, a turn in place's too (which then stands, holding its heading): of the drawn
     commands a share (1 - heading_hold_probability) (1 - zero_yaw_rate_probability) asks for a yaw rate. The target
-    is the current heading, not a drawn one, so a held heading starts at wz = 0, which ang_vel_z must include."""
+    is the current heading turned by an offset drawn within heading_target_range, so with the default range of 0 a
+    held heading starts at wz = 0, which ang_vel_z must include."""
+
+    heading_target_range: float = 0.0
+    """rad, in [0, pi]; a held heading's target is the heading the world has when the command is drawn, turned by an
+    offset drawn uniformly in +-heading_target_range. At 0 a held heading only holds the course (and asks for no
+    turn until something turns the robot); at pi the target is a uniformly drawn heading, legged_gym's heading
+    command, whose yaw rate asks for a turn that ends at the target, so the commands keep turning."""
 
     def __post_init__(self) -> None:
         require_ordered(self, "lin_vel_x", "lin_vel_y", "ang_vel_z")
         require_positive(self, "resampling_time")
         require_fraction(self, "zero_yaw_rate_probability", "turn_in_place_probability", "heading_hold_probability")
+        require(
+            0.0 <= self.heading_target_range <= math.pi,
+            "heading_target_range",
+            self.heading_target_range,
+            "must lie in [0, pi] rad",
+        )
         if self.heading_hold_probability > 0:
             low, high = self.ang_vel_z
             require(low <= 0.0 <= high, "ang_vel_z", self.ang_vel_z, "must include 0 when heading_hold_probability > 0")

@@ -1010,15 +1010,27 @@ class Go1MujocoEnv(VecEnv):
         return resample
 
     def _draw_heading_holds(self, ids: np.ndarray, heading: np.ndarray) -> None:
-        """Worlds ids, given fresh commands at a reset, draw whether they hold `heading` (rad, (n,): their spawn
-        yaw), which is then their yaw: a held heading starts at wz = 0."""
-        probability = self.cfg.commands.heading_hold_probability
-        if probability <= 0 or self._held_commands is not None:
+        """Worlds ids, given fresh commands at a reset, draw whether they hold a heading near `heading` (rad, (n,):
+        their spawn yaw, which is then their yaw); a held heading's yaw rate starts at the heading hold's for its
+        target (0 with the default heading_target_range of 0)."""
+        commands = self.cfg.commands
+        if commands.heading_hold_probability <= 0 or self._held_commands is not None:
             return
-        holds = self._rng.random(ids.shape[0]) < probability
+        holds = self._rng.random(ids.shape[0]) < commands.heading_hold_probability
         self._holds_heading[ids] = holds
-        self._target_heading[ids] = heading
-        self.commands[ids, 2] = self.xp.where(holds, 0.0, self.commands[ids, 2])
+        self._target_heading[ids] = self._held_heading_targets(heading)
+        low, high = commands.ang_vel_z
+        wz = heading_hold_yaw_rate(self._target_heading[ids], heading, HEADING_HOLD_GAIN, max(abs(low), abs(high)))
+        self.commands[ids, 2] = self.xp.where(holds, self.xp.clip(wz, low, high), self.commands[ids, 2])
+
+    def _held_heading_targets(self, heading):
+        """rad, heading's shape; the targets of heading holds drawn at `heading` (rad): heading turned by an offset
+        uniform in +-CommandConfig.heading_target_range (which draws nothing at a range of 0, so that the stream
+        stays as it was without targets)."""
+        target_range = self.cfg.commands.heading_target_range
+        if target_range <= 0:
+            return heading
+        return heading + self._rng.uniform(-target_range, target_range, size=heading.shape[0])
 
     def _update_heading_holds(self, resampled, done: np.ndarray, R_WB: np.ndarray) -> None:
         """Heading holds after the step's resets and redraws: each redrawn world (resampled) draws whether its new
@@ -1033,7 +1045,7 @@ class Go1MujocoEnv(VecEnv):
         yaw = yaw_from_rotation_matrix(R_WB)
         holds = self._rng.random(self.num_envs) < commands.heading_hold_probability
         self._holds_heading = xp.where(resampled, holds, self._holds_heading)
-        self._target_heading = xp.where(resampled, yaw, self._target_heading)
+        self._target_heading = xp.where(resampled, self._held_heading_targets(yaw), self._target_heading)
         low, high = commands.ang_vel_z
         wz = heading_hold_yaw_rate(self._target_heading, yaw, HEADING_HOLD_GAIN, max(abs(low), abs(high)))
         steering = self._holds_heading & ~done

@@ -692,3 +692,25 @@ def test_a_world_whose_episode_ends_holds_its_new_spawn_heading():
     np.testing.assert_allclose(env._target_heading[ending], _yaw(env)[ending], atol=1e-12)  # the new spawn's heading
     np.testing.assert_array_equal(env.commands[ending, 2], 0.0)
     assert np.all(np.abs(env.commands[~ending, 2]) > 0.2)  # the others still steer back to their old heading
+
+
+def test_a_drawn_heading_target_asks_for_a_turn_toward_it_and_its_range_is_validated():
+    from paloco_drake.heading import heading_hold_yaw_rate, wrap_angle
+
+    commands = {"heading_hold_probability": 1.0, "heading_target_range": np.pi, "resampling_time": 0.04}
+    env = _smoke(num_envs=300, spawn_random_yaw=True, commands=commands)
+    spawn_yaw = _yaw(env)
+    offsets = env._target_heading - spawn_yaw
+    assert np.all(np.abs(offsets) <= np.pi)
+    assert 1.6 < offsets.std() < 2.0  # uniform in +-pi: pi / sqrt(3) = 1.81; a target at the spawn heading gives 0
+    np.testing.assert_allclose(env.commands[:, 2], heading_hold_yaw_rate(env._target_heading, spawn_yaw), atol=1e-12)
+    assert 0.25 < np.mean(np.abs(env.commands[:, 2]) == 1.0) < 0.47  # offsets past 2 rad ask for the clip: 36 %
+    for _ in range(env._command_resampling_steps):
+        _, _, dones, _ = env.step(torch.zeros(300, 12))
+    survivors = ~dones.numpy().astype(bool)
+    assert survivors.mean() > 0.9
+    redrawn = wrap_angle(env._target_heading - _yaw(env))[survivors]
+    assert 1.6 < redrawn.std() < 2.0  # a redraw draws a target around the heading the world has then
+    for bad in (-0.1, 3.2):
+        with pytest.raises(ConfigError, match=r"heading_target_range.*\[0, pi\]"):
+            _smoke(commands={"heading_hold_probability": 0.5, "heading_target_range": bad})

@@ -34,8 +34,8 @@ BUSY_OVERRIDES = {
     # Kicks every 0.3 s (angular and linear) and a force from the first step.
     "perturbation": {"kick_interval": 0.3, "kick_max_linear_velocity_xy": 0.5, "max_force_xy_start": 40.0},
     "episode_length": 1.0,
-    # Half the commands hold a heading, redrawn every 0.4 s.
-    "commands": {"heading_hold_probability": 0.5, "resampling_time": 0.4},
+    # Half the commands hold a heading, a target drawn around it, redrawn every 0.4 s.
+    "commands": {"heading_hold_probability": 0.5, "heading_target_range": 1.5, "resampling_time": 0.4},
 }
 
 
