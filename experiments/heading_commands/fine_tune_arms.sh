@@ -11,7 +11,7 @@ usage="usage: fine_tune_arms.sh WORK_FOLDER [ITERATIONS] [ARM ...]"
 work=$(realpath -m "${1:?$usage}"); iterations=${2:-150}
 if ! [[ $iterations =~ ^[1-9][0-9]*$ ]]; then echo "fine_tune_arms.sh: ITERATIONS must be a positive integer, got '$iterations' ($usage)" >&2; exit 2; fi
 shift $(( $# >= 2 ? 2 : 1 ))
-arms=("$@"); [ ${#arms[@]} -gt 0 ] || arms=(control heading_hold_0_5)
+arms=("$@"); [ ${#arms[@]} -gt 0 ] || arms=(control heading_hold_0_5 heading_target_0_5 heading_target_1_0)
 here=$(realpath "$(dirname "$0")"); cd "$here/../.."
 start=experiments/controlled_replication/lines/paloco_seed1/teacher/checkpoint_001200.pt
 mkdir -p "$work" "$here/evaluations"
