@@ -7,6 +7,7 @@ that is False after a world fell (and, if wanted, during a settling period).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -110,6 +111,7 @@ def impact_trial_metrics(
     outcome_window: float = 5.0,
     height_window: float = 2.0,
     tolerances: RecoveryTolerances = RecoveryTolerances(),
+    heading: np.ndarray | None = None,
 ) -> dict[str, np.ndarray]:
     """Per-trial success, LO, RT and HO of lateral hits, from (T, N) samples at times k dt.
 
@@ -123,7 +125,12 @@ def impact_trial_metrics(
     ``lateral_offset`` (m, largest |lateral position - its value just before the hit| after the hit, up to a
     fall), ``recovery_time`` (s from the hit, see RecoveryTolerances; NaN if not recovered in the window),
     ``height_offset`` (m, mean height change over height_window after the hit vs the pre-hit mean; NaN after a
-    fall within it).
+    fall within it), and two parts of LO: ``lateral_slide`` (m, largest |time integral of lateral_velocity from the
+    hit| up to the window's end or a fall: the sideways drift in the trunk's own frame, which a turn does not make)
+    and, given `heading`, ``heading_change`` (rad, the heading's change from the hit to the window's last upright
+    sample, wrapped to [-pi, pi]). heading: rad, (T, N); the trunk's yaw, negated for a push toward the trunk's right,
+    so that + is a turn toward the push. After a hit, LO is mostly the slide plus the walk at the turned heading:
+    about the distance walked in the window times the heading change (experiments/heading_commands/).
     """
     lateral_position = np.asarray(lateral_position, dtype=float)
     lateral_velocity = np.asarray(lateral_velocity, dtype=float)
@@ -138,7 +145,8 @@ def impact_trial_metrics(
     reference_samples = max(int(round(tolerances.reference_window / dt)), 1)
     pulse_samples = int(round(pulse_duration / dt))
     hold_samples = max(int(round(tolerances.hold / dt)), 1)
-    results = {name: np.full(N, np.nan) for name in ("lateral_offset", "recovery_time", "height_offset")}
+    names = ("lateral_offset", "recovery_time", "height_offset", "lateral_slide")
+    results = {name: np.full(N, np.nan) for name in names + (("heading_change",) if heading is not None else ())}
     results["success"] = np.zeros(N, dtype=bool)
     for trial in range(N):
         hit = int(hit_index[trial])
@@ -150,6 +158,11 @@ def impact_trial_metrics(
             continue
         offset = lateral_position[hit : hit + upright, trial] - lateral_position[hit, trial]
         results["lateral_offset"][trial] = float(np.abs(offset).max())
+        slide = np.cumsum(lateral_velocity[hit : hit + upright, trial]) * dt
+        results["lateral_slide"][trial] = float(np.abs(slide).max())
+        if heading is not None:
+            turned = float(heading[hit + upright - 1, trial] - heading[hit, trial])
+            results["heading_change"][trial] = math.remainder(turned, 2.0 * math.pi)
         before = slice(max(hit - reference_samples, 0), max(hit, 1))
         reference_velocity = lateral_velocity[before, trial].mean()
         reference_height = height[before, trial].mean()
@@ -183,6 +196,7 @@ def impact_summary(trials: dict[str, np.ndarray]) -> dict[str, float]:
         "recovery_time": mean_over_successes(trials["recovery_time"]),
         "recovered_rate": float(recovered.mean()) if success.size else float("nan"),
         "height_offset": mean_over_successes(trials["height_offset"]),
+        **{name: mean_over_successes(trials[name]) for name in ("lateral_slide", "heading_change") if name in trials},
     }
 
 

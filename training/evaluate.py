@@ -35,7 +35,9 @@ impulse (F = NS / 0.1 s) on the trunk, horizontal, along the trunk's +y axis at 
 pushing it left. LO is measured along that direction, fixed in the world at the hit (so a heading change after
 it, walking off the line, adds to LO); RT watches the trunk-frame lateral velocity. Per trial and overall it reports
 success (no fall within 5 s after the hit), LO, RT and HO as ``paloco_drake.metrics.impact_trial_metrics``
-defines them (RT's tolerances: ``RecoveryTolerances``).
+defines them (RT's tolerances: ``RecoveryTolerances``), and LO's two parts: ``lateral_slide`` (m, the sideways
+drift in the trunk's own frame, which a turn does not make) and ``heading_change`` (rad, + toward the push, at the
+end of the 5 s); LO is about the slide plus the distance walked times the heading change.
 
 Besides its means, a walk reports figures of its whole window, so that a late stop, a crouch or a turn shows:
 ``final_second_forward_velocity``, ``lowest_trunk_height`` (m above the ground at spawn, over every sample after

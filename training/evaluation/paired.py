@@ -4,7 +4,8 @@
 
 A and B are ``training.evaluate --lateral-impulse ... --json`` lines made with the same seed, trial count, impulse
 and command (e.g. a teacher intact and with ``--blind force``): their trial k is the same world, hit at the same time,
-so B - A per trial removes the spread between trials. For LO and RT it prints the mean difference B - A, its 95 %
+so B - A per trial removes the spread between trials. For LO and RT (and LO's parts, the sideways slide in the trunk
+frame and the heading change, where both files hold them) it prints the mean difference B - A, its 95 %
 t interval and the paired t-test's p (``scipy.stats.ttest_rel``) over the trials that both runs survived (a fall has
 no recovery to measure), and each run's success rate; ``--json`` prints the same as one JSON line.
 """
@@ -22,6 +23,9 @@ from scipy import stats
 from paloco_drake.cli import OneLineErrorParser
 
 PAIRED_FIGURES = ("lateral_offset", "recovery_time")
+LATER_FIGURES = ("lateral_slide", "heading_change")
+"""LO's parts (paloco_drake.metrics.impact_trial_metrics), compared too where both evaluations hold them (files
+written before they were measured do not)."""
 MATCHED_FIELDS = ("trials", "lateral_impulse", "command")
 
 
@@ -47,6 +51,12 @@ def read_impact_evaluation(path: Path) -> dict:
     return figures
 
 
+def compared_figures(first: dict, second: dict) -> tuple[str, ...]:
+    """PAIRED_FIGURES, and those of LATER_FIGURES that every trial of both evaluations holds."""
+    trials = [*first["per_trial"], *second["per_trial"]]
+    return PAIRED_FIGURES + tuple(name for name in LATER_FIGURES if all(name in trial for trial in trials))
+
+
 def paired_differences(first: dict, second: dict) -> dict:
     """Per figure of PAIRED_FIGURES: mean of second - first over the trials both survived, its 95 % t interval,
     the paired t-test's p, and the count; plus each run's success rate."""
@@ -63,7 +73,7 @@ def paired_differences(first: dict, second: dict) -> dict:
         "both_succeeded": len(both),
         "success_rate": [float(first["success_rate"]), float(second["success_rate"])],
     }
-    for name in PAIRED_FIGURES:
+    for name in compared_figures(first, second):
         a = np.array([first_trials[k][name] for k in both], dtype=float)
         b = np.array([second_trials[k][name] for k in both], dtype=float)
         finite = np.isfinite(a) & np.isfinite(b)
@@ -98,7 +108,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", action="store_true")
     arguments = parser.parse_args(argv)
     try:
-        result = paired_differences(read_impact_evaluation(arguments.first), read_impact_evaluation(arguments.second))
+        first_figures = read_impact_evaluation(arguments.first)
+        second_figures = read_impact_evaluation(arguments.second)
+        result = paired_differences(first_figures, second_figures)
     except PairingError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
@@ -109,7 +121,7 @@ def main(argv: list[str] | None = None) -> int:
         f"{result['trials']} trials, {result['both_succeeded']} survived in both; SR {result['success_rate'][0]:.2f} "
         f"and {result['success_rate'][1]:.2f}"
     )
-    for name in PAIRED_FIGURES:
+    for name in compared_figures(first_figures, second_figures):
         entry = result[name]
         if entry["difference"] is None:
             print(f"{name}: too few trials survived in both")

@@ -392,6 +392,8 @@ IMPACT_PULSE_S = 0.1
 """s; the pulse's duration (the paper's pendulum contact, roughly)."""
 IMPACT_OUTCOME_S = 5.0
 """s after the hit within which a fall counts as a failure."""
+IMPACT_TRIAL_FIGURES = ("lateral_offset", "recovery_time", "height_offset", "lateral_slide", "heading_change")
+"""Each trial's figures in an impact evaluation (paloco_drake.metrics.impact_trial_metrics)."""
 
 
 def impact_env_config(base, trials: int, command, seed: int, actuators: str = "nominal"):
@@ -418,6 +420,7 @@ def evaluate_impacts(
     from tqdm import tqdm
 
     from paloco_drake.metrics import RecoveryTolerances, impact_summary, impact_trial_metrics
+    from paloco_drake.rotations import yaw_from_rotation_matrix
     from training.env.go1_env import Go1MujocoEnv
 
     groups, act = policy_runner(policy, blind)
@@ -435,11 +438,12 @@ def evaluate_impacts(
         recorder.start(hit_index, dt, int(round(IMPACT_OUTCOME_S / dt)))
     obs = env.get_observations()
     fallen = np.zeros(N, dtype=bool)
-    records = {name: [] for name in ("p_WB_xy", "v_WB_B_y", "height", "fallen")}
+    records = {name: [] for name in ("p_WB_xy", "v_WB_B_y", "yaw", "height", "fallen")}
     for step in tqdm(range(steps), desc="impact trials", unit="step", disable=not show_progress, leave=False):
         q = env.robot_quantities()
         records["p_WB_xy"].append(q.p_WB[:, :2].copy())
         records["v_WB_B_y"].append(q.v_WB_B[:, 1].copy())
+        records["yaw"].append(np.asarray(yaw_from_rotation_matrix(q.R_WB)))
         records["height"].append(q.p_WB[:, 2] - env.origins_W[:, 2])
         records["fallen"].append(fallen.copy())
         hitting = hit_index == step
@@ -470,14 +474,14 @@ def evaluate_impacts(
         pulse_duration=pulse_steps * dt,
         outcome_window=IMPACT_OUTCOME_S,
         tolerances=tolerances,
+        # Every push is along the trunk's +y at its hit (its left), so the yaw itself turns + toward the push.
+        heading=np.stack(records["yaw"]),
     )
     per_trial = [
         {
             "hit_time": float(hit_index[k] * dt),
             "success": bool(trials["success"][k]),
-            "lateral_offset": float(trials["lateral_offset"][k]),
-            "recovery_time": float(trials["recovery_time"][k]),
-            "height_offset": float(trials["height_offset"][k]),
+            **{name: float(trials[name][k]) for name in IMPACT_TRIAL_FIGURES},
         }
         for k in range(N)
     ]

@@ -1,6 +1,7 @@
 """The impact protocol's figures (success, LO, RT, HO) on a synthetic trajectory, and the --lateral-impulse CLI."""
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -48,6 +49,38 @@ def test_impact_metrics_on_a_synthetic_trajectory():
     # The default centred 0.2 s average moves the end of the dip by less than half its width (0.1 s).
     smoothed = impact_trial_metrics(lateral_position, lateral_velocity, height, fallen, np.array([HIT, HIT]), DT)
     assert 0.50 <= smoothed["recovery_time"][0] <= 0.70
+
+
+def test_the_offset_splits_into_a_slide_in_the_trunk_frame_and_a_heading_change():
+    lateral_position, lateral_velocity, height, fallen = synthetic_trajectory()
+    T = lateral_position.shape[0]
+    heading = np.zeros((T, 2))
+    # World 0 turns 0.3 rad toward the push over 0.5 s and walks on at it; world 1 turns 0.2 rad away and falls 1 s
+    # after the hit, at 0.1 rad back from there.
+    ramp = np.minimum(np.arange(T - HIT), 25) / 25.0
+    heading[HIT:, 0] = 0.3 * ramp
+    heading[HIT:, 1] = -0.2 * ramp
+    heading[HIT + 40 :, 1] = -0.1
+    # From just below +pi across to -pi: a change of 0.3 rad, not 0.3 - 2 pi.
+    wrapped = math.remainder(np.pi - 0.1 + 0.3, 2 * np.pi)
+    trials = impact_trial_metrics(
+        lateral_position, lateral_velocity, height, fallen, np.array([HIT, HIT]), DT, heading=heading
+    )
+    assert trials["lateral_slide"][0] == pytest.approx(0.2)  # 0.5 m/s for 0.4 s in its own frame
+    assert trials["heading_change"][0] == pytest.approx(0.3)
+    assert trials["heading_change"][1] == pytest.approx(-0.1)  # its last upright sample, not its largest turn
+    heading[:, 0] += np.pi - 0.1 - heading[HIT, 0]
+    heading[HIT + 25 :, 0] = wrapped
+    crossing = impact_trial_metrics(
+        lateral_position, lateral_velocity, height, fallen, np.array([HIT, HIT]), DT, heading=heading
+    )
+    assert crossing["heading_change"][0] == pytest.approx(0.3)
+    summary = impact_summary(trials)
+    assert summary["lateral_slide"] == pytest.approx(0.2) and summary["heading_change"] == pytest.approx(0.3)
+    # Without a heading there is no heading change to report.
+    assert "heading_change" not in impact_trial_metrics(
+        lateral_position, lateral_velocity, height, fallen, np.array([HIT, HIT]), DT
+    )
 
 
 def test_a_robot_that_never_settles_has_no_recovery_time():

@@ -78,3 +78,21 @@ def test_a_difference_without_spread_has_no_p_and_a_point_interval():
     result = paired_differences(a, b)
     assert result["lateral_offset"]["interval"] == pytest.approx([0.2, 0.2]) and result["lateral_offset"]["p"] is None
     assert result["recovery_time"]["interval"] == [0.0, 0.0] and result["recovery_time"]["p"] is None
+
+
+def test_the_offsets_parts_are_compared_where_both_evaluations_hold_them(capsys, tmp_path):
+    a = _evaluation([1.0, 1.1, 0.9], [0.5, 0.5, 0.6], [True] * 3)
+    b = _evaluation([1.2, 1.4, 1.0], [0.6, 0.6, 0.6], [True] * 3)
+    assert "lateral_slide" not in paired_differences(a, b)  # files written before the parts were measured
+    for trial, slide, turn in zip(a["per_trial"], [0.30, 0.32, 0.28], [0.05, 0.10, 0.00]):
+        trial.update(lateral_slide=slide, heading_change=turn)
+    assert "heading_change" not in paired_differences(a, b)  # only one of the two holds them
+    for trial, slide, turn in zip(b["per_trial"], [0.25, 0.30, 0.26], [0.15, 0.22, 0.08]):
+        trial.update(lateral_slide=slide, heading_change=turn)
+    result = paired_differences(a, b)
+    assert result["lateral_slide"]["difference"] == pytest.approx(np.mean([-0.05, -0.02, -0.02]))
+    assert result["heading_change"]["difference"] == pytest.approx(np.mean([0.10, 0.12, 0.08]))
+    (tmp_path / "a.json").write_text(json.dumps(a))
+    (tmp_path / "b.json").write_text(json.dumps(b))
+    assert main([str(tmp_path / "a.json"), str(tmp_path / "b.json")]) == 0
+    assert "heading_change: 0.050 -> 0.150" in capsys.readouterr().out
