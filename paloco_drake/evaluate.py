@@ -52,7 +52,7 @@ from paloco_drake.cli import (
     go1_model_from_arguments,
     policy_problem,
 )
-from paloco_drake.metrics import wilson_interval
+from paloco_drake.metrics import LATERAL_OFFSET_PARTS, wilson_interval
 
 PROTOCOLS = ("walk", "lateral_impulse", "pendulum", "constant_force")
 TERRAINS = ("flat", "slope", "stairs")
@@ -243,7 +243,8 @@ def trial_scenario(protocol: Protocol, hit_time: float):
 
 def hit_figures(log, hit_time: float, pulse: float) -> tuple[dict, np.ndarray]:
     """(figures, push direction) of a hit at `hit_time` (s, on the log's clock) lasting `pulse` (s): success,
-    lateral_offset (m), recovery_time (s), height_offset (m) as paloco_drake.metrics defines them, with LO along
+    lateral_offset (m), recovery_time (s), height_offset (m), and LO's parts lateral_slide (m) and heading_change
+    (rad) as paloco_drake.metrics defines them, with LO along
     the trunk's horizontal +y at the hit, fixed in the world from then on (as training.evaluate); the push
     direction as a (2,) world-frame unit vector."""
     from paloco_drake.metrics import RecoveryTolerances, impact_trial_metrics
@@ -263,6 +264,8 @@ def hit_figures(log, hit_time: float, pulse: float) -> tuple[dict, np.ndarray]:
         pulse_duration=pulse,
         outcome_window=OUTCOME_S,
         tolerances=RecoveryTolerances(),
+        # The push is along the trunk's +y at the hit (its left), so the yaw itself turns + toward it.
+        heading=np.asarray(yaw_from_quaternion(log.quaternion_WB), dtype=float)[:, None],
     )
     return {name: (bool(v[0]) if name == "success" else float(v[0])) for name, v in figures.items()}, push_direction_W
 
@@ -372,7 +375,7 @@ def evaluate(
     else:
         arrays = {
             name: np.array([trial[name] for trial in per_trial])
-            for name in ("success", "lateral_offset", "recovery_time", "height_offset")
+            for name in ("success", "lateral_offset", "recovery_time", "height_offset", *LATERAL_OFFSET_PARTS)
         }
         summary = impact_summary(arrays)
 

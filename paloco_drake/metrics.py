@@ -100,6 +100,10 @@ def centred_moving_average(values: np.ndarray, window_samples: int) -> np.ndarra
     return (cumulative[width:] - cumulative[:-width]) / width
 
 
+LATERAL_OFFSET_PARTS = ("lateral_slide", "heading_change")
+"""The parts of LO that impact_trial_metrics measures beside it (heading_change given a heading)."""
+
+
 def impact_trial_metrics(
     lateral_position: np.ndarray,
     lateral_velocity: np.ndarray,
@@ -145,8 +149,8 @@ def impact_trial_metrics(
     reference_samples = max(int(round(tolerances.reference_window / dt)), 1)
     pulse_samples = int(round(pulse_duration / dt))
     hold_samples = max(int(round(tolerances.hold / dt)), 1)
-    names = ("lateral_offset", "recovery_time", "height_offset", "lateral_slide")
-    results = {name: np.full(N, np.nan) for name in names + (("heading_change",) if heading is not None else ())}
+    names = ("lateral_offset", "recovery_time", "height_offset", *LATERAL_OFFSET_PARTS)
+    results = {name: np.full(N, np.nan) for name in names if heading is not None or name != "heading_change"}
     results["success"] = np.zeros(N, dtype=bool)
     for trial in range(N):
         hit = int(hit_index[trial])
@@ -196,7 +200,7 @@ def impact_summary(trials: dict[str, np.ndarray]) -> dict[str, float]:
         "recovery_time": mean_over_successes(trials["recovery_time"]),
         "recovered_rate": float(recovered.mean()) if success.size else float("nan"),
         "height_offset": mean_over_successes(trials["height_offset"]),
-        **{name: mean_over_successes(trials[name]) for name in ("lateral_slide", "heading_change") if name in trials},
+        **{name: mean_over_successes(trials[name]) for name in LATERAL_OFFSET_PARTS if name in trials},
     }
 
 

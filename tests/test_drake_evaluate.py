@@ -17,6 +17,9 @@ def test_same_seed_same_numbers_and_another_seed_other_hits():
     again = evaluate("paloco", protocol, trials=1, seed=5)
     assert first == again
     assert first["per_trial"][0]["success"] and first["lateral_offset"] > 0.1  # the hit moved the robot
+    # LO's parts: this trial barely turns (0.04 rad), so the slide in its own frame is most of its LO (0.30 of 0.36 m).
+    assert 0.7 * first["lateral_offset"] < first["lateral_slide"] <= first["lateral_offset"]
+    assert abs(first["heading_change"]) < 0.1 and first["per_trial"][0]["heading_change"] == first["heading_change"]
     np.testing.assert_array_equal(hit_times(protocol, 3, 5), hit_times(protocol, 3, 5))
     assert not np.array_equal(hit_times(protocol, 3, 5), hit_times(protocol, 3, 6))
     times = hit_times(protocol, 200, 0)

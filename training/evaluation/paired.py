@@ -21,9 +21,10 @@ import numpy as np
 from scipy import stats
 
 from paloco_drake.cli import OneLineErrorParser
+from paloco_drake.metrics import LATERAL_OFFSET_PARTS
 
 PAIRED_FIGURES = ("lateral_offset", "recovery_time")
-LATER_FIGURES = ("lateral_slide", "heading_change")
+LATER_FIGURES = LATERAL_OFFSET_PARTS
 """LO's parts (paloco_drake.metrics.impact_trial_metrics), compared too where both evaluations hold them (files
 written before they were measured do not)."""
 MATCHED_FIELDS = ("trials", "lateral_impulse", "command")

@@ -10,6 +10,8 @@ from dataclasses import replace
 
 import numpy as np
 
+from paloco_drake.metrics import LATERAL_OFFSET_PARTS
+
 
 def evaluation_env_config(
     base, num_envs: int, duration: float, command, seed: int, force_window=None, actuators: str = "nominal"
@@ -392,7 +394,7 @@ IMPACT_PULSE_S = 0.1
 """s; the pulse's duration (the paper's pendulum contact, roughly)."""
 IMPACT_OUTCOME_S = 5.0
 """s after the hit within which a fall counts as a failure."""
-IMPACT_TRIAL_FIGURES = ("lateral_offset", "recovery_time", "height_offset", "lateral_slide", "heading_change")
+IMPACT_TRIAL_FIGURES = ("lateral_offset", "recovery_time", "height_offset", *LATERAL_OFFSET_PARTS)
 """Each trial's figures in an impact evaluation (paloco_drake.metrics.impact_trial_metrics)."""
 
 
