@@ -133,7 +133,7 @@ def test_every_reward_term_agrees_on_both_kinds(rng):
         joint_positions=(N, 12), joint_velocities=(N, 12), last_joint_velocities=(N, 12), joint_torques=(N, 12),
         actions=(N, 12), last_actions=(N, 12), thigh_contact=(N, 4), calf_contact=(N, 4), foot_contact=(N, 4),
         air_time_at_touchdown=(N, 4), first_contact=(N, 4), p_HipFoot_H_xy=(N, 4, 2), v_foot_W_xy=(N, 4, 2),
-        foot_duty_average=(N, 4), foot_clearance_above_ground=(N, 4),
+        foot_duty_average=(N, 4), foot_clearance_above_ground=(N, 4), heading_error_since_hit=(N,),
     )  # fmt: skip
     values = {name: rng.normal(size=shape) for name, shape in shapes.items()}
     for name in ("foot_contact", "first_contact", "thigh_contact", "calf_contact"):

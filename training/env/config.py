@@ -499,6 +499,13 @@ class RewardConfig:
     terrain under it."""
     duty_factor_time_constant: float = 1.0
     """s; time constant of the running (exponentially weighted) duty factor, a few strides."""
+    hit_heading_window: float = 5.0
+    """s; for this long after each kick (and the force pulse it may start) the hit_heading term penalizes the turn
+    the hit left: the heading minus the one the world had at the kick turned by the commanded yaw rate since. A
+    yaw-rate command rewards no heading, so a hit that turns the robot costs the tracking terms nothing once the
+    turn has stopped, while the lateral offset LO, measured along a line fixed at the hit over the impact
+    protocol's 5 s, counts the turn in full (experiments/heading_commands/). Used only when hit_heading has a
+    weight."""
     only_positive_total: bool = True
     """Clip the summed reward of a step at zero from below (the authors' code)."""
     shaping_terms: tuple[str, ...] = ()
@@ -510,7 +517,7 @@ class RewardConfig:
     def __post_init__(self) -> None:
         unknown = sorted(set(self.shaping_terms) - set(self.weights))
         require(not unknown, "shaping_terms", list(self.shaping_terms), f"names terms without a weight: {unknown}")
-        require_positive(self, "tracking_sigma", "foot_end_sigma", "duty_factor_time_constant")
+        require_positive(self, "tracking_sigma", "foot_end_sigma", "duty_factor_time_constant", "hit_heading_window")
         for name in ("yaw_rate_tracking_sigma", "curriculum_tracking_sigma"):
             value = getattr(self, name)
             require(value is None or value > 0, name, value, "must be positive (or null for tracking_sigma)")
@@ -553,6 +560,12 @@ class EnvConfig:
             "episode_length",
             self.episode_length,
             f"must be at least one policy step ({self.policy_time_step} s)",
+        )
+        require(
+            self.rewards.weights.get("hit_heading", 0.0) == 0.0 or self.perturbation.kick_interval > 0.0,
+            "rewards.weights.hit_heading",
+            self.rewards.weights.get("hit_heading"),
+            "needs kicks (perturbation.kick_interval > 0): its window starts at each kick",
         )
 
     @property

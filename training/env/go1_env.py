@@ -54,10 +54,16 @@ from paloco_drake.arrays import (
     to_float32_tensor,
 )
 from paloco_drake.go1_state import Go1State, mujoco_qpos_qvel
-from paloco_drake.heading import HEADING_HOLD_GAIN, heading_hold_yaw_rate
+from paloco_drake.heading import HEADING_HOLD_GAIN, heading_hold_yaw_rate, wrap_angle
 from paloco_drake.models.go1 import constants
 from paloco_drake.observation import proprioceptive_observation
-from paloco_drake.rotations import rotate, rotate_transposed, rotation_matrix_from_quaternion, yaw_from_rotation_matrix
+from paloco_drake.rotations import (
+    rotate,
+    rotate_transposed,
+    rotation_matrix_from_quaternion,
+    yaw_from_quaternion,
+    yaw_from_rotation_matrix,
+)
 from training.env import perturbation
 from training.env.backends import BackendError, PhysicsBatch, make_physics, resolved_arrays
 from training.env.config import EnvConfig
@@ -229,6 +235,15 @@ class Go1MujocoEnv(VecEnv):
         self.pulse_steps_left = self._zeros(N, self.xp.int64)
         self._pulse_steps = max(int(round(config.perturbation.pulse_duration / self.dt)), 1)
         self.force_history_B = self._zeros((N, privileged.FORCE_HISTORY_LENGTH, 3))
+        self._tracks_hit_heading = config.rewards.weights.get("hit_heading", 0.0) != 0.0
+        """Whether the heading a hit leaves is tracked (only for the hit_heading term: it costs a yaw per step)."""
+        self._hit_heading_steps = max(int(round(config.rewards.hit_heading_window / self.dt)), 1)
+        self.hit_heading_reference = self._zeros(N)
+        """rad; the heading each world should have after its last kick: its yaw at the kick, turned since by the
+        commanded yaw rate."""
+        self.hit_heading_steps_left = self._zeros(N, self.xp.int64)
+        self.heading_error_since_hit = self._zeros(N)
+        """rad; wrap(yaw - hit_heading_reference) after the step, inside a kick's window, else 0."""
         self.gait = GaitTracker(
             N, self.dt, config.rewards.contact_force_threshold, config.rewards.duty_factor_time_constant, self._qpos
         )
@@ -689,6 +704,8 @@ class Go1MujocoEnv(VecEnv):
         self.applied_force_W[ids] = 0.0
         self.pulse_force_W[ids] = 0.0
         self.pulse_steps_left[ids] = 0
+        self.hit_heading_steps_left[ids] = 0
+        self.heading_error_since_hit[ids] = 0.0
         self.force_history_B[ids] = 0.0
         self.gait.reset(ids)
         self.episode_tracking_sum[ids] = 0.0
@@ -787,6 +804,7 @@ class Go1MujocoEnv(VecEnv):
         quantities = self._read_quantities()
         failed |= self._simulation_failures()
         self._update_force_history(quantities.R_WB)
+        self._update_hit_headings(quantities.R_WB)
         gait = self.gait.update(quantities.foot_force_W)
         clock = self._tick("state", clock)
 
@@ -848,6 +866,11 @@ class Go1MujocoEnv(VecEnv):
                 pulses = perturbation.sample_force_pulses(self._rng, N, max_impulse, self._pulse_steps * self.dt)
                 self.pulse_force_W = xp.where(due, pulses, self.pulse_force_W)
                 self.pulse_steps_left = xp.where(due[:, 0], self._pulse_steps, self.pulse_steps_left)
+            if self._tracks_hit_heading:
+                # The heading before the kick's physics steps: the kick itself may set a yaw rate.
+                yaw = yaw_from_quaternion(self._qpos[:, 3:7])
+                self.hit_heading_reference = xp.where(due[:, 0], yaw, self.hit_heading_reference)
+                self.hit_heading_steps_left = xp.where(due[:, 0], self._hit_heading_steps, self.hit_heading_steps_left)
         self.kick_clock.advance()
         active = perturbation.force_window_active(self._episode_steps, self.max_episode_length, config.window)
         self.applied_force_W = self.episode_forces_W * active[:, None]
@@ -885,6 +908,18 @@ class Go1MujocoEnv(VecEnv):
         # From a copy: torch does not shift a tensor into itself in place.
         self.force_history_B[:, :-1] = copy(self.force_history_B[:, 1:])
         self.force_history_B[:, -1] = rotate_transposed(R_WB, self.applied_force_W)
+
+    def _update_hit_headings(self, R_WB: np.ndarray) -> None:
+        """The heading error a hit left (hit_heading's input), after the step's physics: each world inside a kick's
+        window turns its reference by the step's commanded yaw rate and compares its yaw (from R_WB, (N, 3, 3))."""
+        if not self._tracks_hit_heading:
+            return
+        xp = self.xp
+        inside = self.hit_heading_steps_left > 0
+        self.hit_heading_reference = wrap_angle(self.hit_heading_reference + self.commands[:, 2] * self.dt)
+        error = wrap_angle(yaw_from_rotation_matrix(R_WB) - self.hit_heading_reference)
+        self.heading_error_since_hit = xp.where(inside, error, 0.0)
+        self.hit_heading_steps_left = xp.clip(self.hit_heading_steps_left - 1, min=0)
 
     def _foot_positions_in_hip_frames(self, quantities: RobotQuantities) -> np.ndarray:
         """(N, 4, 2) m; each foot relative to its hip, in the yaw-aligned frame (foot_end_position's input)."""
@@ -935,6 +970,7 @@ class Go1MujocoEnv(VecEnv):
             v_foot_W_xy=quantities.v_WF[..., :2],
             foot_duty_average=self.gait.foot_duty_average,
             foot_clearance_above_ground=self.foot_clearance_above_ground(quantities),
+            heading_error_since_hit=self.heading_error_since_hit,
         )
         rewards, weighted_terms = compute_rewards(
             inputs, self._reward_parameters, self.reward_weights(), config.only_positive_total

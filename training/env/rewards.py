@@ -6,8 +6,8 @@ from config and by the policy time step, logs it as ``reward/<name>``, sums the 
 previous joint velocities lives in the env's step, not here.
 
 The paper's table has 12 terms (tracking_lin_vel ... foot_end_position); dof_pos_limits is
-from its authors' code, foot_slip, duty_factor_floor, trot_symmetry and foot_clearance are this project's additions
-(see the cpu preset).
+from its authors' code, foot_slip, duty_factor_floor, trot_symmetry, foot_clearance and hit_heading are this
+project's additions (see the cpu preset).
 
 Terms take numpy arrays or torch tensors (paloco_drake.arrays) and return the same kind.
 """
@@ -160,6 +160,13 @@ def foot_clearance(
     return xp.sum((1.0 - foot_contact) * deficit**2 * xp.linalg.vector_norm(v_foot_W_xy, axis=-1), axis=-1)
 
 
+def hit_heading(heading_error_since_hit: np.ndarray) -> np.ndarray:
+    """e^2 (rad^2), e the heading error a hit left (the env's bookkeeping: the heading minus the one at the last
+    kick turned by the commanded yaw rate since, wrapped, within rewards.hit_heading_window of the kick; 0
+    elsewhere)."""
+    return heading_error_since_hit**2
+
+
 @dataclass(frozen=True)
 class RewardInputs:
     """Everything the terms read, per world (leading axis N), for one policy step."""
@@ -204,6 +211,9 @@ class RewardInputs:
     """(N, 4) running duty factor of each foot (exponential average of its contact, 0..1)."""
     foot_clearance_above_ground: np.ndarray
     """(N, 4) m; each foot's lowest point (centre - radius) above the terrain height under its centre."""
+    heading_error_since_hit: np.ndarray
+    """(N,) rad; the heading a hit left against the commanded one, inside the window after a kick, else 0 (always 0
+    while hit_heading has no weight: the env does not track it then)."""
 
 
 @dataclass(frozen=True)
@@ -250,6 +260,7 @@ REWARD_TERMS: dict[str, RewardFunction] = {
     "foot_clearance": lambda x, p: foot_clearance(
         x.foot_clearance_above_ground, x.foot_contact, x.v_foot_W_xy, p.foot_clearance_target
     ),
+    "hit_heading": lambda x, p: hit_heading(x.heading_error_since_hit),
 }
 """Name -> term; the names are the keys of the config's reward weights."""
 

@@ -100,6 +100,10 @@ def test_foot_clearance_penalizes_moving_swing_feet_below_the_target_only():
     np.testing.assert_allclose(rewards.foot_clearance(clearance, contact, v_xy, 0.07), [0.05**2 * 2.0])
 
 
+def test_hit_heading_is_the_squared_heading_error_either_way():
+    np.testing.assert_allclose(rewards.hit_heading(np.array([0.0, 0.3, -0.3, 3.0])), [0.0, 0.09, 0.09, 9.0])
+
+
 def _inputs(num_worlds: int = 2) -> rewards.RewardInputs:
     zeros3, zeros12, zeros4 = np.zeros((num_worlds, 3)), np.zeros((num_worlds, 12)), np.zeros((num_worlds, 4))
     return rewards.RewardInputs(
@@ -123,6 +127,7 @@ def _inputs(num_worlds: int = 2) -> rewards.RewardInputs:
         v_foot_W_xy=np.zeros((num_worlds, 4, 2)),
         foot_duty_average=np.full((num_worlds, 4), 0.5),
         foot_clearance_above_ground=zeros4,
+        heading_error_since_hit=np.zeros(num_worlds),
     )
 
 

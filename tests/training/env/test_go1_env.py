@@ -714,3 +714,58 @@ def test_a_drawn_heading_target_asks_for_a_turn_toward_it_and_its_range_is_valid
     for bad in (-0.1, 3.2):
         with pytest.raises(ConfigError, match=r"heading_target_range.*\[0, pi\]"):
             _smoke(commands={"heading_hold_probability": 0.5, "heading_target_range": bad})
+
+
+def _with_hit_heading(weight: float, **overrides) -> Go1MujocoEnv:
+    weights = dict(load_env_config("smoke").rewards.weights) | {"hit_heading": weight}
+    rewards = {"weights": weights, **overrides.pop("rewards", {})}
+    return _smoke(rewards=rewards, **overrides)
+
+
+def test_the_heading_a_kick_leaves_is_measured_against_the_commanded_turn_for_its_window_only():
+    from paloco_drake.heading import wrap_angle
+
+    # Kicks that only set a yaw rate, every 0.5 s; the term's window is 0.2 s (10 steps); a held 0.3 rad/s command.
+    perturbation = {"kick_interval": 0.5, "kick_max_angular_velocity": (0.0, 0.0, 2.0)}
+    env = _with_hit_heading(
+        -1.0, num_envs=16, terrain={"mode": "flat"}, episode_length=5.0, perturbation=perturbation,
+        rewards={"hit_heading_window": 0.2},
+    )  # fmt: skip
+    wz = 0.3
+    env.hold_commands(np.tile([0.5, 0.0, wz], (16, 1)))
+    window, dt = env._hit_heading_steps, env.dt
+    assert window == 10
+    reference, steps_left = np.zeros(16), np.zeros(16, dtype=int)
+    ended = np.zeros(16, dtype=bool)
+    largest_error = 0.0
+    for _ in range(60):
+        due = np.asarray(env.kick_clock.due())
+        yaw_before = _yaw(env)
+        reference, steps_left = np.where(due, yaw_before, reference), np.where(due, window, steps_left)
+        _, _, dones, extras = env.step(torch.zeros(16, 12))
+        reference = wrap_angle(reference + wz * dt)
+        expected = np.where(steps_left > 0, wrap_angle(_yaw(env) - reference), 0.0)
+        steps_left = np.maximum(steps_left - 1, 0)
+        ended |= dones.numpy().astype(bool)
+        kept = ~ended
+        np.testing.assert_allclose(env.heading_error_since_hit[kept], expected[kept], atol=1e-9)
+        np.testing.assert_allclose(
+            extras["log"]["reward/hit_heading"], -1.0 * dt * np.mean(env.heading_error_since_hit**2), rtol=1e-9
+        )
+        largest_error = max(largest_error, float(np.max(np.abs(expected[kept]))))
+        steps_left[dones.numpy().astype(bool)] = 0
+    assert kept.mean() > 0.8
+    assert largest_error > 0.05  # the kicks turned the trunks: the comparison above is not of zeros
+    # Without a weight nothing is tracked or logged.
+    env = _smoke(num_envs=4, terrain={"mode": "flat"}, perturbation=perturbation)
+    for _ in range(30):
+        _, _, _, extras = env.step(torch.zeros(4, 12))
+        np.testing.assert_array_equal(env.heading_error_since_hit, 0.0)
+    assert "reward/hit_heading" not in extras["log"]
+
+
+def test_the_hit_heading_term_needs_kicks_and_a_positive_window():
+    with pytest.raises(ConfigError, match=r"rewards.weights.hit_heading: needs kicks"):
+        _with_hit_heading(-1.0, perturbation={"kick_interval": 0.0})
+    with pytest.raises(ConfigError, match=r"hit_heading_window: must be positive"):
+        _with_hit_heading(-1.0, rewards={"hit_heading_window": 0.0})

@@ -36,6 +36,11 @@ BUSY_OVERRIDES = {
     "episode_length": 1.0,
     # Half the commands hold a heading, a target drawn around it, redrawn every 0.4 s.
     "commands": {"heading_hold_probability": 0.5, "heading_target_range": 1.5, "resampling_time": 0.4},
+    # The heading a kick leaves, penalized for 0.2 s after each.
+    "rewards": {
+        "weights": dict(load_env_config("cpu").rewards.weights) | {"hit_heading": -2.0},
+        "hit_heading_window": 0.2,
+    },
 }
 
 
