@@ -13,7 +13,7 @@ if ! [[ $iterations =~ ^[1-9][0-9]*$ ]]; then echo "fine_tune_arms.sh: ITERATION
 shift $(( $# >= 2 ? 2 : 1 ))
 arms=("$@")
 [ ${#arms[@]} -gt 0 ] || arms=(control heading_hold_0_5 heading_target_0_5 heading_target_1_0 hit_heading_1 hit_heading_5
-  hit_heading_5_from_seed0)
+  control_from_seed0 hit_heading_5_from_seed0)
 here=$(realpath "$(dirname "$0")"); cd "$here/../.."
 teacher() {  # arm -> the checkpoint it starts from: seed 1's teacher, or seed 0's for an arm named ..._from_seed0
   local seed=1; [[ $1 == *_from_seed0 ]] && seed=0
