@@ -1,0 +1,3 @@
+variant: robust
+seed: 1
+preset: cpu
