@@ -47,6 +47,7 @@ save() {  # file, command...: the command's JSON into file unless it exists
   [ -s "$file" ] && return 0
   "$@" > "$file.partial" 2>> "$work/evaluate.log" && mv "$file.partial" "$file"
 }
+for arm in "${arms[@]}"; do preset "$arm"; done  # every arm known before any trains
 last=$(printf "checkpoint_%06d.pt" $((1200 + iterations)))
 for arm in "${arms[@]}"; do
   preset "$arm"

@@ -7,7 +7,8 @@ previous joint velocities lives in the env's step, not here.
 
 The paper's table has 12 terms (tracking_lin_vel ... foot_end_position); dof_pos_limits is
 from its authors' code, foot_slip, duty_factor_floor, trot_symmetry, foot_clearance and hit_heading are this
-project's additions (see the cpu preset).
+project's additions (the first four weighted in the cpu preset; hit_heading in no preset, see
+experiments/heading_commands/).
 
 Terms take numpy arrays or torch tensors (paloco_drake.arrays) and return the same kind.
 """
